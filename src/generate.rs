@@ -1,0 +1,103 @@
+//! The decoding loop: greedy or seeded sampling (temperature, top-k, top-p), optional repetition penalty,
+//! stop ids, and a per-token callback for streaming (spec §2.4, §4.5).
+
+use crate::error::Result;
+use crate::model::{DecodeState, Qwen25VL};
+use candle_core::Tensor;
+use candle_transformers::generation::{LogitsProcessor, Sampling};
+
+/// How to pick each token. `temperature == 0` means greedy, as in the OpenAI API.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SamplingParams {
+    pub max_new_tokens: usize,
+    pub temperature: f64,
+    pub top_p: Option<f64>,
+    pub top_k: Option<usize>,
+    /// 1.0 disables it. The hub generation config of Qwen2.5-VL sets 1.05 (spec §2.4).
+    pub repetition_penalty: f32,
+    pub seed: u64,
+    pub stop_ids: Vec<u32>,
+}
+
+impl Default for SamplingParams {
+    fn default() -> Self {
+        Self {
+            max_new_tokens: 32,
+            temperature: 0.0,
+            top_p: None,
+            top_k: None,
+            repetition_penalty: 1.0,
+            seed: 0,
+            stop_ids: vec![],
+        }
+    }
+}
+
+impl SamplingParams {
+    fn sampling(&self) -> Sampling {
+        if self.temperature <= 0.0 || self.top_k == Some(1) {
+            return Sampling::ArgMax;
+        }
+        let temperature = self.temperature;
+        match (self.top_k, self.top_p.filter(|p| *p < 1.0)) {
+            (None, None) => Sampling::All { temperature },
+            (Some(k), None) => Sampling::TopK { k, temperature },
+            (None, Some(p)) => Sampling::TopP { p, temperature },
+            (Some(k), Some(p)) => Sampling::TopKThenTopP { k, p, temperature },
+        }
+    }
+}
+
+/// Why generation ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FinishReason {
+    /// A stop id was produced (it is not part of the returned tokens).
+    Stop,
+    /// `max_new_tokens` reached.
+    Length,
+    /// The callback asked to stop (client went away).
+    Cancelled,
+}
+
+#[derive(Debug, Clone)]
+pub struct Generation {
+    pub tokens: Vec<u32>,
+    pub finish: FinishReason,
+}
+
+/// Generates from the logits of the last prompt position. `context` is the prompt's ids (for the repetition
+/// penalty). `on_token` sees each kept token and returns `false` to cancel.
+pub fn generate(
+    model: &Qwen25VL,
+    state: &mut DecodeState,
+    first_logits: Tensor,
+    context: &[u32],
+    params: &SamplingParams,
+    mut on_token: impl FnMut(u32) -> bool,
+) -> Result<Generation> {
+    let mut proc = LogitsProcessor::from_sampling(params.seed, params.sampling());
+    let mut tokens = Vec::new();
+    let mut seen: Vec<u32> = context.to_vec();
+    let mut logits = first_logits;
+    let mut finish = FinishReason::Length;
+    for step in 0..params.max_new_tokens {
+        if params.repetition_penalty != 1.0 {
+            logits = candle_transformers::utils::apply_repeat_penalty(&logits, params.repetition_penalty, &seen)?;
+        }
+        let tok = proc.sample(&logits)?;
+        if params.stop_ids.contains(&tok) {
+            finish = FinishReason::Stop;
+            break;
+        }
+        tokens.push(tok);
+        seen.push(tok);
+        if !on_token(tok) {
+            finish = FinishReason::Cancelled;
+            break;
+        }
+        if step + 1 < params.max_new_tokens {
+            logits = model.decode_step(tok, state)?;
+        }
+    }
+    Ok(Generation { tokens, finish })
+}

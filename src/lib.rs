@@ -1,0 +1,13 @@
+//! gta1: a native inference server for GUI grounding models of the Qwen2.5-VL architecture.
+//!
+//! Data flows one way (see `../shared/docs/architecture.md`):
+//! screenshot → [`preprocess`] → pixel values; messages → [`prompt`] → token ids; both → [`model`] →
+//! [`generate`] → text.
+
+pub mod error;
+pub mod generate;
+pub mod model;
+pub mod preprocess;
+pub mod prompt;
+
+pub use error::{Error, Result};

@@ -1,0 +1,248 @@
+//! Scaled dot-product attention: the one function every attention layer calls (spec §3.5, §4.2).
+//!
+//! Never builds an N×N score matrix for the whole sequence: windowed segments are batched per run of equal
+//! lengths, and long segments (full-attention vision blocks, text prefill) are processed in query chunks whose
+//! score block stays under [`SCORE_BUDGET`] elements. Peak memory is therefore O(N·window) for the vision
+//! tower and O(N) per chunk for prefill.
+
+use candle_core::{DType, Result, Tensor};
+
+/// Upper bound on the elements of one score block (`heads × query rows × keys`): 32 Mi f32 = 128 MiB.
+pub const SCORE_BUDGET: usize = 32 << 20;
+
+/// Which keys each query may attend to.
+#[derive(Debug, Clone, Copy)]
+pub enum Mask<'a> {
+    /// Non-causal attention inside each segment `[cu[i], cu[i+1])`, none across segments (vision windows and
+    /// per-image full attention). Queries and keys are the same sequence.
+    Segments(&'a [usize]),
+    /// Causal over a KV cache: query `i` sits at absolute position `offset + i` and sees keys `0..=offset + i`.
+    Causal { offset: usize },
+}
+
+/// `q: [S, H, D]`, `k`, `v: [T, KVH, D]` (token-major, as projections produce them) → `[S, H·D]`.
+///
+/// Grouped-query attention is done by viewing the H query heads as KVH groups of H/KVH, so the KV heads are
+/// never copied. Softmax runs in f32 (the reference's eager path), products in the input dtype.
+pub fn attention(q: &Tensor, k: &Tensor, v: &Tensor, mask: Mask, scale: f64) -> Result<Tensor> {
+    let (s, h, d) = q.dims3()?;
+    let (_t, kvh, _) = k.dims3()?;
+    let groups = h / kvh;
+    match mask {
+        Mask::Segments(cu) => {
+            // [H, S, D] head-major copies, made once.
+            let qh = q.transpose(0, 1)?.contiguous()?;
+            let kh = k.transpose(0, 1)?.contiguous()?;
+            let vh = v.transpose(0, 1)?.contiguous()?;
+            let mut outs = Vec::new();
+            let mut i = 0;
+            while i + 1 < cu.len() {
+                let len = cu[i + 1] - cu[i];
+                let mut j = i + 1;
+                while j + 1 < cu.len() && cu[j + 1] - cu[j] == len {
+                    j += 1;
+                }
+                let runs = j - i;
+                if len > 0 {
+                    outs.push(segment_run(&qh, &kh, &vh, cu[i], len, runs, groups, scale)?);
+                }
+                i = j;
+            }
+            // Each piece is [H, len·runs, D]; stitch along the sequence, then back to token-major.
+            let o = Tensor::cat(&outs, 1)?;
+            o.transpose(0, 1)?.reshape((s, h * d))
+        }
+        Mask::Causal { offset } => {
+            let qh = q.transpose(0, 1)?.contiguous()?; // [H, S, D]
+            let kh = k.transpose(0, 1)?.contiguous()?; // [KVH, T, D]
+            let vh = v.transpose(0, 1)?.contiguous()?;
+            let t = kh.dim(1)?;
+            let chunk = (SCORE_BUDGET / (h * t).max(1)).clamp(1, s.max(1));
+            let mut outs = Vec::new();
+            let mut a = 0;
+            while a < s {
+                let c = chunk.min(s - a);
+                // Keys beyond the last query of the chunk are masked anyway: leave them out.
+                let kv_len = (offset + a + c).min(t);
+                let k_c = kh.narrow(1, 0, kv_len)?;
+                let v_c = vh.narrow(1, 0, kv_len)?;
+                let q_c = qh
+                    .narrow(1, a, c)?
+                    .reshape((kvh, groups * c, d))?; // query head j → kv head j / groups
+                let mut scores = (q_c.matmul(&k_c.t()?)? * scale)?.to_dtype(DType::F32)?;
+                if offset + a + 1 < kv_len || c > 1 {
+                    let bias = causal_bias(c, kv_len, offset + a, groups, q.device())?;
+                    scores = scores.broadcast_add(&bias)?;
+                }
+                let probs = candle_nn::ops::softmax_last_dim(&scores)?.to_dtype(q.dtype())?;
+                let o = probs.matmul(&v_c)?; // [KVH, G·c, D]
+                outs.push(o.reshape((h, c, d))?);
+                a += c;
+            }
+            let o = Tensor::cat(&outs, 1)?;
+            o.transpose(0, 1)?.reshape((s, h * d))
+        }
+    }
+}
+
+/// `runs` consecutive segments of equal length `len` starting at `start`, as one batched product when they are
+/// short, or in query chunks when a single segment is long.
+#[allow(clippy::too_many_arguments)]
+fn segment_run(
+    qh: &Tensor,
+    kh: &Tensor,
+    vh: &Tensor,
+    start: usize,
+    len: usize,
+    runs: usize,
+    groups: usize,
+    scale: f64,
+) -> Result<Tensor> {
+    let (h, _, d) = qh.dims3()?;
+    let kvh = kh.dim(0)?;
+    let per_segment = h * len * len;
+    if per_segment <= SCORE_BUDGET {
+        // Batch as many whole segments as fit the budget: [H, r, len, D] → [H·r, len, D].
+        let per_batch = (SCORE_BUDGET / per_segment).clamp(1, runs);
+        let mut outs = Vec::new();
+        let mut r0 = 0;
+        while r0 < runs {
+            let r = per_batch.min(runs - r0);
+            let a = start + r0 * len;
+            let q = qh.narrow(1, a, r * len)?.reshape((h * r, len, d))?;
+            let k = kh.narrow(1, a, r * len)?.reshape((kvh, r, len, d))?;
+            let v = vh.narrow(1, a, r * len)?.reshape((kvh, r, len, d))?;
+            let (k, v) = if groups > 1 {
+                (repeat_heads(&k, groups)?, repeat_heads(&v, groups)?)
+            } else {
+                (k, v)
+            };
+            let k = k.reshape((h * r, len, d))?;
+            let v = v.reshape((h * r, len, d))?;
+            let scores = (q.matmul(&k.t()?)? * scale)?.to_dtype(DType::F32)?;
+            let probs = candle_nn::ops::softmax_last_dim(&scores)?.to_dtype(qh.dtype())?;
+            outs.push(probs.matmul(&v)?.reshape((h, r * len, d))?);
+            r0 += r;
+        }
+        return Tensor::cat(&outs, 1);
+    }
+    // Long segments: chunk the queries of each; every chunk sees the whole segment.
+    let mut outs = Vec::new();
+    for r in 0..runs {
+        let a = start + r * len;
+        let k = kh.narrow(1, a, len)?;
+        let v = vh.narrow(1, a, len)?;
+        let (k, v) = if groups > 1 {
+            (repeat_heads(&k, groups)?, repeat_heads(&v, groups)?)
+        } else {
+            (k, v)
+        };
+        let chunk = (SCORE_BUDGET / (h * len)).max(1);
+        let mut q0 = 0;
+        while q0 < len {
+            let c = chunk.min(len - q0);
+            let q = qh.narrow(1, a + q0, c)?;
+            let scores = (q.matmul(&k.t()?)? * scale)?.to_dtype(DType::F32)?;
+            let probs = candle_nn::ops::softmax_last_dim(&scores)?.to_dtype(qh.dtype())?;
+            outs.push(probs.matmul(&v)?);
+            q0 += c;
+        }
+    }
+    Tensor::cat(&outs, 1)
+}
+
+/// `[KVH, …]` → `[KVH·groups, …]`, each KV head repeated for its block of query heads (only used for the
+/// vision tower, where groups is 1 in every released model).
+fn repeat_heads(x: &Tensor, groups: usize) -> Result<Tensor> {
+    let mut dims = x.dims().to_vec();
+    let x = x.unsqueeze(1)?;
+    let mut rep = x.dims().to_vec();
+    rep[1] = groups;
+    let y = x.broadcast_as(rep)?.contiguous()?;
+    dims[0] *= groups;
+    y.reshape(dims)
+}
+
+/// Additive mask `[G·c, kv_len]` (0 or −∞) for queries at absolute positions `first..first+c`, repeated for the
+/// `groups` query heads that share a KV head.
+fn causal_bias(c: usize, kv_len: usize, first: usize, groups: usize, dev: &candle_core::Device) -> Result<Tensor> {
+    let mut m = Vec::with_capacity(groups * c * kv_len);
+    for _ in 0..groups {
+        for i in 0..c {
+            let last = first + i;
+            m.extend((0..kv_len).map(|j| if j <= last { 0f32 } else { f32::NEG_INFINITY }));
+        }
+    }
+    Tensor::from_vec(m, (groups * c, kv_len), dev)
+}
+
+/// Reference implementation for tests: one dense product with an explicit mask.
+#[cfg(test)]
+pub(crate) fn dense_reference(q: &Tensor, k: &Tensor, v: &Tensor, allowed: &dyn Fn(usize, usize) -> bool, scale: f64) -> Result<Tensor> {
+    let (s, h, d) = q.dims3()?;
+    let (t, kvh, _) = k.dims3()?;
+    let g = h / kvh;
+    let qh = q.transpose(0, 1)?.contiguous()?;
+    let kh = repeat_heads(&k.transpose(0, 1)?.contiguous()?, g)?;
+    let vh = repeat_heads(&v.transpose(0, 1)?.contiguous()?, g)?;
+    let mut m = vec![0f32; s * t];
+    for i in 0..s {
+        for j in 0..t {
+            if !allowed(i, j) {
+                m[i * t + j] = f32::NEG_INFINITY;
+            }
+        }
+    }
+    let bias = Tensor::from_vec(m, (s, t), q.device())?;
+    let scores = (qh.matmul(&kh.t()?)? * scale)?.broadcast_add(&bias)?;
+    let p = candle_nn::ops::softmax(&scores, candle_core::D::Minus1)?;
+    p.matmul(&vh)?.transpose(0, 1)?.reshape((s, h * d))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candle_core::Device;
+
+    fn rand(shape: (usize, usize, usize), seed: u64) -> Tensor {
+        let n = shape.0 * shape.1 * shape.2;
+        let mut x = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        let v: Vec<f32> = (0..n)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                (x % 2000) as f32 / 1000.0 - 1.0
+            })
+            .collect();
+        Tensor::from_vec(v, shape, &Device::Cpu).unwrap()
+    }
+
+    fn max_diff(a: &Tensor, b: &Tensor) -> f32 {
+        (a - b).unwrap().abs().unwrap().flatten_all().unwrap().max(0).unwrap().to_scalar().unwrap()
+    }
+
+    #[test]
+    fn segments_match_a_dense_block_diagonal_mask() {
+        let (q, k, v) = (rand((23, 4, 8), 1), rand((23, 4, 8), 2), rand((23, 4, 8), 3));
+        let cu = [0usize, 4, 8, 8, 12, 20, 23];
+        let seg = |i: usize| cu.windows(2).position(|w| w[0] <= i && i < w[1]).unwrap();
+        let want = dense_reference(&q, &k, &v, &|i, j| seg(i) == seg(j), 0.3).unwrap();
+        let got = attention(&q, &k, &v, Mask::Segments(&cu), 0.3).unwrap();
+        assert!(max_diff(&want, &got) < 1e-6);
+    }
+
+    #[test]
+    fn causal_with_gqa_and_offset_matches_dense() {
+        let q = rand((5, 4, 8), 4);
+        let (k, v) = (rand((9, 2, 8), 5), rand((9, 2, 8), 6));
+        let want = dense_reference(&q, &k, &v, &|i, j| j <= 4 + i, 0.5).unwrap();
+        let got = attention(&q, &k, &v, Mask::Causal { offset: 4 }, 0.5).unwrap();
+        assert!(max_diff(&want, &got) < 1e-6);
+        // Single decode step.
+        let q1 = rand((1, 4, 8), 7);
+        let want = dense_reference(&q1, &k, &v, &|_, _| true, 0.5).unwrap();
+        let got = attention(&q1, &k, &v, Mask::Causal { offset: 8 }, 0.5).unwrap();
+        assert!(max_diff(&want, &got) < 1e-6);
+    }
+}

@@ -1,0 +1,590 @@
+//! Checkpoint configuration: `config.json` in its three dialects, `preprocessor_config.json` and
+//! `generation_config.json` (spec §6.2, §1.1, §2.4).
+//!
+//! Fields are looked up by name rather than through one serde struct because the same field lives in different
+//! places depending on who saved the checkpoint: flat at the top level (hub), under `text_config` (transformers
+//! 4.5x), with rope settings in `rope_scaling` or `rope_parameters` (v5). Absent keys take the transformers class
+//! defaults, which differ from the released checkpoints' values (spec §6.2, last paragraph).
+
+use crate::error::{Error, Result};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+/// The Qwen2 decoder ("text model") hyper-parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TextConfig {
+    pub vocab_size: usize,
+    pub hidden_size: usize,
+    pub intermediate_size: usize,
+    pub num_hidden_layers: usize,
+    pub num_attention_heads: usize,
+    pub num_key_value_heads: usize,
+    pub rms_norm_eps: f64,
+    pub rope_theta: f64,
+    /// Split of the rotary half-dimension between the T, H and W axes (spec §4.3).
+    pub mrope_section: Vec<usize>,
+    pub max_position_embeddings: usize,
+}
+
+impl TextConfig {
+    pub fn head_dim(&self) -> usize {
+        self.hidden_size / self.num_attention_heads
+    }
+}
+
+/// The vision tower hyper-parameters (spec §3).
+#[derive(Debug, Clone, PartialEq)]
+pub struct VisionConfig {
+    pub depth: usize,
+    pub hidden_size: usize,
+    pub intermediate_size: usize,
+    pub num_heads: usize,
+    pub in_channels: usize,
+    pub out_hidden_size: usize,
+    pub patch_size: usize,
+    pub spatial_merge_size: usize,
+    pub temporal_patch_size: usize,
+    pub window_size: usize,
+    pub fullatt_block_indexes: Vec<usize>,
+    pub tokens_per_second: usize,
+}
+
+impl VisionConfig {
+    pub fn head_dim(&self) -> usize {
+        self.hidden_size / self.num_heads
+    }
+    /// Length of one flattened patch row: C·T·P·P (1176 for the released models).
+    pub fn patch_dim(&self) -> usize {
+        self.in_channels * self.temporal_patch_size * self.patch_size * self.patch_size
+    }
+    /// Window side in merged tokens (spec §3.3): 112 / 2 / 14 = 4.
+    pub fn window_merged(&self) -> usize {
+        self.window_size / self.spatial_merge_size / self.patch_size
+    }
+}
+
+/// Everything in `config.json` the model needs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelConfig {
+    pub text: TextConfig,
+    pub vision: VisionConfig,
+    pub image_token_id: u32,
+    pub video_token_id: u32,
+    pub vision_start_token_id: u32,
+    pub vision_end_token_id: u32,
+    pub eos_token_ids: Vec<u32>,
+    /// Informational: the loader ties the head exactly when `lm_head.weight` is absent (spec §4.6).
+    pub tie_word_embeddings: bool,
+}
+
+/// `preprocessor_config.json` (spec §1.1).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PreprocessorConfig {
+    pub min_pixels: usize,
+    pub max_pixels: usize,
+    pub patch_size: usize,
+    pub temporal_patch_size: usize,
+    pub merge_size: usize,
+    pub image_mean: [f32; 3],
+    pub image_std: [f32; 3],
+}
+
+impl Default for PreprocessorConfig {
+    /// The class defaults of `Qwen2VLImageProcessor` (not the checkpoints' values).
+    fn default() -> Self {
+        Self {
+            min_pixels: 56 * 56,
+            max_pixels: 28 * 28 * 1280,
+            patch_size: 14,
+            temporal_patch_size: 2,
+            merge_size: 2,
+            image_mean: [0.481_454_66, 0.457_827_5, 0.408_210_73],
+            image_std: [0.268_629_54, 0.261_302_58, 0.275_777_11],
+        }
+    }
+}
+
+impl PreprocessorConfig {
+    /// Resize factor: patch · merge = 28.
+    pub fn factor(&self) -> usize {
+        self.patch_size * self.merge_size
+    }
+}
+
+/// `generation_config.json` (spec §2.4). Only what decoding needs.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct GenerationDefaults {
+    pub eos_token_ids: Vec<u32>,
+    pub pad_token_id: Option<u32>,
+    pub do_sample: bool,
+    pub temperature: Option<f64>,
+    pub top_p: Option<f64>,
+    pub top_k: Option<usize>,
+    pub repetition_penalty: Option<f64>,
+}
+
+/// Reads a JSON file into a [`Value`].
+pub(crate) fn read_json(path: &Path) -> Result<Value> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    serde_json::from_str(&text).map_err(|e| Error::Config {
+        path: path.into(),
+        message: format!("not valid JSON: {e}"),
+    })
+}
+
+/// Looks a key up in a sequence of JSON objects, first hit wins, with a typed conversion and a clear error.
+struct Lookup<'a> {
+    path: &'a Path,
+    scopes: Vec<&'a Value>,
+}
+
+impl<'a> Lookup<'a> {
+    fn raw(&self, key: &str) -> Option<&'a Value> {
+        self.scopes
+            .iter()
+            .filter_map(|s| s.get(key))
+            .find(|v| !v.is_null())
+    }
+
+    fn err(&self, key: &str, want: &str, got: &Value) -> Error {
+        Error::Config {
+            path: self.path.into(),
+            message: format!("`{key}` must be {want}, got {got}"),
+        }
+    }
+
+    fn usize_or(&self, key: &str, default: usize) -> Result<usize> {
+        match self.raw(key) {
+            None => Ok(default),
+            Some(v) => v
+                .as_u64()
+                .map(|x| x as usize)
+                .ok_or_else(|| self.err(key, "a non-negative integer", v)),
+        }
+    }
+
+    fn f64_or(&self, key: &str, default: f64) -> Result<f64> {
+        match self.raw(key) {
+            None => Ok(default),
+            Some(v) => v.as_f64().ok_or_else(|| self.err(key, "a number", v)),
+        }
+    }
+
+    fn bool_or(&self, key: &str, default: bool) -> Result<bool> {
+        match self.raw(key) {
+            None => Ok(default),
+            Some(v) => v.as_bool().ok_or_else(|| self.err(key, "true or false", v)),
+        }
+    }
+
+    fn usize_list_or(&self, key: &str, default: &[usize]) -> Result<Vec<usize>> {
+        match self.raw(key) {
+            None => Ok(default.to_vec()),
+            Some(v) => usize_list(v).ok_or_else(|| self.err(key, "a list of integers", v)),
+        }
+    }
+
+    /// A token id list that may be written as one number or a list (`eos_token_id`).
+    fn ids(&self, key: &str) -> Result<Vec<u32>> {
+        match self.raw(key) {
+            None => Ok(vec![]),
+            Some(v) => token_ids(v).ok_or_else(|| self.err(key, "an integer or a list of integers", v)),
+        }
+    }
+}
+
+fn usize_list(v: &Value) -> Option<Vec<usize>> {
+    v.as_array()?
+        .iter()
+        .map(|x| x.as_u64().map(|x| x as usize))
+        .collect()
+}
+
+fn token_ids(v: &Value) -> Option<Vec<u32>> {
+    match v {
+        Value::Number(n) => Some(vec![n.as_u64()? as u32]),
+        Value::Array(a) => a.iter().map(|x| x.as_u64().map(|x| x as u32)).collect(),
+        _ => None,
+    }
+}
+
+impl ModelConfig {
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        Self::from_value(&read_json(path)?, path)
+    }
+
+    /// Parses any of the three dialects of spec §6.2.
+    pub fn from_value(root: &Value, path: &Path) -> Result<Self> {
+        let empty = Value::Object(Default::default());
+        let text_scope = root.get("text_config").unwrap_or(&empty);
+        let vision_scope = root.get("vision_config").unwrap_or(&empty);
+        let text = Lookup {
+            path,
+            scopes: vec![text_scope, root],
+        };
+        // Rope settings: `rope_scaling` (4.x) or `rope_parameters` (v5), in text_config or at the top level.
+        let rope_scopes: Vec<&Value> = [text_scope, root]
+            .iter()
+            .flat_map(|s| [s.get("rope_parameters"), s.get("rope_scaling")])
+            .flatten()
+            .filter(|v| v.is_object())
+            .collect();
+        let rope = Lookup {
+            path,
+            scopes: rope_scopes.iter().copied().chain([text_scope, root]).collect(),
+        };
+        let mrope_section = match rope.raw("mrope_section") {
+            Some(v) => usize_list(v).ok_or_else(|| rope.err("mrope_section", "a list of integers", v))?,
+            None => {
+                return Err(Error::Config {
+                    path: path.into(),
+                    message: "no `mrope_section` in `rope_scaling` or `rope_parameters`: \
+                              a Qwen2.5-VL checkpoint must define the M-RoPE sections"
+                        .into(),
+                })
+            }
+        };
+        let text_cfg = TextConfig {
+            vocab_size: text.usize_or("vocab_size", 152_064)?,
+            hidden_size: text.usize_or("hidden_size", 8192)?,
+            intermediate_size: text.usize_or("intermediate_size", 29_568)?,
+            num_hidden_layers: text.usize_or("num_hidden_layers", 80)?,
+            num_attention_heads: text.usize_or("num_attention_heads", 64)?,
+            num_key_value_heads: text.usize_or("num_key_value_heads", 8)?,
+            rms_norm_eps: text.f64_or("rms_norm_eps", 1e-5)?,
+            rope_theta: rope.f64_or("rope_theta", 1_000_000.0)?,
+            mrope_section,
+            max_position_embeddings: text.usize_or("max_position_embeddings", 32_768)?,
+        };
+        let vision = Lookup {
+            path,
+            scopes: vec![vision_scope],
+        };
+        let in_channels = match vision.raw("in_channels") {
+            Some(_) => vision.usize_or("in_channels", 3)?,
+            None => vision.usize_or("in_chans", 3)?,
+        };
+        let vision_cfg = VisionConfig {
+            depth: vision.usize_or("depth", 32)?,
+            hidden_size: vision.usize_or("hidden_size", 3584)?,
+            intermediate_size: vision.usize_or("intermediate_size", 3420)?,
+            num_heads: vision.usize_or("num_heads", 16)?,
+            in_channels,
+            out_hidden_size: vision.usize_or("out_hidden_size", 3584)?,
+            patch_size: vision.usize_or("patch_size", 14)?,
+            spatial_merge_size: vision.usize_or("spatial_merge_size", 2)?,
+            temporal_patch_size: vision.usize_or("temporal_patch_size", 2)?,
+            window_size: vision.usize_or("window_size", 112)?,
+            fullatt_block_indexes: vision.usize_list_or("fullatt_block_indexes", &[7, 15, 23, 31])?,
+            tokens_per_second: vision.usize_or("tokens_per_second", 4)?,
+        };
+        // Special ids live at the top level; some tools also copy them into text_config.
+        let top = Lookup {
+            path,
+            scopes: vec![root, text_scope],
+        };
+        let id = |key: &str, default: u32| -> Result<u32> { Ok(top.usize_or(key, default as usize)? as u32) };
+        let cfg = ModelConfig {
+            image_token_id: id("image_token_id", 151_655)?,
+            video_token_id: id("video_token_id", 151_656)?,
+            vision_start_token_id: id("vision_start_token_id", 151_652)?,
+            vision_end_token_id: id("vision_end_token_id", 151_653)?,
+            eos_token_ids: top.ids("eos_token_id")?,
+            // v5 honours only the top-level flag; 4.57 delegates to text_config (spec §4.6).
+            tie_word_embeddings: top.bool_or("tie_word_embeddings", false)?,
+            text: text_cfg,
+            vision: vision_cfg,
+        };
+        cfg.validate(path)?;
+        Ok(cfg)
+    }
+
+    /// The constraints of spec §8 whose violation would otherwise surface as a shape error deep in the model.
+    fn validate(&self, path: &Path) -> Result<()> {
+        let t = &self.text;
+        let v = &self.vision;
+        let fail = |message: String| {
+            Err(Error::Config {
+                path: path.into(),
+                message,
+            })
+        };
+        if t.num_attention_heads == 0 || t.hidden_size % t.num_attention_heads != 0 {
+            return fail(format!(
+                "hidden_size {} is not divisible by num_attention_heads {}",
+                t.hidden_size, t.num_attention_heads
+            ));
+        }
+        if t.num_key_value_heads == 0 || t.num_attention_heads % t.num_key_value_heads != 0 {
+            return fail(format!(
+                "num_attention_heads {} is not divisible by num_key_value_heads {}",
+                t.num_attention_heads, t.num_key_value_heads
+            ));
+        }
+        if t.mrope_section.iter().sum::<usize>() * 2 != t.head_dim() {
+            return fail(format!(
+                "sum(mrope_section {:?}) must equal head_dim/2 = {}",
+                t.mrope_section,
+                t.head_dim() / 2
+            ));
+        }
+        if t.mrope_section.len() != 3 {
+            return fail(format!("mrope_section must have 3 entries (T, H, W), got {:?}", t.mrope_section));
+        }
+        if v.num_heads == 0 || v.hidden_size % v.num_heads != 0 || v.head_dim() % 4 != 0 {
+            return fail(format!(
+                "vision hidden_size {} / num_heads {} must give a head_dim divisible by 4",
+                v.hidden_size, v.num_heads
+            ));
+        }
+        if v.out_hidden_size != t.hidden_size {
+            return fail(format!(
+                "vision out_hidden_size {} must equal the text hidden_size {}",
+                v.out_hidden_size, t.hidden_size
+            ));
+        }
+        if v.spatial_merge_size == 0 || v.patch_size == 0 || v.window_merged() == 0 {
+            return fail(format!(
+                "window_size {} must be at least patch_size·spatial_merge_size = {}",
+                v.window_size,
+                v.patch_size * v.spatial_merge_size
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl PreprocessorConfig {
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        Self::from_value(&read_json(path)?, path)
+    }
+
+    /// `min_pixels`/`max_pixels` may appear directly or as `size.shortest_edge`/`size.longest_edge`
+    /// (which, despite their names, are areas: spec §1.1).
+    pub fn from_value(root: &Value, path: &Path) -> Result<Self> {
+        let d = Self::default();
+        let empty = Value::Object(Default::default());
+        let size = root.get("size").unwrap_or(&empty);
+        let direct = Lookup {
+            path,
+            scopes: vec![root],
+        };
+        let sized = Lookup {
+            path,
+            scopes: vec![size],
+        };
+        let min_pixels = match direct.raw("min_pixels") {
+            Some(_) => direct.usize_or("min_pixels", d.min_pixels)?,
+            None => sized.usize_or("shortest_edge", d.min_pixels)?,
+        };
+        let max_pixels = match direct.raw("max_pixels") {
+            Some(_) => direct.usize_or("max_pixels", d.max_pixels)?,
+            None => sized.usize_or("longest_edge", d.max_pixels)?,
+        };
+        let triple = |key: &str, default: [f32; 3]| -> Result<[f32; 3]> {
+            match direct.raw(key) {
+                None => Ok(default),
+                Some(v) => v
+                    .as_array()
+                    .filter(|a| a.len() == 3)
+                    .and_then(|a| {
+                        let x: Option<Vec<f32>> = a.iter().map(|x| x.as_f64().map(|x| x as f32)).collect();
+                        x.map(|x| [x[0], x[1], x[2]])
+                    })
+                    .ok_or_else(|| direct.err(key, "a list of 3 numbers", v)),
+            }
+        };
+        let cfg = Self {
+            min_pixels,
+            max_pixels,
+            patch_size: direct.usize_or("patch_size", d.patch_size)?,
+            temporal_patch_size: direct.usize_or("temporal_patch_size", d.temporal_patch_size)?,
+            merge_size: direct.usize_or("merge_size", d.merge_size)?,
+            image_mean: triple("image_mean", d.image_mean)?,
+            image_std: triple("image_std", d.image_std)?,
+        };
+        if cfg.min_pixels > cfg.max_pixels {
+            return Err(Error::Config {
+                path: path.into(),
+                message: format!("min_pixels {} is larger than max_pixels {}", cfg.min_pixels, cfg.max_pixels),
+            });
+        }
+        Ok(cfg)
+    }
+}
+
+impl GenerationDefaults {
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let root = read_json(path)?;
+        let l = Lookup {
+            path,
+            scopes: vec![&root],
+        };
+        let opt_f = |k: &str| -> Result<Option<f64>> { l.raw(k).map(|_| l.f64_or(k, 0.0)).transpose() };
+        Ok(Self {
+            eos_token_ids: l.ids("eos_token_id")?,
+            pad_token_id: l.ids("pad_token_id")?.first().copied(),
+            do_sample: l.bool_or("do_sample", false)?,
+            temperature: opt_f("temperature")?,
+            top_p: opt_f("top_p")?,
+            top_k: l.raw("top_k").map(|_| l.usize_or("top_k", 0)).transpose()?,
+            repetition_penalty: opt_f("repetition_penalty")?,
+        })
+    }
+}
+
+/// The files of a checkpoint directory, found once.
+#[derive(Debug, Clone)]
+pub struct CheckpointFiles {
+    pub dir: PathBuf,
+    pub config: ModelConfig,
+    pub preprocessor: PreprocessorConfig,
+    pub generation: GenerationDefaults,
+}
+
+impl CheckpointFiles {
+    /// Reads the three config files of `dir`. Only `config.json` is required.
+    pub fn open(dir: impl AsRef<Path>) -> Result<Self> {
+        let dir = dir.as_ref().to_path_buf();
+        let config = ModelConfig::from_file(dir.join("config.json"))?;
+        let pre = dir.join("preprocessor_config.json");
+        let preprocessor = if pre.exists() {
+            PreprocessorConfig::from_file(&pre)?
+        } else {
+            PreprocessorConfig::default()
+        };
+        let gen = dir.join("generation_config.json");
+        let mut generation = if gen.exists() {
+            GenerationDefaults::from_file(&gen)?
+        } else {
+            GenerationDefaults::default()
+        };
+        if generation.eos_token_ids.is_empty() {
+            generation.eos_token_ids = config.eos_token_ids.clone();
+        }
+        Ok(Self {
+            dir,
+            config,
+            preprocessor,
+            generation,
+        })
+    }
+
+    /// Every id that ends generation: the generation config's list, plus the model config's eos.
+    pub fn stop_ids(&self) -> Vec<u32> {
+        let mut ids = self.generation.eos_token_ids.clone();
+        for id in &self.config.eos_token_ids {
+            if !ids.contains(id) {
+                ids.push(*id);
+            }
+        }
+        ids
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn parse(v: Value) -> Result<ModelConfig> {
+        ModelConfig::from_value(&v, Path::new("config.json"))
+    }
+
+    fn tiny_text() -> Value {
+        json!({"vocab_size": 1024, "hidden_size": 64, "intermediate_size": 176, "num_hidden_layers": 3,
+               "num_attention_heads": 4, "num_key_value_heads": 2, "rms_norm_eps": 1e-6})
+    }
+
+    fn tiny_vision(chan_key: &str) -> Value {
+        let mut v = json!({"depth": 4, "hidden_size": 32, "intermediate_size": 80, "num_heads": 2,
+                           "out_hidden_size": 64, "window_size": 112, "fullatt_block_indexes": [1, 3],
+                           "tokens_per_second": 2});
+        v[chan_key] = json!(3);
+        v
+    }
+
+    #[test]
+    fn real_7b_config_parses_with_hub_values() {
+        let cfg = ModelConfig::from_file("../shared/data/configs/qwen2.5-vl-7b/config.json").unwrap();
+        assert_eq!(cfg.text.hidden_size, 3584);
+        assert_eq!(cfg.text.num_key_value_heads, 4);
+        assert_eq!(cfg.text.mrope_section, vec![16, 24, 24]);
+        assert_eq!(cfg.text.rms_norm_eps, 1e-6);
+        assert_eq!(cfg.vision.hidden_size, 1280);
+        assert_eq!(cfg.vision.in_channels, 3);
+        assert_eq!(cfg.vision.fullatt_block_indexes, vec![7, 15, 23, 31]);
+        assert_eq!(cfg.image_token_id, 151_655);
+        assert_eq!(cfg.eos_token_ids, vec![151_645]);
+        let pre = PreprocessorConfig::from_file("../shared/data/configs/qwen2.5-vl-7b/preprocessor_config.json").unwrap();
+        assert_eq!((pre.min_pixels, pre.max_pixels), (3136, 12_845_056));
+        let gen = GenerationDefaults::from_file("../shared/data/configs/qwen2.5-vl-7b/generation_config.json").unwrap();
+        assert_eq!(gen.eos_token_ids, vec![151_645, 151_643]);
+        assert_eq!(gen.repetition_penalty, Some(1.05));
+    }
+
+    #[test]
+    fn three_dialects_agree() {
+        // Hub: flat text fields, rope_scaling at top level, in_chans.
+        let mut flat = tiny_text();
+        flat["rope_theta"] = json!(1e6);
+        flat["rope_scaling"] = json!({"type": "mrope", "mrope_section": [2, 3, 3]});
+        flat["vision_config"] = tiny_vision("in_chans");
+        flat["image_token_id"] = json!(1001);
+        // 4.5x: nested text_config with rope_scaling inside, in_channels.
+        let mut t = tiny_text();
+        t["rope_theta"] = json!(1e6);
+        t["rope_scaling"] = json!({"mrope_section": [2, 3, 3], "rope_type": "default", "type": "default"});
+        let nested = json!({"text_config": t, "vision_config": tiny_vision("in_channels"), "image_token_id": 1001});
+        // v5: rope_parameters with rope_theta inside.
+        let mut t5 = tiny_text();
+        t5["rope_parameters"] = json!({"mrope_section": [2, 3, 3], "rope_theta": 1e6, "rope_type": "default"});
+        let v5 = json!({"text_config": t5, "vision_config": tiny_vision("in_channels"), "image_token_id": 1001,
+                        "tie_word_embeddings": false});
+        let a = parse(flat).unwrap();
+        assert_eq!(a, parse(nested).unwrap());
+        assert_eq!(a, parse(v5).unwrap());
+        assert_eq!(a.image_token_id, 1001);
+        // Class defaults for keys left out.
+        assert_eq!(a.video_token_id, 151_656);
+    }
+
+    #[test]
+    fn class_defaults_apply_to_absent_keys() {
+        let mut t = tiny_text();
+        t.as_object_mut().unwrap().remove("rms_norm_eps");
+        t["rope_scaling"] = json!({"mrope_section": [2, 3, 3]});
+        let mut vis = tiny_vision("in_chans");
+        vis.as_object_mut().unwrap().remove("tokens_per_second");
+        let cfg = parse(json!({"text_config": t, "vision_config": vis})).unwrap();
+        assert_eq!(cfg.text.rms_norm_eps, 1e-5);
+        assert_eq!(cfg.vision.tokens_per_second, 4);
+        assert_eq!(cfg.text.rope_theta, 1e6);
+    }
+
+    #[test]
+    fn bad_configs_are_explained() {
+        let mut t = tiny_text();
+        let e = parse(json!({"text_config": t.clone(), "vision_config": tiny_vision("in_chans")})).unwrap_err();
+        assert!(e.to_string().contains("mrope_section"), "{e}");
+        t["rope_scaling"] = json!({"mrope_section": [2, 3, 4]});
+        let e = parse(json!({"text_config": t.clone(), "vision_config": tiny_vision("in_chans")})).unwrap_err();
+        assert!(e.to_string().contains("head_dim/2"), "{e}");
+        t["rope_scaling"] = json!({"mrope_section": [2, 3, 3]});
+        t["hidden_size"] = json!("64");
+        let e = parse(json!({"text_config": t, "vision_config": tiny_vision("in_chans")})).unwrap_err();
+        assert!(e.to_string().contains("`hidden_size` must be a non-negative integer"), "{e}");
+    }
+
+    #[test]
+    fn preprocessor_size_dict_is_read_as_areas() {
+        let v = json!({"size": {"shortest_edge": 100, "longest_edge": 5000}});
+        let p = PreprocessorConfig::from_value(&v, Path::new("p.json")).unwrap();
+        assert_eq!((p.min_pixels, p.max_pixels), (100, 5000));
+        let p = PreprocessorConfig::from_value(&json!({}), Path::new("p.json")).unwrap();
+        assert_eq!(p, PreprocessorConfig::default());
+    }
+}

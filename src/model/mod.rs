@@ -1,0 +1,183 @@
+//! The Qwen2.5-VL network in candle: config dialects, weights, vision tower, decoder, rotary, KV cache.
+//!
+//! [`Qwen25VL`] is immutable once loaded; everything a request changes lives in a [`DecodeState`] the caller
+//! owns, so one request can never see another's cache or positions.
+
+pub mod attention;
+pub mod config;
+pub mod layers;
+pub mod rope;
+pub mod text;
+pub mod vision;
+pub mod weights;
+
+use crate::error::{Error, Result};
+use candle_core::{DType, Device, Tensor};
+use config::ModelConfig;
+use rope::{PositionIds, VisionTokens};
+use std::path::Path;
+use text::{TextCache, TextModel};
+use vision::VisionTower;
+
+/// Per-request decoding state: the KV caches and the M-RoPE offset of the prompt.
+pub struct DecodeState {
+    pub cache: TextCache,
+    /// `rope_deltas` of the prompt (spec §4.4).
+    pub rope_delta: i64,
+}
+
+impl DecodeState {
+    /// Tokens in the cache (prompt plus generated).
+    pub fn len(&self) -> usize {
+        self.cache.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.cache.is_empty()
+    }
+}
+
+/// Result of a prefill: the per-request state and the prompt's final hidden states.
+pub struct Prefill {
+    pub state: DecodeState,
+    /// `[L, hidden]`, final-normed. Logits of any row come from [`Qwen25VL::logits`].
+    pub hidden: Tensor,
+    pub positions: PositionIds,
+}
+
+pub struct Qwen25VL {
+    pub vision: VisionTower,
+    pub text: TextModel,
+    pub config: ModelConfig,
+    dtype: DType,
+    device: Device,
+}
+
+impl Qwen25VL {
+    /// Loads the weights of checkpoint directory `dir` (single file or sharded) computing in `dtype`.
+    pub fn load(dir: &Path, config: &ModelConfig, dtype: DType, device: &Device) -> Result<Self> {
+        let files = weights::weight_files(dir)?;
+        let vb = weights::var_builder(&files, dtype, device)?;
+        let werr = |e: candle_core::Error| Error::Weights(format!("{e} (checkpoint {})", dir.display()));
+        let vision = VisionTower::load(vb.pp("visual"), &config.vision).map_err(werr)?;
+        let text = TextModel::load(vb, &config.text).map_err(werr)?;
+        Ok(Self {
+            vision,
+            text,
+            config: config.clone(),
+            dtype,
+            device: device.clone(),
+        })
+    }
+
+    pub fn dtype(&self) -> DType {
+        self.dtype
+    }
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+
+    fn vision_tokens(&self) -> VisionTokens {
+        VisionTokens {
+            vision_start: self.config.vision_start_token_id,
+            image: self.config.image_token_id,
+        }
+    }
+
+    /// Vision tower on the rows of all images: `[Σ t·h·w/4, hidden]`, in `<|image_pad|>` order.
+    pub fn encode_images(&self, pixel_values: &Tensor, grids: &[[usize; 3]]) -> Result<Tensor> {
+        Ok(self.vision.forward(pixel_values, grids)?)
+    }
+
+    /// 3-axis positions of a prompt (spec §4.4).
+    pub fn positions(&self, input_ids: &[u32], grids: &[[usize; 3]]) -> Result<PositionIds> {
+        rope::rope_index(input_ids, grids, self.config.vision.spatial_merge_size, self.vision_tokens())
+            .map_err(Error::Input)
+    }
+
+    /// Token embeddings with the image-token rows replaced by `image_embeds`, in order (spec §4.1).
+    pub fn embed(&self, input_ids: &[u32], image_embeds: Option<&Tensor>) -> Result<Tensor> {
+        let image_id = self.config.image_token_id;
+        let n_image = input_ids.iter().filter(|&&t| t == image_id).count();
+        let rows = image_embeds.map(|e| e.dim(0)).transpose()?.unwrap_or(0);
+        if n_image != rows {
+            return Err(Error::Input(format!(
+                "the prompt has {n_image} image tokens but the images give {rows} embeddings"
+            )));
+        }
+        let text = self.text.embed(input_ids)?;
+        let Some(img) = image_embeds else { return Ok(text) };
+        let img = img.to_dtype(text.dtype())?;
+        // Stitch runs of text rows and image rows together; image tokens of one image are contiguous.
+        let mut pieces = Vec::new();
+        let (mut i, mut used) = (0usize, 0usize);
+        while i < input_ids.len() {
+            let is_img = input_ids[i] == image_id;
+            let mut j = i;
+            while j < input_ids.len() && (input_ids[j] == image_id) == is_img {
+                j += 1;
+            }
+            if is_img {
+                pieces.push(img.narrow(0, used, j - i)?);
+                used += j - i;
+            } else {
+                pieces.push(text.narrow(0, i, j - i)?);
+            }
+            i = j;
+        }
+        Ok(Tensor::cat(&pieces, 0)?)
+    }
+
+    /// Runs the prompt: embeddings (with images), positions, decoder; `capacity` sizes the KV cache (prompt +
+    /// new tokens).
+    pub fn prefill(
+        &self,
+        input_ids: &[u32],
+        image_embeds: Option<&Tensor>,
+        grids: &[[usize; 3]],
+        capacity: usize,
+    ) -> Result<Prefill> {
+        if input_ids.is_empty() {
+            return Err(Error::Input("the prompt has no tokens".into()));
+        }
+        if let Some(&bad) = input_ids.iter().find(|&&t| t as usize >= self.config.text.vocab_size) {
+            return Err(Error::Input(format!(
+                "token id {bad} is outside the vocabulary of {} (tokenizer and model do not match)",
+                self.config.text.vocab_size
+            )));
+        }
+        let positions = self.positions(input_ids, grids)?;
+        let x = self.embed(input_ids, image_embeds)?;
+        let mut cache = self.text.new_cache(capacity.max(input_ids.len()));
+        let hidden = self.text.forward(&x, &positions.t, &positions.h, &positions.w, &mut cache)?;
+        Ok(Prefill {
+            state: DecodeState {
+                cache,
+                rope_delta: positions.rope_delta,
+            },
+            hidden,
+            positions,
+        })
+    }
+
+    /// One cached decode step for `token`: returns its logits `[vocab]` (f32).
+    pub fn decode_step(&self, token: u32, state: &mut DecodeState) -> Result<Tensor> {
+        if token as usize >= self.config.text.vocab_size {
+            return Err(Error::Input(format!("token id {token} is outside the vocabulary")));
+        }
+        let pos = state.cache.len() as i64 + state.rope_delta;
+        let x = self.text.embed(&[token])?;
+        let hidden = self.text.forward(&x, &[pos], &[pos], &[pos], &mut state.cache)?;
+        Ok(self.logits(&hidden)?.squeeze(0)?)
+    }
+
+    /// Logits `[S, vocab]` in f32 of final hidden states `[S, hidden]`.
+    pub fn logits(&self, hidden: &Tensor) -> Result<Tensor> {
+        Ok(self.text.logits(hidden)?.to_dtype(DType::F32)?)
+    }
+
+    /// Logits of the last prompt position `[vocab]`.
+    pub fn last_logits(&self, prefill: &Prefill) -> Result<Tensor> {
+        let l = prefill.hidden.dim(0)?;
+        Ok(self.logits(&prefill.hidden.narrow(0, l - 1, 1)?)?.squeeze(0)?)
+    }
+}

@@ -1,0 +1,185 @@
+//! The Qwen2 decoder with M-RoPE (spec §4.2–4.6).
+
+use super::attention::{attention, Mask};
+use super::config::TextConfig;
+use super::layers::{Linear, RmsNorm};
+use super::rope::{apply_rotary, MRope};
+use candle_core::{Module, Result, Tensor};
+use candle_nn::kv_cache::KvCache;
+use candle_nn::VarBuilder;
+
+struct SelfAttention {
+    q: Linear,
+    k: Linear,
+    v: Linear,
+    o: Linear,
+    heads: usize,
+    kv_heads: usize,
+    head_dim: usize,
+}
+
+impl SelfAttention {
+    fn load(vb: VarBuilder, cfg: &TextConfig) -> Result<Self> {
+        let hd = cfg.head_dim();
+        let h = cfg.hidden_size;
+        let kv = cfg.num_key_value_heads * hd;
+        Ok(Self {
+            q: Linear::load(vb.pp("q_proj"), h, cfg.num_attention_heads * hd, true)?,
+            k: Linear::load(vb.pp("k_proj"), h, kv, true)?,
+            v: Linear::load(vb.pp("v_proj"), h, kv, true)?,
+            o: Linear::load(vb.pp("o_proj"), cfg.num_attention_heads * hd, h, false)?,
+            heads: cfg.num_attention_heads,
+            kv_heads: cfg.num_key_value_heads,
+            head_dim: hd,
+        })
+    }
+
+    fn forward(&self, x: &Tensor, cos: &Tensor, sin: &Tensor, cache: &mut KvCache) -> Result<Tensor> {
+        let s = x.dim(0)?;
+        let q = self.q.forward(x)?.reshape((s, self.heads, self.head_dim))?;
+        let k = self.k.forward(x)?.reshape((s, self.kv_heads, self.head_dim))?;
+        let v = self.v.forward(x)?.reshape((s, self.kv_heads, self.head_dim))?;
+        let q = apply_rotary(&q, cos, sin)?;
+        let k = apply_rotary(&k, cos, sin)?;
+        let offset = cache.current_seq_len();
+        let (k, v) = cache.append(&k, &v.contiguous()?)?;
+        let scale = 1.0 / (self.head_dim as f64).sqrt();
+        let o = attention(&q, &k, &v, Mask::Causal { offset }, scale)?;
+        self.o.forward(&o)
+    }
+}
+
+struct Mlp {
+    gate: Linear,
+    up: Linear,
+    down: Linear,
+}
+
+impl Module for Mlp {
+    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let g = self.gate.forward(x)?.silu()?;
+        self.down.forward(&(g * self.up.forward(x)?)?)
+    }
+}
+
+/// One decoder layer: pre-norm attention and SwiGLU MLP, no MLP biases (spec §4.2).
+pub struct DecoderLayer {
+    input_norm: RmsNorm,
+    attn: SelfAttention,
+    post_norm: RmsNorm,
+    mlp: Mlp,
+}
+
+impl DecoderLayer {
+    pub fn load(vb: VarBuilder, cfg: &TextConfig) -> Result<Self> {
+        let (h, i) = (cfg.hidden_size, cfg.intermediate_size);
+        Ok(Self {
+            input_norm: RmsNorm::load(vb.pp("input_layernorm"), h, cfg.rms_norm_eps)?,
+            attn: SelfAttention::load(vb.pp("self_attn"), cfg)?,
+            post_norm: RmsNorm::load(vb.pp("post_attention_layernorm"), h, cfg.rms_norm_eps)?,
+            mlp: Mlp {
+                gate: Linear::load(vb.pp("mlp.gate_proj"), h, i, false)?,
+                up: Linear::load(vb.pp("mlp.up_proj"), h, i, false)?,
+                down: Linear::load(vb.pp("mlp.down_proj"), i, h, false)?,
+            },
+        })
+    }
+
+    /// `x: [S, hidden]` of the new tokens; `cache` holds this layer's keys and values of earlier tokens.
+    pub fn forward(&self, x: &Tensor, cos: &Tensor, sin: &Tensor, cache: &mut KvCache) -> Result<Tensor> {
+        let x = (x + self.attn.forward(&self.input_norm.forward(x)?, cos, sin, cache)?)?;
+        &x + self.mlp.forward(&self.post_norm.forward(&x)?)?
+    }
+}
+
+/// Per-request decoder state: one KV cache per layer. A new one is made for every request, so nothing leaks
+/// from one request into the next.
+pub struct TextCache {
+    pub(crate) layers: Vec<KvCache>,
+}
+
+impl TextCache {
+    pub fn new(num_layers: usize, capacity: usize) -> Self {
+        Self {
+            layers: (0..num_layers).map(|_| KvCache::new(0, capacity.max(16))).collect(),
+        }
+    }
+    /// Tokens already in the cache.
+    pub fn len(&self) -> usize {
+        self.layers.first().map_or(0, |c| c.current_seq_len())
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// Embeddings, decoder layers, final norm and LM head.
+pub struct TextModel {
+    embed_tokens: Tensor,
+    layers: Vec<DecoderLayer>,
+    norm: RmsNorm,
+    lm_head: Linear,
+    rope: MRope,
+    cfg: TextConfig,
+}
+
+impl TextModel {
+    /// `vb` is rooted at the checkpoint root (`model.*`, `lm_head.*`). The head is tied exactly when
+    /// `lm_head.weight` is absent (spec §4.6).
+    pub fn load(vb: VarBuilder, cfg: &TextConfig) -> Result<Self> {
+        let m = vb.pp("model");
+        let embed_tokens = m.pp("embed_tokens").get((cfg.vocab_size, cfg.hidden_size), "weight")?;
+        let layers = (0..cfg.num_hidden_layers)
+            .map(|i| DecoderLayer::load(m.pp(format!("layers.{i}")), cfg))
+            .collect::<Result<Vec<_>>>()?;
+        let norm = RmsNorm::load(m.pp("norm"), cfg.hidden_size, cfg.rms_norm_eps)?;
+        let lm_head = if vb.contains_tensor("lm_head.weight") {
+            Linear::load(vb.pp("lm_head"), cfg.hidden_size, cfg.vocab_size, false)?
+        } else {
+            Linear::new(embed_tokens.clone(), None)
+        };
+        let rope = MRope::new(cfg.head_dim(), cfg.rope_theta, &cfg.mrope_section, vb.dtype(), vb.device());
+        Ok(Self {
+            embed_tokens,
+            layers,
+            norm,
+            lm_head,
+            rope,
+            cfg: cfg.clone(),
+        })
+    }
+
+    pub fn config(&self) -> &TextConfig {
+        &self.cfg
+    }
+
+    pub fn new_cache(&self, capacity: usize) -> TextCache {
+        TextCache::new(self.layers.len(), capacity)
+    }
+
+    /// Token embeddings `[S, hidden]`.
+    pub fn embed(&self, ids: &[u32]) -> Result<Tensor> {
+        let idx = Tensor::from_slice(ids, ids.len(), self.embed_tokens.device())?;
+        self.embed_tokens.index_select(&idx, 0)
+    }
+
+    /// Runs the new tokens' embeddings `x: [S, hidden]` at 3-axis positions `(t, h, w)` through the decoder,
+    /// appending to `cache`; returns the final-normed hidden states `[S, hidden]`.
+    pub fn forward(&self, x: &Tensor, t: &[i64], h: &[i64], w: &[i64], cache: &mut TextCache) -> Result<Tensor> {
+        let (cos, sin) = self.rope.cos_sin(t, h, w)?;
+        let mut x = x.clone();
+        for (layer, c) in self.layers.iter().zip(cache.layers.iter_mut()) {
+            x = layer.forward(&x, &cos, &sin, c)?;
+        }
+        self.norm.forward(&x)
+    }
+
+    /// `hidden [S, hidden]` → logits `[S, vocab]` in the model dtype.
+    pub fn logits(&self, hidden: &Tensor) -> Result<Tensor> {
+        self.lm_head.forward(hidden)
+    }
+
+    pub fn layers(&self) -> &[DecoderLayer] {
+        &self.layers
+    }
+}

@@ -1,0 +1,161 @@
+//! Screenshot bytes → `pixel_values [N, 1176]` and `image_grid_thw`, exactly as the transformers slow (PIL)
+//! image processor computes them (spec §1).
+
+mod patches;
+mod resize;
+mod smart_resize;
+
+pub use patches::{patchify, Normalizer};
+pub use resize::{resize_bicubic, RgbImage};
+pub use smart_resize::{smart_resize, MAX_ASPECT_RATIO};
+
+use crate::error::{Error, Result};
+use crate::model::config::PreprocessorConfig;
+use image::DynamicImage;
+
+/// Default cap on decoded pixels (a decompression-bomb guard): 100 megapixels.
+pub const DEFAULT_MAX_DECODED_PIXELS: u64 = 100_000_000;
+
+/// One preprocessed image: what the vision tower consumes plus the sizes needed to map coordinates back.
+#[derive(Debug, Clone)]
+pub struct ImageInput {
+    /// Row-major `[grid_t·grid_h·grid_w, patch_dim]`, rows in merge order (spec §1.6).
+    pub pixel_values: Vec<f32>,
+    /// `[grid_t, grid_h, grid_w]` in patches.
+    pub grid_thw: [usize; 3],
+    /// The image the model saw (after smart_resize).
+    pub resized: RgbImage,
+    /// Native size `(width, height)`.
+    pub original_size: (usize, usize),
+}
+
+impl ImageInput {
+    /// Number of LLM tokens (`<|image_pad|>`) the image expands to: t·h·w / merge².
+    pub fn num_tokens(&self, merge_size: usize) -> usize {
+        self.grid_thw.iter().product::<usize>() / (merge_size * merge_size)
+    }
+    pub fn resized_size(&self) -> (usize, usize) {
+        (self.resized.width, self.resized.height)
+    }
+}
+
+/// Decodes PNG, JPEG or WebP bytes, refusing images above `max_pixels` before decoding the pixel data.
+pub fn decode_image(bytes: &[u8], max_pixels: u64) -> Result<DynamicImage> {
+    let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| Error::Image(format!("cannot read image bytes: {e}")))?;
+    if reader.format().is_none() {
+        return Err(Error::Image(
+            "unrecognised image format: send a PNG, JPEG or WebP file".into(),
+        ));
+    }
+    let mut limits = image::Limits::default();
+    limits.max_alloc = Some(max_pixels.saturating_mul(8).max(1 << 20));
+    let mut reader = reader;
+    reader.limits(limits);
+    let (w, h) = reader
+        .into_dimensions()
+        .map_err(|e| Error::Image(format!("cannot read image header: {e}")))?;
+    if (w as u64) * (h as u64) > max_pixels {
+        return Err(Error::Image(format!(
+            "image is {w}x{h} = {} pixels, above the limit of {max_pixels}; downscale it first",
+            w as u64 * h as u64
+        )));
+    }
+    let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| Error::Image(format!("cannot read image bytes: {e}")))?;
+    let mut limits = image::Limits::default();
+    limits.max_alloc = Some(max_pixels.saturating_mul(16).max(1 << 20));
+    reader.limits(limits);
+    reader
+        .decode()
+        .map_err(|e| Error::Image(format!("cannot decode image: {e}")))
+}
+
+/// PIL's `image.convert("RGB")` (spec §1.2): alpha is dropped without compositing, grey is replicated.
+///
+/// 16-bit inputs follow Pillow too: 16-bit RGB(A) and grey+alpha PNGs are read by keeping the high byte, while
+/// 16-bit grey (`I;16`) is clipped to 255 by the I;16 → RGB conversion.
+pub fn to_rgb(img: &DynamicImage) -> Result<RgbImage> {
+    let (width, height) = (img.width() as usize, img.height() as usize);
+    let data: Vec<u8> = match img {
+        DynamicImage::ImageRgb8(b) => b.as_raw().clone(),
+        DynamicImage::ImageRgba8(b) => b.as_raw().chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect(),
+        DynamicImage::ImageLuma8(b) => b.as_raw().iter().flat_map(|&v| [v, v, v]).collect(),
+        DynamicImage::ImageLumaA8(b) => b.as_raw().chunks_exact(2).flat_map(|p| [p[0], p[0], p[0]]).collect(),
+        DynamicImage::ImageRgb16(b) => b.as_raw().iter().map(|&v| (v >> 8) as u8).collect(),
+        DynamicImage::ImageRgba16(b) => b
+            .as_raw()
+            .chunks_exact(4)
+            .flat_map(|p| [(p[0] >> 8) as u8, (p[1] >> 8) as u8, (p[2] >> 8) as u8])
+            .collect(),
+        DynamicImage::ImageLuma16(b) => b
+            .as_raw()
+            .iter()
+            .flat_map(|&v| {
+                let c = v.min(255) as u8;
+                [c, c, c]
+            })
+            .collect(),
+        DynamicImage::ImageLumaA16(b) => b
+            .as_raw()
+            .chunks_exact(2)
+            .flat_map(|p| {
+                let c = (p[0] >> 8) as u8;
+                [c, c, c]
+            })
+            .collect(),
+        other => other.to_rgb8().into_raw(),
+    };
+    Ok(RgbImage { width, height, data })
+}
+
+/// The per-call pixel budget (the processor's `min_pixels`/`max_pixels`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PixelBudget {
+    pub min_pixels: usize,
+    pub max_pixels: usize,
+}
+
+/// The image processor of spec §1, configured from `preprocessor_config.json`.
+#[derive(Debug, Clone)]
+pub struct ImageProcessor {
+    pub config: PreprocessorConfig,
+    normalizer: Normalizer,
+}
+
+impl ImageProcessor {
+    pub fn new(config: PreprocessorConfig) -> Self {
+        let normalizer = Normalizer::new(config.image_mean, config.image_std);
+        Self { config, normalizer }
+    }
+
+    pub fn default_budget(&self) -> PixelBudget {
+        PixelBudget {
+            min_pixels: self.config.min_pixels,
+            max_pixels: self.config.max_pixels,
+        }
+    }
+
+    /// smart_resize → bicubic resize → rescale/normalise → temporal duplication → merge-ordered patches.
+    pub fn process(&self, rgb: &RgbImage, budget: PixelBudget) -> Result<ImageInput> {
+        let c = &self.config;
+        let (h, w) = smart_resize(rgb.height, rgb.width, c.factor(), budget.min_pixels, budget.max_pixels)?;
+        let resized = resize_bicubic(rgb, w, h);
+        let grid_thw = [1, h / c.patch_size, w / c.patch_size];
+        let pixel_values = patchify(&resized, c.patch_size, c.merge_size, c.temporal_patch_size, &self.normalizer);
+        Ok(ImageInput {
+            pixel_values,
+            grid_thw,
+            resized,
+            original_size: (rgb.width, rgb.height),
+        })
+    }
+
+    /// Decodes and processes encoded image bytes.
+    pub fn process_bytes(&self, bytes: &[u8], budget: PixelBudget) -> Result<ImageInput> {
+        let img = decode_image(bytes, DEFAULT_MAX_DECODED_PIXELS)?;
+        self.process(&to_rgb(&img)?, budget)
+    }
+}

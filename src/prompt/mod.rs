@@ -1,0 +1,180 @@
+//! Prompt construction (spec §2): render the checkpoint's chat template with minijinja, tokenise with the
+//! `tokenizers` crate, expand each image placeholder to its t·h·w/4 image tokens.
+
+use crate::error::{Error, Result};
+use serde::Serialize;
+use std::path::Path;
+use tokenizers::Tokenizer;
+
+/// One part of a message's content, serialised the way the chat template expects it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum ContentPart {
+    Text { text: String },
+    Image,
+}
+
+/// Content is either a plain string or a list of parts, as in the OpenAI/HF message format.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum Content {
+    Text(String),
+    Parts(Vec<ContentPart>),
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Message {
+    pub role: String,
+    pub content: Content,
+}
+
+impl Message {
+    pub fn text(role: &str, text: &str) -> Self {
+        Self {
+            role: role.into(),
+            content: Content::Text(text.into()),
+        }
+    }
+    pub fn parts(role: &str, parts: Vec<ContentPart>) -> Self {
+        Self {
+            role: role.into(),
+            content: Content::Parts(parts),
+        }
+    }
+    /// Number of image parts.
+    pub fn image_count(&self) -> usize {
+        match &self.content {
+            Content::Text(_) => 0,
+            Content::Parts(p) => p.iter().filter(|p| matches!(p, ContentPart::Image)).count(),
+        }
+    }
+}
+
+/// A rendered and tokenised prompt.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EncodedPrompt {
+    /// The template's output, with one placeholder per image (before expansion).
+    pub text: String,
+    /// Token ids with every image placeholder expanded.
+    pub input_ids: Vec<u32>,
+}
+
+/// Finds the chat template of a checkpoint: `chat_template.jinja`, then `chat_template.json`, then the
+/// `chat_template` field of `tokenizer_config.json` (the precedence of transformers 5).
+pub fn find_chat_template(dir: &Path) -> Result<String> {
+    let jinja = dir.join("chat_template.jinja");
+    if jinja.exists() {
+        return std::fs::read_to_string(&jinja).map_err(|e| Error::io(&jinja, e));
+    }
+    for file in ["chat_template.json", "tokenizer_config.json"] {
+        let p = dir.join(file);
+        if !p.exists() {
+            continue;
+        }
+        let v = crate::model::config::read_json(&p)?;
+        match v.get("chat_template") {
+            Some(serde_json::Value::String(s)) => return Ok(s.clone()),
+            // A list of named templates: take "default".
+            Some(serde_json::Value::Array(list)) => {
+                let named = list.iter().find(|t| t.get("name").and_then(|n| n.as_str()) == Some("default"));
+                if let Some(t) = named.and_then(|t| t.get("template")).and_then(|t| t.as_str()) {
+                    return Ok(t.to_string());
+                }
+            }
+            _ => {}
+        }
+    }
+    Err(Error::Prompt(format!(
+        "no chat template in {} (looked for chat_template.jinja, chat_template.json, tokenizer_config.json)",
+        dir.display()
+    )))
+}
+
+/// Chat template + tokenizer of one checkpoint.
+pub struct PromptBuilder {
+    env: minijinja::Environment<'static>,
+    tokenizer: Tokenizer,
+    image_token_id: u32,
+    image_token: String,
+}
+
+impl PromptBuilder {
+    /// `image_token_id` comes from the model config (never hard-coded: tiny models remap it).
+    pub fn new(template: String, tokenizer: Tokenizer, image_token_id: u32) -> Result<Self> {
+        let image_token = tokenizer.id_to_token(image_token_id).ok_or_else(|| {
+            Error::Prompt(format!("the tokenizer has no token for the config's image_token_id {image_token_id}"))
+        })?;
+        let mut env = minijinja::Environment::new();
+        env.set_trim_blocks(true);
+        env.set_lstrip_blocks(true);
+        minijinja_contrib::add_to_environment(&mut env);
+        env.set_unknown_method_callback(minijinja_contrib::pycompat::unknown_method_callback);
+        env.add_template_owned("chat", template)
+            .map_err(|e| Error::Prompt(format!("chat template does not compile: {e}")))?;
+        Ok(Self {
+            env,
+            tokenizer,
+            image_token_id,
+            image_token,
+        })
+    }
+
+    /// Loads `tokenizer.json` and the chat template from a checkpoint directory.
+    pub fn from_dir(dir: &Path, image_token_id: u32) -> Result<Self> {
+        let tok_path = dir.join("tokenizer.json");
+        let tokenizer = Tokenizer::from_file(&tok_path)
+            .map_err(|e| Error::Prompt(format!("cannot load {}: {e}", tok_path.display())))?;
+        Self::new(find_chat_template(dir)?, tokenizer, image_token_id)
+    }
+
+    pub fn tokenizer(&self) -> &Tokenizer {
+        &self.tokenizer
+    }
+
+    /// Renders the chat template with `add_generation_prompt`.
+    pub fn render(&self, messages: &[Message]) -> Result<String> {
+        let tmpl = self.env.get_template("chat").map_err(|e| Error::Prompt(e.to_string()))?;
+        tmpl.render(minijinja::context! {
+            messages => messages,
+            add_generation_prompt => true,
+            add_vision_id => false,
+        })
+        .map_err(|e| Error::Prompt(format!("chat template failed: {e}")))
+    }
+
+    /// Renders, tokenises and expands: the k-th image placeholder becomes `image_tokens[k]` image tokens.
+    pub fn encode(&self, messages: &[Message], image_tokens: &[usize]) -> Result<EncodedPrompt> {
+        let text = self.render(messages)?;
+        let enc = self
+            .tokenizer
+            .encode(text.as_str(), false)
+            .map_err(|e| Error::Prompt(format!("tokenizer failed: {e}")))?;
+        let placeholders = enc.get_ids().iter().filter(|&&t| t == self.image_token_id).count();
+        if placeholders != image_tokens.len() {
+            return Err(Error::Input(format!(
+                "the rendered prompt has {placeholders} image placeholders ({}) but {} images were given",
+                self.image_token,
+                image_tokens.len()
+            )));
+        }
+        // The placeholder is one added token, so splicing ids equals tokenising the expanded text (spec §2.3).
+        let mut input_ids = Vec::with_capacity(enc.get_ids().len() + image_tokens.iter().sum::<usize>());
+        let mut k = 0;
+        for &id in enc.get_ids() {
+            if id == self.image_token_id {
+                input_ids.extend(std::iter::repeat_n(id, image_tokens[k]));
+                k += 1;
+            } else {
+                input_ids.push(id);
+            }
+        }
+        Ok(EncodedPrompt { text, input_ids })
+    }
+
+    /// Decodes generated ids to text, without special tokens.
+    pub fn decode(&self, ids: &[u32]) -> Result<String> {
+        self.tokenizer
+            .decode(ids, true)
+            .map_err(|e| Error::Prompt(format!("cannot decode tokens: {e}")))
+    }
+}
