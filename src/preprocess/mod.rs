@@ -73,22 +73,27 @@ pub fn decode_image(bytes: &[u8], max_pixels: u64) -> Result<DynamicImage> {
         .map_err(|e| Error::Image(format!("cannot decode image: {e}")))
 }
 
-/// PIL's `image.convert("RGB")` (spec §1.2): alpha is dropped without compositing, grey is replicated.
+/// transformers' `convert_to_rgb` (5.x, PIL path): images with transparency are composited onto white with
+/// Pillow's `alpha_composite`; others are converted with `convert("RGB")` (grey replicated). Note: spec §1.2
+/// describes 4.57, which dropped alpha without compositing; 5.x and Qwen's `qwen_vl_utils` composite.
 ///
-/// 16-bit inputs follow Pillow too: 16-bit RGB(A) and grey+alpha PNGs are read by keeping the high byte, while
-/// 16-bit grey (`I;16`) is clipped to 255 by the I;16 → RGB conversion.
+/// 16-bit inputs follow Pillow's readers: 16-bit RGB(A) and grey+alpha PNGs keep the high byte of each sample,
+/// while 16-bit grey (`I;16`) is clipped to 255 by the I;16 → RGB conversion.
 pub fn to_rgb(img: &DynamicImage) -> Result<RgbImage> {
     let (width, height) = (img.width() as usize, img.height() as usize);
+    let rgba = |p: [u8; 4]| composite_on_white(p);
     let data: Vec<u8> = match img {
         DynamicImage::ImageRgb8(b) => b.as_raw().clone(),
-        DynamicImage::ImageRgba8(b) => b.as_raw().chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect(),
+        DynamicImage::ImageRgba8(b) => {
+            b.as_raw().chunks_exact(4).flat_map(|p| rgba([p[0], p[1], p[2], p[3]])).collect()
+        }
         DynamicImage::ImageLuma8(b) => b.as_raw().iter().flat_map(|&v| [v, v, v]).collect(),
-        DynamicImage::ImageLumaA8(b) => b.as_raw().chunks_exact(2).flat_map(|p| [p[0], p[0], p[0]]).collect(),
+        DynamicImage::ImageLumaA8(b) => b.as_raw().chunks_exact(2).flat_map(|p| rgba([p[0], p[0], p[0], p[1]])).collect(),
         DynamicImage::ImageRgb16(b) => b.as_raw().iter().map(|&v| (v >> 8) as u8).collect(),
         DynamicImage::ImageRgba16(b) => b
             .as_raw()
             .chunks_exact(4)
-            .flat_map(|p| [(p[0] >> 8) as u8, (p[1] >> 8) as u8, (p[2] >> 8) as u8])
+            .flat_map(|p| rgba([(p[0] >> 8) as u8, (p[1] >> 8) as u8, (p[2] >> 8) as u8, (p[3] >> 8) as u8]))
             .collect(),
         DynamicImage::ImageLuma16(b) => b
             .as_raw()
@@ -103,12 +108,31 @@ pub fn to_rgb(img: &DynamicImage) -> Result<RgbImage> {
             .chunks_exact(2)
             .flat_map(|p| {
                 let c = (p[0] >> 8) as u8;
-                [c, c, c]
+                rgba([c, c, c, (p[1] >> 8) as u8])
             })
             .collect(),
         other => other.to_rgb8().into_raw(),
     };
     Ok(RgbImage { width, height, data })
+}
+
+/// Pillow's `alpha_composite(white, src)` for one pixel (`AlphaComposite.c`, 7 extra precision bits), which for
+/// an opaque white background reduces to these integer steps.
+#[inline]
+fn composite_on_white([r, g, b, a]: [u8; 4]) -> [u8; 3] {
+    if a == 0 {
+        return [255, 255, 255];
+    }
+    const PRECISION: u32 = 7;
+    let a = a as u32;
+    let coef1 = a << PRECISION; // a·255·255·2^7 / (255·255)
+    let coef2 = (255 << PRECISION) - coef1;
+    let mix = |c: u8| -> u8 {
+        let tmp = c as u32 * coef1 + 255 * coef2 + (0x80 << PRECISION);
+        let div255 = ((tmp >> 8) + tmp) >> 8;
+        (div255 >> PRECISION) as u8
+    };
+    [mix(r), mix(g), mix(b)]
 }
 
 /// The per-call pixel budget (the processor's `min_pixels`/`max_pixels`).

@@ -1,0 +1,61 @@
+//! Helpers shared by the integration tests: fixture paths, reference tensors, comparisons.
+#![allow(dead_code)]
+
+use candle_core::{Device, Tensor};
+use sha2::{Digest, Sha256};
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+pub fn fixtures() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures")
+}
+
+pub fn shared_data() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data")
+}
+
+pub fn load_refs(path: &std::path::Path) -> HashMap<String, Tensor> {
+    candle_core::safetensors::load(path, &Device::Cpu).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+pub fn read_json(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+pub fn max_abs_diff(a: &Tensor, b: &Tensor) -> f32 {
+    assert_eq!(a.dims(), b.dims(), "shape mismatch");
+    let a = a.to_dtype(candle_core::DType::F32).unwrap();
+    let b = b.to_dtype(candle_core::DType::F32).unwrap();
+    (a - b).unwrap().abs().unwrap().flatten_all().unwrap().max(0).unwrap().to_scalar().unwrap()
+}
+
+pub fn to_i64(t: &Tensor) -> Vec<i64> {
+    t.flatten_all().unwrap().to_vec1::<i64>().unwrap()
+}
+
+pub fn to_usize(t: &Tensor) -> Vec<usize> {
+    to_i64(t).into_iter().map(|x| x as usize).collect()
+}
+
+pub fn sha256_f32(v: &[f32]) -> String {
+    let mut h = Sha256::new();
+    for x in v {
+        h.update(x.to_le_bytes());
+    }
+    format!("{:x}", h.finalize())
+}
+
+/// Minimum over rows of the cosine similarity between two `[rows, n]` tensors.
+pub fn min_row_cosine(a: &Tensor, b: &Tensor) -> f32 {
+    let a = a.to_dtype(candle_core::DType::F32).unwrap().to_vec2::<f32>().unwrap();
+    let b = b.to_dtype(candle_core::DType::F32).unwrap().to_vec2::<f32>().unwrap();
+    a.iter()
+        .zip(&b)
+        .map(|(x, y)| {
+            let dot: f64 = x.iter().zip(y).map(|(p, q)| *p as f64 * *q as f64).sum();
+            let nx: f64 = x.iter().map(|p| (*p as f64).powi(2)).sum::<f64>().sqrt();
+            let ny: f64 = y.iter().map(|p| (*p as f64).powi(2)).sum::<f64>().sqrt();
+            (dot / (nx * ny)) as f32
+        })
+        .fold(1.0, f32::min)
+}
