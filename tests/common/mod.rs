@@ -30,7 +30,7 @@ pub fn max_abs_diff(a: &Tensor, b: &Tensor) -> f32 {
 }
 
 pub fn to_i64(t: &Tensor) -> Vec<i64> {
-    t.flatten_all().unwrap().to_vec1::<i64>().unwrap()
+    t.flatten_all().unwrap().to_dtype(candle_core::DType::I64).unwrap().to_vec1::<i64>().unwrap()
 }
 
 pub fn to_usize(t: &Tensor) -> Vec<usize> {
