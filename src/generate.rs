@@ -82,7 +82,11 @@ pub fn generate(
     let mut finish = FinishReason::Length;
     for step in 0..params.max_new_tokens {
         if params.repetition_penalty != 1.0 {
-            logits = candle_transformers::utils::apply_repeat_penalty(&logits, params.repetition_penalty, &seen)?;
+            logits = candle_transformers::utils::apply_repeat_penalty(
+                &logits,
+                params.repetition_penalty,
+                &seen,
+            )?;
         }
         let tok = proc.sample(&logits)?;
         if params.stop_ids.contains(&tok) {

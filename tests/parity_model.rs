@@ -4,9 +4,6 @@
 //! tied), tiny-bf16 (4.5x nested config, bf16 on disk).
 
 mod common;
-#[path = "parity_prompt.rs"]
-#[allow(dead_code)]
-mod parity_prompt;
 
 use candle_core::{DType, Device, Tensor};
 use common::*;
@@ -33,7 +30,11 @@ fn check_checkpoint(name: &str, dtype: DType) -> Report {
     let processor = ImageProcessor::new(files.preprocessor.clone());
     let refs = load_refs(&dir.join("reference.safetensors"));
     let meta = read_json(&dir.join("reference_prompts.json"));
-    let mut worst = Report { vision: 0.0, prefill: 0.0, decode: 0.0 };
+    let mut worst = Report {
+        vision: 0.0,
+        prefill: 0.0,
+        decode: 0.0,
+    };
     for case in CASES {
         let r = |k: &str| refs[&format!("{case}.{k}")].clone();
         let m = &meta[case];
@@ -44,32 +45,68 @@ fn check_checkpoint(name: &str, dtype: DType) -> Report {
             .iter()
             .map(|f| {
                 let bytes = std::fs::read(fixtures().join(f.as_str().unwrap())).unwrap();
-                processor.process_bytes(&bytes, processor.default_budget()).unwrap()
+                processor
+                    .process_bytes(&bytes, processor.default_budget())
+                    .unwrap()
             })
             .collect();
         let mut pv: Vec<f32> = Vec::new();
         for im in &images {
             pv.extend_from_slice(&im.pixel_values);
         }
-        assert_eq!(sha256_f32(&pv), m["pixel_values_sha256"].as_str().unwrap(), "{name}/{case}: pixel_values");
+        assert_eq!(
+            sha256_f32(&pv),
+            m["pixel_values_sha256"].as_str().unwrap(),
+            "{name}/{case}: pixel_values"
+        );
         let grids: Vec<[usize; 3]> = images.iter().map(|i| i.grid_thw).collect();
-        assert_eq!(grids.iter().flatten().copied().collect::<Vec<_>>(), to_usize(&r("image_grid_thw")));
+        assert_eq!(
+            grids.iter().flatten().copied().collect::<Vec<_>>(),
+            to_usize(&r("image_grid_thw"))
+        );
         // Prompt → input_ids.
-        let messages = parity_prompt::messages_from_json(&m["messages"]);
+        let messages = messages_from_json(&m["messages"]);
         let tokens: Vec<usize> = images.iter().map(|i| i.num_tokens(2)).collect();
         let enc = prompts.encode(&messages, &tokens).unwrap();
-        assert_eq!(enc.text, m["text"].as_str().unwrap(), "{name}/{case}: prompt text");
-        let ids: Vec<u32> = to_i64(&r("input_ids")).into_iter().map(|x| x as u32).collect();
+        assert_eq!(
+            enc.text,
+            m["text"].as_str().unwrap(),
+            "{name}/{case}: prompt text"
+        );
+        let ids: Vec<u32> = to_i64(&r("input_ids"))
+            .into_iter()
+            .map(|x| x as u32)
+            .collect();
         assert_eq!(enc.input_ids, ids, "{name}/{case}: input_ids");
         // Integer stages: window layout, positions, rope delta.
         let layout = WindowLayout::new(&grids, 2, files.config.vision.window_merged());
-        assert_eq!(layout.window_index, to_usize(&r("window_index")), "{name}/{case}: window_index");
-        assert_eq!(layout.cu_window_seqlens, to_usize(&r("cu_window_seqlens")), "{name}/{case}: cu_window_seqlens");
-        assert_eq!(layout.cu_seqlens, to_usize(&r("cu_seqlens")), "{name}/{case}: cu_seqlens");
+        assert_eq!(
+            layout.window_index,
+            to_usize(&r("window_index")),
+            "{name}/{case}: window_index"
+        );
+        assert_eq!(
+            layout.cu_window_seqlens,
+            to_usize(&r("cu_window_seqlens")),
+            "{name}/{case}: cu_window_seqlens"
+        );
+        assert_eq!(
+            layout.cu_seqlens,
+            to_usize(&r("cu_seqlens")),
+            "{name}/{case}: cu_seqlens"
+        );
         let pos = model.positions(&ids, &grids).unwrap();
         let want_pos = r("position_ids").to_vec2::<i64>().unwrap();
-        assert_eq!([pos.t.clone(), pos.h.clone(), pos.w.clone()].to_vec(), want_pos, "{name}/{case}: position ids");
-        assert_eq!(pos.rope_delta, to_i64(&r("rope_deltas"))[0], "{name}/{case}: rope_deltas");
+        assert_eq!(
+            [pos.t.clone(), pos.h.clone(), pos.w.clone()].to_vec(),
+            want_pos,
+            "{name}/{case}: position ids"
+        );
+        assert_eq!(
+            pos.rope_delta,
+            to_i64(&r("rope_deltas"))[0],
+            "{name}/{case}: rope_deltas"
+        );
         // Vision tower.
         let rows: usize = grids.iter().map(|g| g[0] * g[1] * g[2]).sum();
         let pixel_values = Tensor::from_vec(pv, (rows, 1176), &Device::Cpu)
@@ -79,12 +116,19 @@ fn check_checkpoint(name: &str, dtype: DType) -> Report {
         let vis = model.encode_images(&pixel_values, &grids).unwrap();
         let dv = max_abs_diff(&vis, &r("vision_embeds"));
         // Prefill.
-        let pre = model.prefill(&ids, Some(&vis), &grids, ids.len() + 32).unwrap();
+        let pre = model
+            .prefill(&ids, Some(&vis), &grids, ids.len() + 32)
+            .unwrap();
         let l = ids.len();
-        let logits = model.logits(&pre.hidden.narrow(0, l - 16, 16).unwrap()).unwrap();
+        let logits = model
+            .logits(&pre.hidden.narrow(0, l - 16, 16).unwrap())
+            .unwrap();
         let dp = max_abs_diff(&logits, &r("logits_tail"));
         // 8 teacher-forced decode steps along the reference's greedy tokens.
-        let greedy: Vec<u32> = to_i64(&r("greedy_tokens")).into_iter().map(|x| x as u32).collect();
+        let greedy: Vec<u32> = to_i64(&r("greedy_tokens"))
+            .into_iter()
+            .map(|x| x as u32)
+            .collect();
         let want_steps = r("decode_logits");
         let mut state = pre.state;
         let mut dd: f32 = 0.0;
@@ -99,10 +143,15 @@ fn check_checkpoint(name: &str, dtype: DType) -> Report {
             assert!(dp <= 1e-4, "{name}/{case}: prefill logits max|Δ| = {dp}");
             assert!(dd <= 1e-4, "{name}/{case}: decode logits max|Δ| = {dd}");
             // Greedy decoding through the real loop: 16 identical tokens.
-            let pre = model.prefill(&ids, Some(&vis), &grids, ids.len() + 16).unwrap();
+            let pre = model
+                .prefill(&ids, Some(&vis), &grids, ids.len() + 16)
+                .unwrap();
             let first = model.last_logits(&pre).unwrap();
             let mut state = pre.state;
-            let params = SamplingParams { max_new_tokens: 16, ..Default::default() };
+            let params = SamplingParams {
+                max_new_tokens: 16,
+                ..Default::default()
+            };
             let out = generate(&model, &mut state, first, &ids, &params, |_| true).unwrap();
             assert_eq!(out.tokens, greedy, "{name}/{case}: greedy tokens");
         } else {
@@ -110,7 +159,10 @@ fn check_checkpoint(name: &str, dtype: DType) -> Report {
             let cos = min_row_cosine(&logits, &r("logits_tail"));
             let steps = Tensor::stack(&step_logits, 0).unwrap();
             let cos_d = min_row_cosine(&steps, &want_steps);
-            assert!(cos >= 0.999 && cos_d >= 0.999, "{name}/{case}: bf16 cosine {cos} / {cos_d}");
+            assert!(
+                cos >= 0.999 && cos_d >= 0.999,
+                "{name}/{case}: bf16 cosine {cos} / {cos_d}"
+            );
             let vcos = min_row_cosine(&vis, &r("vision_embeds"));
             assert!(vcos >= 0.999, "{name}/{case}: bf16 vision cosine {vcos}");
         }
@@ -152,18 +204,26 @@ fn missing_and_misshaped_tensors_name_the_tensor() {
     let src = fixtures().join("tiny-f32");
     let tmp = std::env::temp_dir().join(format!("gta1-bad-{}", std::process::id()));
     std::fs::create_dir_all(&tmp).unwrap();
-    for f in ["config.json"] {
-        std::fs::copy(src.join(f), tmp.join(f)).unwrap();
-    }
-    let mut tensors = candle_core::safetensors::load(src.join("model.safetensors"), &Device::Cpu).unwrap();
+    std::fs::copy(src.join("config.json"), tmp.join("config.json")).unwrap();
+    let mut tensors =
+        candle_core::safetensors::load(src.join("model.safetensors"), &Device::Cpu).unwrap();
     tensors.remove("model.norm.weight");
     candle_core::safetensors::save(&tensors, tmp.join("model.safetensors")).unwrap();
     let files = CheckpointFiles::open(&tmp).unwrap();
-    let e = Qwen25VL::load(&tmp, &files.config, DType::F32, &Device::Cpu).err().unwrap().to_string();
+    let e = Qwen25VL::load(&tmp, &files.config, DType::F32, &Device::Cpu)
+        .err()
+        .unwrap()
+        .to_string();
     assert!(e.contains("model.norm.weight"), "{e}");
-    tensors.insert("model.norm.weight".into(), Tensor::zeros(63, DType::F32, &Device::Cpu).unwrap());
+    tensors.insert(
+        "model.norm.weight".into(),
+        Tensor::zeros(63, DType::F32, &Device::Cpu).unwrap(),
+    );
     candle_core::safetensors::save(&tensors, tmp.join("model.safetensors")).unwrap();
-    let e = Qwen25VL::load(&tmp, &files.config, DType::F32, &Device::Cpu).err().unwrap().to_string();
+    let e = Qwen25VL::load(&tmp, &files.config, DType::F32, &Device::Cpu)
+        .err()
+        .unwrap()
+        .to_string();
     assert!(e.contains("model.norm.weight") && e.contains("64"), "{e}");
     std::fs::remove_dir_all(&tmp).unwrap();
 }

@@ -5,34 +5,6 @@ mod common;
 
 use common::*;
 use gta1::prompt::{find_chat_template, Content, ContentPart, Message, PromptBuilder};
-use serde_json::Value;
-
-/// Converts HF-style JSON messages into ours.
-pub fn messages_from_json(v: &Value) -> Vec<Message> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|m| {
-            let role = m["role"].as_str().unwrap();
-            match &m["content"] {
-                Value::String(s) => Message::text(role, s),
-                Value::Array(parts) => Message::parts(
-                    role,
-                    parts
-                        .iter()
-                        .map(|p| match p["type"].as_str().unwrap() {
-                            "image" => ContentPart::Image,
-                            _ => ContentPart::Text {
-                                text: p["text"].as_str().unwrap().into(),
-                            },
-                        })
-                        .collect(),
-                ),
-                other => panic!("bad content {other}"),
-            }
-        })
-        .collect()
-}
 
 fn real_builder() -> PromptBuilder {
     PromptBuilder::from_dir(&shared_data().join("qwen2.5-vl-tokenizer"), 151_655).unwrap()
@@ -48,11 +20,27 @@ fn input_ids_match_transformers_with_the_real_tokenizer() {
             .as_array()
             .unwrap()
             .iter()
-            .map(|g| g.as_array().unwrap().iter().map(|x| x.as_u64().unwrap() as usize).product::<usize>() / 4)
+            .map(|g| {
+                g.as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_u64().unwrap() as usize)
+                    .product::<usize>()
+                    / 4
+            })
             .collect();
         let enc = b.encode(&messages, &tokens).unwrap();
-        assert_eq!(enc.text, case["text"].as_str().unwrap(), "{name}: rendered text");
-        let want: Vec<u32> = case["input_ids"].as_array().unwrap().iter().map(|x| x.as_u64().unwrap() as u32).collect();
+        assert_eq!(
+            enc.text,
+            case["text"].as_str().unwrap(),
+            "{name}: rendered text"
+        );
+        let want: Vec<u32> = case["input_ids"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_u64().unwrap() as u32)
+            .collect();
         assert_eq!(enc.input_ids.len(), want.len(), "{name}: length");
         assert_eq!(enc.input_ids, want, "{name}: input_ids");
     }
@@ -63,12 +51,20 @@ fn default_system_prompt_prefix_has_the_known_ids() {
     let b = real_builder();
     let m = [Message::parts(
         "user",
-        vec![ContentPart::Image, ContentPart::Text { text: "Describe this image.".into() }],
+        vec![
+            ContentPart::Image,
+            ContentPart::Text {
+                text: "Describe this image.".into(),
+            },
+        ],
     )];
     let enc = b.encode(&m, &[3]).unwrap();
     assert_eq!(
         &enc.input_ids[..17],
-        &[151644, 8948, 198, 2610, 525, 264, 10950, 17847, 13, 151645, 198, 151644, 872, 198, 151652, 151655, 151655]
+        &[
+            151644, 8948, 198, 2610, 525, 264, 10950, 17847, 13, 151645, 198, 151644, 872, 198,
+            151652, 151655, 151655
+        ]
     );
 }
 
@@ -87,9 +83,17 @@ fn image_count_mismatch_is_an_error() {
 fn template_sources_follow_transformers_precedence() {
     let dir = std::env::temp_dir().join(format!("gta1-tmpl-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(dir.join("tokenizer_config.json"), r#"{"chat_template": "from tokenizer_config"}"#).unwrap();
+    std::fs::write(
+        dir.join("tokenizer_config.json"),
+        r#"{"chat_template": "from tokenizer_config"}"#,
+    )
+    .unwrap();
     assert_eq!(find_chat_template(&dir).unwrap(), "from tokenizer_config");
-    std::fs::write(dir.join("chat_template.json"), r#"{"chat_template": "from json"}"#).unwrap();
+    std::fs::write(
+        dir.join("chat_template.json"),
+        r#"{"chat_template": "from json"}"#,
+    )
+    .unwrap();
     assert_eq!(find_chat_template(&dir).unwrap(), "from json");
     std::fs::write(dir.join("chat_template.jinja"), "from jinja").unwrap();
     assert_eq!(find_chat_template(&dir).unwrap(), "from jinja");

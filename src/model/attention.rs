@@ -66,9 +66,7 @@ pub fn attention(q: &Tensor, k: &Tensor, v: &Tensor, mask: Mask, scale: f64) -> 
                 let kv_len = (offset + a + c).min(t);
                 let k_c = kh.narrow(1, 0, kv_len)?;
                 let v_c = vh.narrow(1, 0, kv_len)?;
-                let q_c = qh
-                    .narrow(1, a, c)?
-                    .reshape((kvh, groups * c, d))?; // query head j → kv head j / groups
+                let q_c = qh.narrow(1, a, c)?.reshape((kvh, groups * c, d))?; // query head j → kv head j / groups
                 let mut scores = (q_c.matmul(&k_c.t()?)? * scale)?.to_dtype(DType::F32)?;
                 if offset + a + 1 < kv_len || c > 1 {
                     let bias = causal_bias(c, kv_len, offset + a, groups, q.device())?;
@@ -165,7 +163,13 @@ fn repeat_heads(x: &Tensor, groups: usize) -> Result<Tensor> {
 
 /// Additive mask `[G·c, kv_len]` (0 or −∞) for queries at absolute positions `first..first+c`, repeated for the
 /// `groups` query heads that share a KV head.
-fn causal_bias(c: usize, kv_len: usize, first: usize, groups: usize, dev: &candle_core::Device) -> Result<Tensor> {
+fn causal_bias(
+    c: usize,
+    kv_len: usize,
+    first: usize,
+    groups: usize,
+    dev: &candle_core::Device,
+) -> Result<Tensor> {
     let mut m = Vec::with_capacity(groups * c * kv_len);
     for _ in 0..groups {
         for i in 0..c {
@@ -178,7 +182,13 @@ fn causal_bias(c: usize, kv_len: usize, first: usize, groups: usize, dev: &candl
 
 /// Reference implementation for tests: one dense product with an explicit mask.
 #[cfg(test)]
-pub(crate) fn dense_reference(q: &Tensor, k: &Tensor, v: &Tensor, allowed: &dyn Fn(usize, usize) -> bool, scale: f64) -> Result<Tensor> {
+pub(crate) fn dense_reference(
+    q: &Tensor,
+    k: &Tensor,
+    v: &Tensor,
+    allowed: &dyn Fn(usize, usize) -> bool,
+    scale: f64,
+) -> Result<Tensor> {
     let (s, h, d) = q.dims3()?;
     let (t, kvh, _) = k.dims3()?;
     let g = h / kvh;
@@ -219,12 +229,25 @@ mod tests {
     }
 
     fn max_diff(a: &Tensor, b: &Tensor) -> f32 {
-        (a - b).unwrap().abs().unwrap().flatten_all().unwrap().max(0).unwrap().to_scalar().unwrap()
+        (a - b)
+            .unwrap()
+            .abs()
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .max(0)
+            .unwrap()
+            .to_scalar()
+            .unwrap()
     }
 
     #[test]
     fn segments_match_a_dense_block_diagonal_mask() {
-        let (q, k, v) = (rand((23, 4, 8), 1), rand((23, 4, 8), 2), rand((23, 4, 8), 3));
+        let (q, k, v) = (
+            rand((23, 4, 8), 1),
+            rand((23, 4, 8), 2),
+            rand((23, 4, 8), 3),
+        );
         let cu = [0usize, 4, 8, 8, 12, 20, 23];
         let seg = |i: usize| cu.windows(2).position(|w| w[0] <= i && i < w[1]).unwrap();
         let want = dense_reference(&q, &k, &v, &|i, j| seg(i) == seg(j), 0.3).unwrap();

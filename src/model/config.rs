@@ -90,7 +90,9 @@ pub struct PreprocessorConfig {
 }
 
 impl Default for PreprocessorConfig {
-    /// The class defaults of `Qwen2VLImageProcessor` (not the checkpoints' values).
+    /// The class defaults of `Qwen2VLImageProcessor` (not the checkpoints' values). The literals are the
+    /// reference's OPENAI_CLIP_MEAN/STD as written there, rounded to f32 the same way.
+    #[allow(clippy::excessive_precision)]
     fn default() -> Self {
         Self {
             min_pixels: 56 * 56,
@@ -188,7 +190,9 @@ impl<'a> Lookup<'a> {
     fn ids(&self, key: &str) -> Result<Vec<u32>> {
         match self.raw(key) {
             None => Ok(vec![]),
-            Some(v) => token_ids(v).ok_or_else(|| self.err(key, "an integer or a list of integers", v)),
+            Some(v) => {
+                token_ids(v).ok_or_else(|| self.err(key, "an integer or a list of integers", v))
+            }
         }
     }
 }
@@ -232,10 +236,16 @@ impl ModelConfig {
             .collect();
         let rope = Lookup {
             path,
-            scopes: rope_scopes.iter().copied().chain([text_scope, root]).collect(),
+            scopes: rope_scopes
+                .iter()
+                .copied()
+                .chain([text_scope, root])
+                .collect(),
         };
         let mrope_section = match rope.raw("mrope_section") {
-            Some(v) => usize_list(v).ok_or_else(|| rope.err("mrope_section", "a list of integers", v))?,
+            Some(v) => {
+                usize_list(v).ok_or_else(|| rope.err("mrope_section", "a list of integers", v))?
+            }
             None => {
                 return Err(Error::Config {
                     path: path.into(),
@@ -276,7 +286,8 @@ impl ModelConfig {
             spatial_merge_size: vision.usize_or("spatial_merge_size", 2)?,
             temporal_patch_size: vision.usize_or("temporal_patch_size", 2)?,
             window_size: vision.usize_or("window_size", 112)?,
-            fullatt_block_indexes: vision.usize_list_or("fullatt_block_indexes", &[7, 15, 23, 31])?,
+            fullatt_block_indexes: vision
+                .usize_list_or("fullatt_block_indexes", &[7, 15, 23, 31])?,
             tokens_per_second: vision.usize_or("tokens_per_second", 4)?,
         };
         // Special ids live at the top level; some tools also copy them into text_config.
@@ -284,7 +295,9 @@ impl ModelConfig {
             path,
             scopes: vec![root, text_scope],
         };
-        let id = |key: &str, default: u32| -> Result<u32> { Ok(top.usize_or(key, default as usize)? as u32) };
+        let id = |key: &str, default: u32| -> Result<u32> {
+            Ok(top.usize_or(key, default as usize)? as u32)
+        };
         let cfg = ModelConfig {
             image_token_id: id("image_token_id", 151_655)?,
             video_token_id: id("video_token_id", 151_656)?,
@@ -330,7 +343,10 @@ impl ModelConfig {
             ));
         }
         if t.mrope_section.len() != 3 {
-            return fail(format!("mrope_section must have 3 entries (T, H, W), got {:?}", t.mrope_section));
+            return fail(format!(
+                "mrope_section must have 3 entries (T, H, W), got {:?}",
+                t.mrope_section
+            ));
         }
         if v.num_heads == 0 || v.hidden_size % v.num_heads != 0 || v.head_dim() % 4 != 0 {
             return fail(format!(
@@ -390,7 +406,8 @@ impl PreprocessorConfig {
                     .as_array()
                     .filter(|a| a.len() == 3)
                     .and_then(|a| {
-                        let x: Option<Vec<f32>> = a.iter().map(|x| x.as_f64().map(|x| x as f32)).collect();
+                        let x: Option<Vec<f32>> =
+                            a.iter().map(|x| x.as_f64().map(|x| x as f32)).collect();
                         x.map(|x| [x[0], x[1], x[2]])
                     })
                     .ok_or_else(|| direct.err(key, "a list of 3 numbers", v)),
@@ -408,7 +425,10 @@ impl PreprocessorConfig {
         if cfg.min_pixels > cfg.max_pixels {
             return Err(Error::Config {
                 path: path.into(),
-                message: format!("min_pixels {} is larger than max_pixels {}", cfg.min_pixels, cfg.max_pixels),
+                message: format!(
+                    "min_pixels {} is larger than max_pixels {}",
+                    cfg.min_pixels, cfg.max_pixels
+                ),
             });
         }
         Ok(cfg)
@@ -423,7 +443,8 @@ impl GenerationDefaults {
             path,
             scopes: vec![&root],
         };
-        let opt_f = |k: &str| -> Result<Option<f64>> { l.raw(k).map(|_| l.f64_or(k, 0.0)).transpose() };
+        let opt_f =
+            |k: &str| -> Result<Option<f64>> { l.raw(k).map(|_| l.f64_or(k, 0.0)).transpose() };
         Ok(Self {
             eos_token_ids: l.ids("eos_token_id")?,
             pad_token_id: l.ids("pad_token_id")?.first().copied(),
@@ -509,7 +530,8 @@ mod tests {
 
     #[test]
     fn real_7b_config_parses_with_hub_values() {
-        let cfg = ModelConfig::from_file("../shared/data/configs/qwen2.5-vl-7b/config.json").unwrap();
+        let cfg =
+            ModelConfig::from_file("../shared/data/configs/qwen2.5-vl-7b/config.json").unwrap();
         assert_eq!(cfg.text.hidden_size, 3584);
         assert_eq!(cfg.text.num_key_value_heads, 4);
         assert_eq!(cfg.text.mrope_section, vec![16, 24, 24]);
@@ -519,9 +541,15 @@ mod tests {
         assert_eq!(cfg.vision.fullatt_block_indexes, vec![7, 15, 23, 31]);
         assert_eq!(cfg.image_token_id, 151_655);
         assert_eq!(cfg.eos_token_ids, vec![151_645]);
-        let pre = PreprocessorConfig::from_file("../shared/data/configs/qwen2.5-vl-7b/preprocessor_config.json").unwrap();
+        let pre = PreprocessorConfig::from_file(
+            "../shared/data/configs/qwen2.5-vl-7b/preprocessor_config.json",
+        )
+        .unwrap();
         assert_eq!((pre.min_pixels, pre.max_pixels), (3136, 12_845_056));
-        let gen = GenerationDefaults::from_file("../shared/data/configs/qwen2.5-vl-7b/generation_config.json").unwrap();
+        let gen = GenerationDefaults::from_file(
+            "../shared/data/configs/qwen2.5-vl-7b/generation_config.json",
+        )
+        .unwrap();
         assert_eq!(gen.eos_token_ids, vec![151_645, 151_643]);
         assert_eq!(gen.repetition_penalty, Some(1.05));
     }
@@ -537,11 +565,13 @@ mod tests {
         // 4.5x: nested text_config with rope_scaling inside, in_channels.
         let mut t = tiny_text();
         t["rope_theta"] = json!(1e6);
-        t["rope_scaling"] = json!({"mrope_section": [2, 3, 3], "rope_type": "default", "type": "default"});
+        t["rope_scaling"] =
+            json!({"mrope_section": [2, 3, 3], "rope_type": "default", "type": "default"});
         let nested = json!({"text_config": t, "vision_config": tiny_vision("in_channels"), "image_token_id": 1001});
         // v5: rope_parameters with rope_theta inside.
         let mut t5 = tiny_text();
-        t5["rope_parameters"] = json!({"mrope_section": [2, 3, 3], "rope_theta": 1e6, "rope_type": "default"});
+        t5["rope_parameters"] =
+            json!({"mrope_section": [2, 3, 3], "rope_theta": 1e6, "rope_type": "default"});
         let v5 = json!({"text_config": t5, "vision_config": tiny_vision("in_channels"), "image_token_id": 1001,
                         "tie_word_embeddings": false});
         let a = parse(flat).unwrap();
@@ -568,15 +598,22 @@ mod tests {
     #[test]
     fn bad_configs_are_explained() {
         let mut t = tiny_text();
-        let e = parse(json!({"text_config": t.clone(), "vision_config": tiny_vision("in_chans")})).unwrap_err();
+        let e = parse(json!({"text_config": t.clone(), "vision_config": tiny_vision("in_chans")}))
+            .unwrap_err();
         assert!(e.to_string().contains("mrope_section"), "{e}");
         t["rope_scaling"] = json!({"mrope_section": [2, 3, 4]});
-        let e = parse(json!({"text_config": t.clone(), "vision_config": tiny_vision("in_chans")})).unwrap_err();
+        let e = parse(json!({"text_config": t.clone(), "vision_config": tiny_vision("in_chans")}))
+            .unwrap_err();
         assert!(e.to_string().contains("head_dim/2"), "{e}");
         t["rope_scaling"] = json!({"mrope_section": [2, 3, 3]});
         t["hidden_size"] = json!("64");
-        let e = parse(json!({"text_config": t, "vision_config": tiny_vision("in_chans")})).unwrap_err();
-        assert!(e.to_string().contains("`hidden_size` must be a non-negative integer"), "{e}");
+        let e =
+            parse(json!({"text_config": t, "vision_config": tiny_vision("in_chans")})).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("`hidden_size` must be a non-negative integer"),
+            "{e}"
+        );
     }
 
     #[test]

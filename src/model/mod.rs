@@ -57,7 +57,8 @@ impl Qwen25VL {
     pub fn load(dir: &Path, config: &ModelConfig, dtype: DType, device: &Device) -> Result<Self> {
         let files = weights::weight_files(dir)?;
         let vb = weights::var_builder(&files, dtype, device)?;
-        let werr = |e: candle_core::Error| Error::Weights(format!("{e} (checkpoint {})", dir.display()));
+        let werr =
+            |e: candle_core::Error| Error::Weights(format!("{e} (checkpoint {})", dir.display()));
         let vision = VisionTower::load(vb.pp("visual"), &config.vision).map_err(werr)?;
         let text = TextModel::load(vb, &config.text).map_err(werr)?;
         Ok(Self {
@@ -90,8 +91,13 @@ impl Qwen25VL {
 
     /// 3-axis positions of a prompt (spec §4.4).
     pub fn positions(&self, input_ids: &[u32], grids: &[[usize; 3]]) -> Result<PositionIds> {
-        rope::rope_index(input_ids, grids, self.config.vision.spatial_merge_size, self.vision_tokens())
-            .map_err(Error::Input)
+        rope::rope_index(
+            input_ids,
+            grids,
+            self.config.vision.spatial_merge_size,
+            self.vision_tokens(),
+        )
+        .map_err(Error::Input)
     }
 
     /// Token embeddings with the image-token rows replaced by `image_embeds`, in order (spec §4.1).
@@ -105,7 +111,9 @@ impl Qwen25VL {
             )));
         }
         let text = self.text.embed(input_ids)?;
-        let Some(img) = image_embeds else { return Ok(text) };
+        let Some(img) = image_embeds else {
+            return Ok(text);
+        };
         let img = img.to_dtype(text.dtype())?;
         // Stitch runs of text rows and image rows together; image tokens of one image are contiguous.
         let mut pieces = Vec::new();
@@ -139,7 +147,10 @@ impl Qwen25VL {
         if input_ids.is_empty() {
             return Err(Error::Input("the prompt has no tokens".into()));
         }
-        if let Some(&bad) = input_ids.iter().find(|&&t| t as usize >= self.config.text.vocab_size) {
+        if let Some(&bad) = input_ids
+            .iter()
+            .find(|&&t| t as usize >= self.config.text.vocab_size)
+        {
             return Err(Error::Input(format!(
                 "token id {bad} is outside the vocabulary of {} (tokenizer and model do not match)",
                 self.config.text.vocab_size
@@ -148,7 +159,9 @@ impl Qwen25VL {
         let positions = self.positions(input_ids, grids)?;
         let x = self.embed(input_ids, image_embeds)?;
         let mut cache = self.text.new_cache(capacity.max(input_ids.len()));
-        let hidden = self.text.forward(&x, &positions.t, &positions.h, &positions.w, &mut cache)?;
+        let hidden = self
+            .text
+            .forward(&x, &positions.t, &positions.h, &positions.w, &mut cache)?;
         Ok(Prefill {
             state: DecodeState {
                 cache,
@@ -162,11 +175,15 @@ impl Qwen25VL {
     /// One cached decode step for `token`: returns its logits `[vocab]` (f32).
     pub fn decode_step(&self, token: u32, state: &mut DecodeState) -> Result<Tensor> {
         if token as usize >= self.config.text.vocab_size {
-            return Err(Error::Input(format!("token id {token} is outside the vocabulary")));
+            return Err(Error::Input(format!(
+                "token id {token} is outside the vocabulary"
+            )));
         }
         let pos = state.cache.len() as i64 + state.rope_delta;
         let x = self.text.embed(&[token])?;
-        let hidden = self.text.forward(&x, &[pos], &[pos], &[pos], &mut state.cache)?;
+        let hidden = self
+            .text
+            .forward(&x, &[pos], &[pos], &[pos], &mut state.cache)?;
         Ok(self.logits(&hidden)?.squeeze(0)?)
     }
 
@@ -178,6 +195,8 @@ impl Qwen25VL {
     /// Logits of the last prompt position `[vocab]`.
     pub fn last_logits(&self, prefill: &Prefill) -> Result<Tensor> {
         let l = prefill.hidden.dim(0)?;
-        Ok(self.logits(&prefill.hidden.narrow(0, l - 1, 1)?)?.squeeze(0)?)
+        Ok(self
+            .logits(&prefill.hidden.narrow(0, l - 1, 1)?)?
+            .squeeze(0)?)
     }
 }

@@ -63,7 +63,11 @@ pub fn rope_index(
     ids: VisionTokens,
 ) -> std::result::Result<PositionIds, String> {
     let n = input_ids.len();
-    let (mut t, mut h, mut w) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+    let (mut t, mut h, mut w) = (
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    );
     let image_starts = input_ids
         .windows(2)
         .filter(|p| p[0] == ids.vision_start && p[1] == ids.image)
@@ -89,7 +93,11 @@ pub fn rope_index(
         }
         let (gt, lh, lw) = (grid[0], grid[1] / merge, grid[2] / merge);
         let count = gt * lh * lw;
-        if start + count > n || input_ids[start..start + count].iter().any(|&x| x != ids.image) {
+        if start + count > n
+            || input_ids[start..start + count]
+                .iter()
+                .any(|&x| x != ids.image)
+        {
             return Err(format!(
                 "an image of grid {grid:?} needs {count} consecutive image tokens at position {start}"
             ));
@@ -133,7 +141,13 @@ pub struct MRope {
 }
 
 impl MRope {
-    pub fn new(head_dim: usize, theta: f64, mrope_section: &[usize], dtype: DType, device: &Device) -> Self {
+    pub fn new(
+        head_dim: usize,
+        theta: f64,
+        mrope_section: &[usize],
+        dtype: DType,
+        device: &Device,
+    ) -> Self {
         let axis_of = mrope_section
             .iter()
             .enumerate()
@@ -159,7 +173,10 @@ impl MRope {
             }
         }
         let a = Tensor::from_vec(angles, (seq, half), &self.device)?;
-        Ok((a.cos()?.to_dtype(self.dtype)?, a.sin()?.to_dtype(self.dtype)?))
+        Ok((
+            a.cos()?.to_dtype(self.dtype)?,
+            a.sin()?.to_dtype(self.dtype)?,
+        ))
     }
 }
 

@@ -34,11 +34,23 @@ impl SelfAttention {
         })
     }
 
-    fn forward(&self, x: &Tensor, cos: &Tensor, sin: &Tensor, cache: &mut KvCache) -> Result<Tensor> {
+    fn forward(
+        &self,
+        x: &Tensor,
+        cos: &Tensor,
+        sin: &Tensor,
+        cache: &mut KvCache,
+    ) -> Result<Tensor> {
         let s = x.dim(0)?;
         let q = self.q.forward(x)?.reshape((s, self.heads, self.head_dim))?;
-        let k = self.k.forward(x)?.reshape((s, self.kv_heads, self.head_dim))?;
-        let v = self.v.forward(x)?.reshape((s, self.kv_heads, self.head_dim))?;
+        let k = self
+            .k
+            .forward(x)?
+            .reshape((s, self.kv_heads, self.head_dim))?;
+        let v = self
+            .v
+            .forward(x)?
+            .reshape((s, self.kv_heads, self.head_dim))?;
         let q = apply_rotary(&q, cos, sin)?;
         let k = apply_rotary(&k, cos, sin)?;
         let offset = cache.current_seq_len();
@@ -86,8 +98,16 @@ impl DecoderLayer {
     }
 
     /// `x: [S, hidden]` of the new tokens; `cache` holds this layer's keys and values of earlier tokens.
-    pub fn forward(&self, x: &Tensor, cos: &Tensor, sin: &Tensor, cache: &mut KvCache) -> Result<Tensor> {
-        let x = (x + self.attn.forward(&self.input_norm.forward(x)?, cos, sin, cache)?)?;
+    pub fn forward(
+        &self,
+        x: &Tensor,
+        cos: &Tensor,
+        sin: &Tensor,
+        cache: &mut KvCache,
+    ) -> Result<Tensor> {
+        let x = (x + self
+            .attn
+            .forward(&self.input_norm.forward(x)?, cos, sin, cache)?)?;
         &x + self.mlp.forward(&self.post_norm.forward(&x)?)?
     }
 }
@@ -101,7 +121,9 @@ pub struct TextCache {
 impl TextCache {
     pub fn new(num_layers: usize, capacity: usize) -> Self {
         Self {
-            layers: (0..num_layers).map(|_| KvCache::new(0, capacity.max(16))).collect(),
+            layers: (0..num_layers)
+                .map(|_| KvCache::new(0, capacity.max(16)))
+                .collect(),
         }
     }
     /// Tokens already in the cache.
@@ -128,7 +150,9 @@ impl TextModel {
     /// `lm_head.weight` is absent (spec §4.6).
     pub fn load(vb: VarBuilder, cfg: &TextConfig) -> Result<Self> {
         let m = vb.pp("model");
-        let embed_tokens = m.pp("embed_tokens").get((cfg.vocab_size, cfg.hidden_size), "weight")?;
+        let embed_tokens = m
+            .pp("embed_tokens")
+            .get((cfg.vocab_size, cfg.hidden_size), "weight")?;
         let layers = (0..cfg.num_hidden_layers)
             .map(|i| DecoderLayer::load(m.pp(format!("layers.{i}")), cfg))
             .collect::<Result<Vec<_>>>()?;
@@ -138,7 +162,13 @@ impl TextModel {
         } else {
             Linear::new(embed_tokens.clone(), None)
         };
-        let rope = MRope::new(cfg.head_dim(), cfg.rope_theta, &cfg.mrope_section, vb.dtype(), vb.device());
+        let rope = MRope::new(
+            cfg.head_dim(),
+            cfg.rope_theta,
+            &cfg.mrope_section,
+            vb.dtype(),
+            vb.device(),
+        );
         Ok(Self {
             embed_tokens,
             layers,
@@ -165,7 +195,14 @@ impl TextModel {
 
     /// Runs the new tokens' embeddings `x: [S, hidden]` at 3-axis positions `(t, h, w)` through the decoder,
     /// appending to `cache`; returns the final-normed hidden states `[S, hidden]`.
-    pub fn forward(&self, x: &Tensor, t: &[i64], h: &[i64], w: &[i64], cache: &mut TextCache) -> Result<Tensor> {
+    pub fn forward(
+        &self,
+        x: &Tensor,
+        t: &[i64],
+        h: &[i64],
+        w: &[i64],
+        cache: &mut TextCache,
+    ) -> Result<Tensor> {
         let (cos, sin) = self.rope.cos_sin(t, h, w)?;
         let mut x = x.clone();
         for (layer, c) in self.layers.iter().zip(cache.layers.iter_mut()) {

@@ -108,7 +108,10 @@ struct VisionAttention {
 impl VisionAttention {
     fn forward(&self, x: &Tensor, cos: &Tensor, sin: &Tensor, cu: &[usize]) -> Result<Tensor> {
         let n = x.dim(0)?;
-        let qkv = self.qkv.forward(x)?.reshape((n, 3, self.heads, self.head_dim))?;
+        let qkv = self
+            .qkv
+            .forward(x)?
+            .reshape((n, 3, self.heads, self.head_dim))?;
         let dtype = x.dtype();
         // Rotation in f32, whatever the model dtype (spec §3.2).
         let rot = |i: usize| -> Result<Tensor> {
@@ -256,7 +259,9 @@ impl VisionTower {
     /// Patch embedding and window reordering: `pixel_values [N, patch_dim]` → `[N, hidden]` in window order.
     pub fn embed(&self, pixel_values: &Tensor, layout: &WindowLayout) -> Result<Tensor> {
         let unit = self.cfg.spatial_merge_size * self.cfg.spatial_merge_size;
-        let x = self.patch_embed.forward(&pixel_values.to_dtype(self.dtype)?)?;
+        let x = self
+            .patch_embed
+            .forward(&pixel_values.to_dtype(self.dtype)?)?;
         let n = x.dim(0)?;
         let hidden = x.dim(1)?;
         let idx = index_tensor(&layout.window_index, &self.device)?;
@@ -278,7 +283,9 @@ impl VisionTower {
         }
         let m = self.cfg.spatial_merge_size;
         if grids.iter().any(|g| g[1] % m != 0 || g[2] % m != 0) {
-            candle_core::bail!("image grid sides must be multiples of the merge size {m}: {grids:?}");
+            candle_core::bail!(
+                "image grid sides must be multiples of the merge size {m}: {grids:?}"
+            );
         }
         let layout = WindowLayout::new(grids, m, self.cfg.window_merged());
         let (cos, sin) = self.rotary(grids, &layout)?;

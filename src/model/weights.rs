@@ -13,11 +13,17 @@ pub fn weight_files(dir: &Path) -> Result<Vec<PathBuf>> {
     let index = dir.join("model.safetensors.index.json");
     if index.exists() {
         let v = super::config::read_json(&index)?;
-        let map = v.get("weight_map").and_then(|m| m.as_object()).ok_or_else(|| Error::Config {
-            path: index.clone(),
-            message: "no `weight_map` object".into(),
-        })?;
-        let mut files: Vec<String> = map.values().filter_map(|f| f.as_str().map(String::from)).collect();
+        let map = v
+            .get("weight_map")
+            .and_then(|m| m.as_object())
+            .ok_or_else(|| Error::Config {
+                path: index.clone(),
+                message: "no `weight_map` object".into(),
+            })?;
+        let mut files: Vec<String> = map
+            .values()
+            .filter_map(|f| f.as_str().map(String::from))
+            .collect();
         files.sort();
         files.dedup();
         let paths: Vec<PathBuf> = files.iter().map(|f| dir.join(f)).collect();
@@ -65,7 +71,11 @@ pub fn canonical_name(stored: &str) -> String {
 }
 
 /// Opens the weights memory-mapped, converting to `dtype` as each tensor is fetched.
-pub fn var_builder(files: &[PathBuf], dtype: DType, device: &Device) -> Result<VarBuilder<'static>> {
+pub fn var_builder(
+    files: &[PathBuf],
+    dtype: DType,
+    device: &Device,
+) -> Result<VarBuilder<'static>> {
     // SAFETY: the files are mapped read-only; the checkpoint must not be modified while the model is loaded,
     // the same contract as every mmap-based loader (transformers, candle).
     let st = unsafe { candle_core::safetensors::MmapedSafetensors::multi(files) }
@@ -74,7 +84,10 @@ pub fn var_builder(files: &[PathBuf], dtype: DType, device: &Device) -> Result<V
     for (name, view) in st.tensors() {
         if !matches!(
             view.dtype(),
-            safetensors::Dtype::BF16 | safetensors::Dtype::F16 | safetensors::Dtype::F32 | safetensors::Dtype::F64
+            safetensors::Dtype::BF16
+                | safetensors::Dtype::F16
+                | safetensors::Dtype::F32
+                | safetensors::Dtype::F64
         ) {
             return Err(Error::Weights(format!(
                 "tensor {name} is stored as {:?}; supported: bf16, f16, f32",
@@ -87,7 +100,12 @@ pub fn var_builder(files: &[PathBuf], dtype: DType, device: &Device) -> Result<V
         }
     }
     let vb = VarBuilder::from_backend(Box::new(st), dtype, device.clone());
-    Ok(vb.rename_f(move |name: &str| rename.get(name).cloned().unwrap_or_else(|| name.to_string())))
+    Ok(vb.rename_f(move |name: &str| {
+        rename
+            .get(name)
+            .cloned()
+            .unwrap_or_else(|| name.to_string())
+    }))
 }
 
 #[cfg(test)]
@@ -97,8 +115,14 @@ mod tests {
     #[test]
     fn both_name_schemes_map_to_legacy_names() {
         for (stored, canon) in [
-            ("model.visual.blocks.0.attn.qkv.weight", "visual.blocks.0.attn.qkv.weight"),
-            ("model.language_model.layers.3.self_attn.q_proj.weight", "model.layers.3.self_attn.q_proj.weight"),
+            (
+                "model.visual.blocks.0.attn.qkv.weight",
+                "visual.blocks.0.attn.qkv.weight",
+            ),
+            (
+                "model.language_model.layers.3.self_attn.q_proj.weight",
+                "model.layers.3.self_attn.q_proj.weight",
+            ),
             ("language_model.model.norm.weight", "model.norm.weight"),
             ("language_model.lm_head.weight", "lm_head.weight"),
             ("visual.merger.mlp.0.bias", "visual.merger.mlp.0.bias"),

@@ -84,16 +84,29 @@ pub fn to_rgb(img: &DynamicImage) -> Result<RgbImage> {
     let rgba = |p: [u8; 4]| composite_on_white(p);
     let data: Vec<u8> = match img {
         DynamicImage::ImageRgb8(b) => b.as_raw().clone(),
-        DynamicImage::ImageRgba8(b) => {
-            b.as_raw().chunks_exact(4).flat_map(|p| rgba([p[0], p[1], p[2], p[3]])).collect()
-        }
+        DynamicImage::ImageRgba8(b) => b
+            .as_raw()
+            .chunks_exact(4)
+            .flat_map(|p| rgba([p[0], p[1], p[2], p[3]]))
+            .collect(),
         DynamicImage::ImageLuma8(b) => b.as_raw().iter().flat_map(|&v| [v, v, v]).collect(),
-        DynamicImage::ImageLumaA8(b) => b.as_raw().chunks_exact(2).flat_map(|p| rgba([p[0], p[0], p[0], p[1]])).collect(),
+        DynamicImage::ImageLumaA8(b) => b
+            .as_raw()
+            .chunks_exact(2)
+            .flat_map(|p| rgba([p[0], p[0], p[0], p[1]]))
+            .collect(),
         DynamicImage::ImageRgb16(b) => b.as_raw().iter().map(|&v| (v >> 8) as u8).collect(),
         DynamicImage::ImageRgba16(b) => b
             .as_raw()
             .chunks_exact(4)
-            .flat_map(|p| rgba([(p[0] >> 8) as u8, (p[1] >> 8) as u8, (p[2] >> 8) as u8, (p[3] >> 8) as u8]))
+            .flat_map(|p| {
+                rgba([
+                    (p[0] >> 8) as u8,
+                    (p[1] >> 8) as u8,
+                    (p[2] >> 8) as u8,
+                    (p[3] >> 8) as u8,
+                ])
+            })
             .collect(),
         DynamicImage::ImageLuma16(b) => b
             .as_raw()
@@ -113,7 +126,11 @@ pub fn to_rgb(img: &DynamicImage) -> Result<RgbImage> {
             .collect(),
         other => other.to_rgb8().into_raw(),
     };
-    Ok(RgbImage { width, height, data })
+    Ok(RgbImage {
+        width,
+        height,
+        data,
+    })
 }
 
 /// Pillow's `alpha_composite(white, src)` for one pixel (`AlphaComposite.c`, 7 extra precision bits), which for
@@ -165,10 +182,22 @@ impl ImageProcessor {
     /// smart_resize → bicubic resize → rescale/normalise → temporal duplication → merge-ordered patches.
     pub fn process(&self, rgb: &RgbImage, budget: PixelBudget) -> Result<ImageInput> {
         let c = &self.config;
-        let (h, w) = smart_resize(rgb.height, rgb.width, c.factor(), budget.min_pixels, budget.max_pixels)?;
+        let (h, w) = smart_resize(
+            rgb.height,
+            rgb.width,
+            c.factor(),
+            budget.min_pixels,
+            budget.max_pixels,
+        )?;
         let resized = resize_bicubic(rgb, w, h);
         let grid_thw = [1, h / c.patch_size, w / c.patch_size];
-        let pixel_values = patchify(&resized, c.patch_size, c.merge_size, c.temporal_patch_size, &self.normalizer);
+        let pixel_values = patchify(
+            &resized,
+            c.patch_size,
+            c.merge_size,
+            c.temporal_patch_size,
+            &self.normalizer,
+        );
         Ok(ImageInput {
             pixel_values,
             grid_thw,

@@ -69,11 +69,19 @@ fn taps(in_size: usize, out_size: usize) -> Taps {
         for j in 0..n {
             let v = if sum != 0.0 { w[j] / sum } else { w[j] };
             let scaled = v * (1u32 << PRECISION_BITS) as f64;
-            k[j] = if v < 0.0 { (scaled - 0.5) as i32 } else { (scaled + 0.5) as i32 };
+            k[j] = if v < 0.0 {
+                (scaled - 0.5) as i32
+            } else {
+                (scaled + 0.5) as i32
+            };
         }
         starts.push(lo);
     }
-    Taps { starts, weights, ksize }
+    Taps {
+        starts,
+        weights,
+        ksize,
+    }
 }
 
 #[inline]
@@ -86,24 +94,26 @@ const HALF: i32 = 1 << (PRECISION_BITS - 1);
 fn resize_horizontal(src: &RgbImage, out_w: usize) -> RgbImage {
     let t = taps(src.width, out_w);
     let mut data = vec![0u8; out_w * src.height * 3];
-    data.par_chunks_mut(out_w * 3).enumerate().for_each(|(y, out_row)| {
-        let row = &src.data[y * src.width * 3..(y + 1) * src.width * 3];
-        for (x, px) in out_row.chunks_exact_mut(3).enumerate() {
-            let k = &t.weights[x * t.ksize..(x + 1) * t.ksize];
-            let lo = t.starts[x];
-            let n = (src.width - lo).min(t.ksize);
-            let (mut r, mut g, mut b) = (HALF, HALF, HALF);
-            for (j, &kj) in k.iter().enumerate().take(n) {
-                let p = (lo + j) * 3;
-                r += row[p] as i32 * kj;
-                g += row[p + 1] as i32 * kj;
-                b += row[p + 2] as i32 * kj;
+    data.par_chunks_mut(out_w * 3)
+        .enumerate()
+        .for_each(|(y, out_row)| {
+            let row = &src.data[y * src.width * 3..(y + 1) * src.width * 3];
+            for (x, px) in out_row.chunks_exact_mut(3).enumerate() {
+                let k = &t.weights[x * t.ksize..(x + 1) * t.ksize];
+                let lo = t.starts[x];
+                let n = (src.width - lo).min(t.ksize);
+                let (mut r, mut g, mut b) = (HALF, HALF, HALF);
+                for (j, &kj) in k.iter().enumerate().take(n) {
+                    let p = (lo + j) * 3;
+                    r += row[p] as i32 * kj;
+                    g += row[p + 1] as i32 * kj;
+                    b += row[p + 2] as i32 * kj;
+                }
+                px[0] = clip8(r);
+                px[1] = clip8(g);
+                px[2] = clip8(b);
             }
-            px[0] = clip8(r);
-            px[1] = clip8(g);
-            px[2] = clip8(b);
-        }
-    });
+        });
     RgbImage {
         width: out_w,
         height: src.height,
@@ -163,8 +173,14 @@ mod tests {
         for (i, o) in [(10, 7), (7, 10), (1920, 1932), (2560, 1316), (3, 56)] {
             let t = taps(i, o);
             for x in 0..o {
-                let s: i64 = t.weights[x * t.ksize..(x + 1) * t.ksize].iter().map(|&k| k as i64).sum();
-                assert!((s - (1 << PRECISION_BITS)).abs() <= t.ksize as i64, "{i}->{o} at {x}: {s}");
+                let s: i64 = t.weights[x * t.ksize..(x + 1) * t.ksize]
+                    .iter()
+                    .map(|&k| k as i64)
+                    .sum();
+                assert!(
+                    (s - (1 << PRECISION_BITS)).abs() <= t.ksize as i64,
+                    "{i}->{o} at {x}: {s}"
+                );
             }
         }
     }

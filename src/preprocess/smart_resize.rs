@@ -18,7 +18,9 @@ pub fn smart_resize(
     max_pixels: usize,
 ) -> Result<(usize, usize)> {
     if height == 0 || width == 0 {
-        return Err(Error::Image(format!("image has no pixels ({width}x{height})")));
+        return Err(Error::Image(format!(
+            "image has no pixels ({width}x{height})"
+        )));
     }
     let (h, w, f) = (height as f64, width as f64, factor as f64);
     let ratio = h.max(w) / h.min(w);
@@ -62,8 +64,16 @@ mod tests {
             ((56, 11200), (56, 11200), (56, 11200)),
         ];
         for ((h, w), big, small) in cases {
-            assert_eq!(smart_resize(h, w, 28, 3136, 12_845_056).unwrap(), big, "{h}x{w} max 12845056");
-            assert_eq!(smart_resize(h, w, 28, 3136, 1_003_520).unwrap(), small, "{h}x{w} max 1003520");
+            assert_eq!(
+                smart_resize(h, w, 28, 3136, 12_845_056).unwrap(),
+                big,
+                "{h}x{w} max 12845056"
+            );
+            assert_eq!(
+                smart_resize(h, w, 28, 3136, 1_003_520).unwrap(),
+                small,
+                "{h}x{w} max 1003520"
+            );
         }
     }
 

@@ -76,8 +76,13 @@ pub fn find_chat_template(dir: &Path) -> Result<String> {
             Some(serde_json::Value::String(s)) => return Ok(s.clone()),
             // A list of named templates: take "default".
             Some(serde_json::Value::Array(list)) => {
-                let named = list.iter().find(|t| t.get("name").and_then(|n| n.as_str()) == Some("default"));
-                if let Some(t) = named.and_then(|t| t.get("template")).and_then(|t| t.as_str()) {
+                let named = list
+                    .iter()
+                    .find(|t| t.get("name").and_then(|n| n.as_str()) == Some("default"));
+                if let Some(t) = named
+                    .and_then(|t| t.get("template"))
+                    .and_then(|t| t.as_str())
+                {
                     return Ok(t.to_string());
                 }
             }
@@ -102,7 +107,9 @@ impl PromptBuilder {
     /// `image_token_id` comes from the model config (never hard-coded: tiny models remap it).
     pub fn new(template: String, tokenizer: Tokenizer, image_token_id: u32) -> Result<Self> {
         let image_token = tokenizer.id_to_token(image_token_id).ok_or_else(|| {
-            Error::Prompt(format!("the tokenizer has no token for the config's image_token_id {image_token_id}"))
+            Error::Prompt(format!(
+                "the tokenizer has no token for the config's image_token_id {image_token_id}"
+            ))
         })?;
         let mut env = minijinja::Environment::new();
         env.set_trim_blocks(true);
@@ -133,7 +140,10 @@ impl PromptBuilder {
 
     /// Renders the chat template with `add_generation_prompt`.
     pub fn render(&self, messages: &[Message]) -> Result<String> {
-        let tmpl = self.env.get_template("chat").map_err(|e| Error::Prompt(e.to_string()))?;
+        let tmpl = self
+            .env
+            .get_template("chat")
+            .map_err(|e| Error::Prompt(e.to_string()))?;
         tmpl.render(minijinja::context! {
             messages => messages,
             add_generation_prompt => true,
@@ -149,7 +159,11 @@ impl PromptBuilder {
             .tokenizer
             .encode(text.as_str(), false)
             .map_err(|e| Error::Prompt(format!("tokenizer failed: {e}")))?;
-        let placeholders = enc.get_ids().iter().filter(|&&t| t == self.image_token_id).count();
+        let placeholders = enc
+            .get_ids()
+            .iter()
+            .filter(|&&t| t == self.image_token_id)
+            .count();
         if placeholders != image_tokens.len() {
             return Err(Error::Input(format!(
                 "the rendered prompt has {placeholders} image placeholders ({}) but {} images were given",
@@ -158,7 +172,8 @@ impl PromptBuilder {
             )));
         }
         // The placeholder is one added token, so splicing ids equals tokenising the expanded text (spec §2.3).
-        let mut input_ids = Vec::with_capacity(enc.get_ids().len() + image_tokens.iter().sum::<usize>());
+        let mut input_ids =
+            Vec::with_capacity(enc.get_ids().len() + image_tokens.iter().sum::<usize>());
         let mut k = 0;
         for &id in enc.get_ids() {
             if id == self.image_token_id {

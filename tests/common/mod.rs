@@ -15,7 +15,8 @@ pub fn shared_data() -> PathBuf {
 }
 
 pub fn load_refs(path: &std::path::Path) -> HashMap<String, Tensor> {
-    candle_core::safetensors::load(path, &Device::Cpu).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    candle_core::safetensors::load(path, &Device::Cpu)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 pub fn read_json(path: &std::path::Path) -> serde_json::Value {
@@ -26,11 +27,25 @@ pub fn max_abs_diff(a: &Tensor, b: &Tensor) -> f32 {
     assert_eq!(a.dims(), b.dims(), "shape mismatch");
     let a = a.to_dtype(candle_core::DType::F32).unwrap();
     let b = b.to_dtype(candle_core::DType::F32).unwrap();
-    (a - b).unwrap().abs().unwrap().flatten_all().unwrap().max(0).unwrap().to_scalar().unwrap()
+    (a - b)
+        .unwrap()
+        .abs()
+        .unwrap()
+        .flatten_all()
+        .unwrap()
+        .max(0)
+        .unwrap()
+        .to_scalar()
+        .unwrap()
 }
 
 pub fn to_i64(t: &Tensor) -> Vec<i64> {
-    t.flatten_all().unwrap().to_dtype(candle_core::DType::I64).unwrap().to_vec1::<i64>().unwrap()
+    t.flatten_all()
+        .unwrap()
+        .to_dtype(candle_core::DType::I64)
+        .unwrap()
+        .to_vec1::<i64>()
+        .unwrap()
 }
 
 pub fn to_usize(t: &Tensor) -> Vec<usize> {
@@ -47,8 +62,16 @@ pub fn sha256_f32(v: &[f32]) -> String {
 
 /// Minimum over rows of the cosine similarity between two `[rows, n]` tensors.
 pub fn min_row_cosine(a: &Tensor, b: &Tensor) -> f32 {
-    let a = a.to_dtype(candle_core::DType::F32).unwrap().to_vec2::<f32>().unwrap();
-    let b = b.to_dtype(candle_core::DType::F32).unwrap().to_vec2::<f32>().unwrap();
+    let a = a
+        .to_dtype(candle_core::DType::F32)
+        .unwrap()
+        .to_vec2::<f32>()
+        .unwrap();
+    let b = b
+        .to_dtype(candle_core::DType::F32)
+        .unwrap()
+        .to_vec2::<f32>()
+        .unwrap();
     a.iter()
         .zip(&b)
         .map(|(x, y)| {
@@ -58,4 +81,31 @@ pub fn min_row_cosine(a: &Tensor, b: &Tensor) -> f32 {
             (dot / (nx * ny)) as f32
         })
         .fold(1.0, f32::min)
+}
+
+/// Converts HF-style JSON messages into ours.
+pub fn messages_from_json(v: &serde_json::Value) -> Vec<gta1::prompt::Message> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|m| {
+            let role = m["role"].as_str().unwrap();
+            match &m["content"] {
+                serde_json::Value::String(s) => gta1::prompt::Message::text(role, s),
+                serde_json::Value::Array(parts) => gta1::prompt::Message::parts(
+                    role,
+                    parts
+                        .iter()
+                        .map(|p| match p["type"].as_str().unwrap() {
+                            "image" => gta1::prompt::ContentPart::Image,
+                            _ => gta1::prompt::ContentPart::Text {
+                                text: p["text"].as_str().unwrap().into(),
+                            },
+                        })
+                        .collect(),
+                ),
+                other => panic!("bad content {other}"),
+            }
+        })
+        .collect()
 }
