@@ -6,6 +6,7 @@
 
 pub mod error;
 pub mod generate;
+pub mod grounding;
 pub mod model;
 pub mod preprocess;
 pub mod prompt;

@@ -133,6 +133,10 @@ impl TextCache {
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
+    /// The per-layer caches (for benchmarks and tools that copy a prefilled context).
+    pub fn layers_mut(&mut self) -> &mut [KvCache] {
+        &mut self.layers
+    }
 }
 
 /// Embeddings, decoder layers, final norm and LM head.

@@ -1,0 +1,52 @@
+//! Shared setup for the benchmarks: Qwen2.5-VL-7B-shaped modules with random weights, synthetic screenshots.
+#![allow(dead_code)]
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use gta1::model::config::ModelConfig;
+use gta1::preprocess::RgbImage;
+
+pub fn config_7b() -> ModelConfig {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/configs/qwen2.5-vl-7b/config.json");
+    ModelConfig::from_file(path).expect("the real 7B config in ../shared/data")
+}
+
+/// A VarBuilder whose tensors are created on demand (zeros), plus the map to randomise them afterwards.
+pub fn random_vb() -> (VarMap, VarBuilder<'static>) {
+    let map = VarMap::new();
+    let vb = VarBuilder::from_varmap(&map, DType::F32, &Device::Cpu);
+    (map, vb)
+}
+
+/// Fills every variable with N(0, 0.02) so no kernel sees a degenerate all-zero input.
+pub fn randomise(map: &VarMap) {
+    for v in map.all_vars() {
+        let r = Tensor::randn(0f32, 0.02, v.shape(), &Device::Cpu).unwrap();
+        v.set(&r).unwrap();
+    }
+}
+
+/// A screenshot-like image: flat panels, text-like stripes and noise.
+pub fn screenshot(width: usize, height: usize) -> RgbImage {
+    let mut data = vec![0u8; width * height * 3];
+    let mut x: u32 = 0x1234_5678;
+    for y in 0..height {
+        for c in 0..width {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            let panel = ((c / 240 + y / 135) % 3) as u8 * 60 + 40;
+            let stripe = if (y / 6) % 4 == 0 && (c / 3) % 5 != 0 { 120 } else { 0 };
+            let v = panel.wrapping_add(stripe).wrapping_add((x % 8) as u8);
+            let i = (y * width + c) * 3;
+            data[i] = v;
+            data[i + 1] = v.wrapping_add(17);
+            data[i + 2] = v.wrapping_mul(3);
+        }
+    }
+    RgbImage { width, height, data }
+}
+
+pub fn randn(shape: &[usize]) -> Tensor {
+    Tensor::randn(0f32, 1.0, shape, &Device::Cpu).unwrap()
+}

@@ -1,0 +1,77 @@
+//! Whole-pass timings at Qwen2.5-VL-7B shapes (random weights, real config), too slow for criterion's
+//! ten-sample minimum on a 2-core machine: the whole vision tower on a 1920×1080 screenshot (10,764 patches),
+//! one decoder layer prefill over 2,800 tokens, the LM head, and the peak resident memory of the vision pass.
+//!
+//! Run: `cargo bench --bench model_shapes` (prints a table). `GTA1_BENCH_RUNS` sets the repetitions (default 2).
+
+mod common;
+
+use common::*;
+use gta1::model::text::TextModel;
+use gta1::model::vision::VisionTower;
+use std::time::Instant;
+
+fn peak_rss_mib() -> f64 {
+    let s = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    s.lines()
+        .find(|l| l.starts_with("VmHWM:"))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|kb| kb.parse::<f64>().ok())
+        .map_or(f64::NAN, |kb| kb / 1024.0)
+}
+
+fn time<T>(runs: usize, mut f: impl FnMut() -> T) -> f64 {
+    let mut best = f64::INFINITY;
+    for _ in 0..runs {
+        let t = Instant::now();
+        std::hint::black_box(f());
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    best
+}
+
+fn main() {
+    if std::env::args().any(|a| a == "--list") {
+        return;
+    }
+    let runs: usize = std::env::var("GTA1_BENCH_RUNS").ok().and_then(|v| v.parse().ok()).unwrap_or(2);
+    let threads = rayon::current_num_threads();
+    let cfg = config_7b();
+    println!("gta1 model_shapes: f32, {threads} threads, best of {runs}");
+
+    // Vision tower.
+    let (map, vb) = random_vb();
+    let tower = VisionTower::load(vb, &cfg.vision).unwrap();
+    randomise(&map);
+    let grids = [[1usize, 78, 138]];
+    let pixels = randn(&[78 * 138, cfg.vision.patch_dim()]);
+    let before = peak_rss_mib();
+    let t = time(runs, || tower.forward(&pixels, &grids).unwrap());
+    let after = peak_rss_mib();
+    println!("vision tower (32 blocks + merger), 10764 patches: {t:.2} s; peak RSS {before:.0} → {after:.0} MiB");
+    drop(tower);
+    drop(map);
+
+    // One decoder layer prefill over 2,800 tokens.
+    let mut text_cfg = cfg.text.clone();
+    text_cfg.num_hidden_layers = 1;
+    text_cfg.vocab_size = 1024;
+    let (map, vb) = random_vb();
+    let layer = TextModel::load(vb, &text_cfg).unwrap();
+    randomise(&map);
+    let x = randn(&[2800, text_cfg.hidden_size]);
+    let pos: Vec<i64> = (0..2800).collect();
+    let t = time(runs, || {
+        let mut cache = layer.new_cache(2800);
+        layer.forward(&x, &pos, &pos, &pos, &mut cache).unwrap()
+    });
+    println!("decoder layer prefill, 2800 tokens: {t:.2} s");
+    drop(layer);
+    drop(map);
+
+    // LM head for one token.
+    let head = gta1::model::layers::Linear::new(randn(&[cfg.text.vocab_size, cfg.text.hidden_size]), None);
+    let h = randn(&[1, cfg.text.hidden_size]);
+    let t = time(runs.max(3), || candle_core::Module::forward(&head, &h).unwrap());
+    println!("LM head (152064 x 3584), one token: {:.1} ms", t * 1e3);
+}

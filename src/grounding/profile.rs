@@ -1,0 +1,216 @@
+//! Model profiles (`models/*.toml`): everything that must agree for a click to land in the right place —
+//! prompt, content order, pixel budget, answer parser, coordinate space, generation settings.
+
+use super::coords::CoordinateSpace;
+use crate::error::{Error, Result};
+use serde::Deserialize;
+use std::path::Path;
+
+/// The profiles and prompts shipped in `models/` and `prompts/`, compiled in so the binary works anywhere.
+const BUILTIN_PROFILES: &[(&str, &str)] = &[
+    ("gta1-7b", include_str!("../../models/gta1-7b.toml")),
+    ("gta1-32b", include_str!("../../models/gta1-32b.toml")),
+    ("gta1-72b", include_str!("../../models/gta1-72b.toml")),
+    ("ui-tars-1.5-7b", include_str!("../../models/ui-tars-1.5-7b.toml")),
+    ("qwen2.5-vl-3b", include_str!("../../models/qwen2.5-vl-3b.toml")),
+    ("qwen2.5-vl-7b", include_str!("../../models/qwen2.5-vl-7b.toml")),
+    ("qwen2.5-vl-32b", include_str!("../../models/qwen2.5-vl-32b.toml")),
+    ("qwen2.5-vl-72b", include_str!("../../models/qwen2.5-vl-72b.toml")),
+];
+const BUILTIN_PROMPTS: &[(&str, &str)] = &[
+    ("gta1_locator.txt", include_str!("../../prompts/gta1_locator.txt")),
+    ("ui_tars_grounding_user.txt", include_str!("../../prompts/ui_tars_grounding_user.txt")),
+    ("qwen2_5_vl_grounding_user.txt", include_str!("../../prompts/qwen2_5_vl_grounding_user.txt")),
+];
+
+/// The profile used when a model is not recognised and none is given.
+pub const DEFAULT_PROFILE: &str = "gta1-7b";
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContentOrder {
+    ImageFirst,
+    TextFirst,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ParserKind {
+    /// The first point in any known format (see `parse.rs`).
+    Point,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ProfileFile {
+    name: String,
+    #[serde(default)]
+    hub_ids: Vec<String>,
+    architecture: String,
+    system_prompt: Option<String>,
+    user_prompt: Option<String>,
+    user_prompt_file: Option<String>,
+    content_order: ContentOrder,
+    min_pixels: usize,
+    max_pixels: usize,
+    parser: ParserKind,
+    coordinates: CoordinateSpace,
+    max_new_tokens: usize,
+    #[serde(default)]
+    temperature: f64,
+}
+
+/// A loaded profile with its prompt texts resolved.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Profile {
+    pub name: String,
+    pub hub_ids: Vec<String>,
+    pub architecture: String,
+    /// System prompt template with `{width}`/`{height}` of the resized image; `None` = the template's default.
+    pub system_prompt: Option<String>,
+    /// User text template with `{instruction}`.
+    pub user_prompt: String,
+    pub content_order: ContentOrder,
+    pub min_pixels: usize,
+    pub max_pixels: usize,
+    pub parser: ParserKind,
+    pub coordinates: CoordinateSpace,
+    pub max_new_tokens: usize,
+    pub temperature: f64,
+}
+
+fn prompt_text(name: &str, base: Option<&Path>) -> Result<String> {
+    if let Some(dir) = base {
+        let p = dir.join(name);
+        if p.exists() {
+            return std::fs::read_to_string(&p).map_err(|e| Error::io(&p, e));
+        }
+    }
+    BUILTIN_PROMPTS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, t)| t.to_string())
+        .ok_or_else(|| Error::Input(format!("prompt file `{name}` not found (looked in prompts/ and next to the profile)")))
+}
+
+impl Profile {
+    fn from_toml(text: &str, origin: &str, prompt_dir: Option<&Path>) -> Result<Self> {
+        let f: ProfileFile =
+            toml::from_str(text).map_err(|e| Error::Input(format!("invalid profile {origin}: {e}")))?;
+        let system_prompt = f.system_prompt.as_deref().map(|n| prompt_text(n, prompt_dir)).transpose()?;
+        let user_prompt = match (&f.user_prompt, &f.user_prompt_file) {
+            (Some(t), None) => t.clone(),
+            (None, Some(n)) => prompt_text(n, prompt_dir)?,
+            (None, None) => "{instruction}".into(),
+            (Some(_), Some(_)) => {
+                return Err(Error::Input(format!("profile {origin}: give user_prompt or user_prompt_file, not both")))
+            }
+        };
+        if !user_prompt.contains("{instruction}") {
+            return Err(Error::Input(format!("profile {origin}: the user prompt has no {{instruction}} placeholder")));
+        }
+        if f.min_pixels > f.max_pixels || f.max_pixels == 0 {
+            return Err(Error::Input(format!("profile {origin}: min_pixels must be ≤ max_pixels and max_pixels > 0")));
+        }
+        Ok(Self {
+            name: f.name,
+            hub_ids: f.hub_ids,
+            architecture: f.architecture,
+            system_prompt,
+            user_prompt,
+            content_order: f.content_order,
+            min_pixels: f.min_pixels,
+            max_pixels: f.max_pixels,
+            parser: f.parser,
+            coordinates: f.coordinates,
+            max_new_tokens: f.max_new_tokens,
+            temperature: f.temperature,
+        })
+    }
+
+    /// Every shipped profile, in `gta1 models` order.
+    pub fn builtin() -> Vec<Profile> {
+        BUILTIN_PROFILES
+            .iter()
+            .map(|(n, t)| Self::from_toml(t, n, None).expect("shipped profiles are valid"))
+            .collect()
+    }
+
+    /// A shipped profile by name, or a profile file by path (its prompt files are looked up next to it, then
+    /// among the shipped prompts).
+    pub fn load(name_or_path: &str) -> Result<Profile> {
+        if let Some(p) = Self::builtin().into_iter().find(|p| p.name.eq_ignore_ascii_case(name_or_path)) {
+            return Ok(p);
+        }
+        let path = Path::new(name_or_path);
+        if path.is_file() {
+            let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+            return Self::from_toml(&text, &path.display().to_string(), path.parent());
+        }
+        let names: Vec<String> = Self::builtin().into_iter().map(|p| p.name).collect();
+        Err(Error::Input(format!(
+            "unknown profile `{name_or_path}`: use one of {} or a path to a profile .toml",
+            names.join(", ")
+        )))
+    }
+
+    /// The shipped profile for a hub id or a model directory, matched by hub id or by the directory's name
+    /// (e.g. `.../GTA1-7B` or the hub cache's `models--HelloKKMe--GTA1-7B`).
+    pub fn detect(model: &str) -> Option<Profile> {
+        let lower = model.trim_end_matches('/').to_ascii_lowercase();
+        let last = lower.rsplit('/').next().unwrap_or(&lower).to_string();
+        Self::builtin().into_iter().find(|p| {
+            p.hub_ids.iter().any(|id| {
+                let id = id.to_ascii_lowercase();
+                let repo = id.rsplit('/').next().unwrap_or(&id).to_string();
+                lower == id || lower.ends_with(&format!("/{id}")) || last == repo || lower.contains(&format!("models--{}", id.replace('/', "--")))
+            })
+        })
+    }
+
+    /// The system prompt for a resized image of `width`×`height`.
+    pub fn system_text(&self, width: usize, height: usize) -> Option<String> {
+        self.system_prompt
+            .as_ref()
+            .map(|t| t.replace("{width}", &width.to_string()).replace("{height}", &height.to_string()))
+    }
+
+    pub fn user_text(&self, instruction: &str) -> String {
+        self.user_prompt.replace("{instruction}", instruction)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_shipped_profile_loads() {
+        let all = Profile::builtin();
+        assert_eq!(all.len(), 8);
+        for p in &all {
+            assert_eq!(Profile::load(&p.name).unwrap(), *p);
+            assert!(p.user_text("X").contains('X'));
+        }
+    }
+
+    #[test]
+    fn gta1_prompt_is_the_exact_text_for_1080p() {
+        let p = Profile::load("gta1-7b").unwrap();
+        let want = "You are an expert UI element locator. Given a GUI image and a user's element description, provide the coordinates of the specified element as a single (x,y) point. The image resolution is height 1092 and width 1932. For elements with area, return the center point.\n\nOutput the coordinate pair exactly:\n(x,y)";
+        assert_eq!(p.system_text(1932, 1092).unwrap(), want);
+        assert_eq!(p.max_pixels, 4096 * 2160);
+        assert_eq!(p.coordinates, CoordinateSpace::Resized);
+    }
+
+    #[test]
+    fn detection_by_hub_id_and_directory() {
+        assert_eq!(Profile::detect("HelloKKMe/GTA1-7B").unwrap().name, "gta1-7b");
+        assert_eq!(Profile::detect("Salesforce/GTA1-7B-2507").unwrap().name, "gta1-7b");
+        assert_eq!(Profile::detect("/models/GTA1-32B/").unwrap().name, "gta1-32b");
+        assert_eq!(Profile::detect("/root/.cache/huggingface/hub/models--Qwen--Qwen2.5-VL-3B-Instruct/snapshots/abc").unwrap().name, "qwen2.5-vl-3b");
+        assert!(Profile::detect("/tmp/something-else").is_none());
+        let e = Profile::load("nope").unwrap_err().to_string();
+        assert!(e.contains("gta1-7b"), "{e}");
+    }
+}
