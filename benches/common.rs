@@ -7,7 +7,10 @@ use gta1::model::config::ModelConfig;
 use gta1::preprocess::RgbImage;
 
 pub fn config_7b() -> ModelConfig {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/configs/qwen2.5-vl-7b/config.json");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../shared/data/configs/qwen2.5-vl-7b/config.json"
+    );
     ModelConfig::from_file(path).expect("the real 7B config in ../shared/data")
 }
 
@@ -36,7 +39,11 @@ pub fn screenshot(width: usize, height: usize) -> RgbImage {
             x ^= x >> 17;
             x ^= x << 5;
             let panel = ((c / 240 + y / 135) % 3) as u8 * 60 + 40;
-            let stripe = if (y / 6) % 4 == 0 && (c / 3) % 5 != 0 { 120 } else { 0 };
+            let stripe = if (y / 6) % 4 == 0 && (c / 3) % 5 != 0 {
+                120
+            } else {
+                0
+            };
             let v = panel.wrapping_add(stripe).wrapping_add((x % 8) as u8);
             let i = (y * width + c) * 3;
             data[i] = v;
@@ -44,7 +51,11 @@ pub fn screenshot(width: usize, height: usize) -> RgbImage {
             data[i + 2] = v.wrapping_mul(3);
         }
     }
-    RgbImage { width, height, data }
+    RgbImage {
+        width,
+        height,
+        data,
+    }
 }
 
 pub fn randn(shape: &[usize]) -> Tensor {

@@ -21,12 +21,17 @@ fn preprocess(c: &mut Criterion) {
         max_pixels: 12_845_056,
         ..Default::default()
     });
-    let budget = PixelBudget { min_pixels: 3136, max_pixels: 12_845_056 };
+    let budget = PixelBudget {
+        min_pixels: 3136,
+        max_pixels: 12_845_056,
+    };
     let mut g = c.benchmark_group("preprocess");
     g.sample_size(20);
     for (w, h) in [(1920, 1080), (3840, 2160)] {
         let img = screenshot(w, h);
-        g.bench_function(format!("{w}x{h}"), |b| b.iter(|| p.process(&img, budget).unwrap()));
+        g.bench_function(format!("{w}x{h}"), |b| {
+            b.iter(|| p.process(&img, budget).unwrap())
+        });
     }
     g.finish();
 }
@@ -46,9 +51,15 @@ fn vision_block(c: &mut Criterion) {
     let mut g = c.benchmark_group("vision_block_7b_10764_patches");
     g.sample_size(10);
     g.bench_function("window", |b| {
-        b.iter(|| block.forward(&x, &cos, &sin, &layout.cu_window_seqlens).unwrap())
+        b.iter(|| {
+            block
+                .forward(&x, &cos, &sin, &layout.cu_window_seqlens)
+                .unwrap()
+        })
     });
-    g.bench_function("full", |b| b.iter(|| block.forward(&x, &cos, &sin, &layout.cu_seqlens).unwrap()));
+    g.bench_function("full", |b| {
+        b.iter(|| block.forward(&x, &cos, &sin, &layout.cu_seqlens).unwrap())
+    });
     g.finish();
 }
 
@@ -63,7 +74,9 @@ fn decode_step(c: &mut Criterion) {
     let prompt = randn(&[ctx, cfg.hidden_size]);
     let pos: Vec<i64> = (0..ctx as i64).collect();
     let mut cache = model.new_cache(ctx + 64);
-    model.forward(&prompt, &pos, &pos, &pos, &mut cache).unwrap();
+    model
+        .forward(&prompt, &pos, &pos, &pos, &mut cache)
+        .unwrap();
     let x = randn(&[1, cfg.hidden_size]);
     let mut g = c.benchmark_group("decoder_layer_7b");
     g.sample_size(20);
@@ -72,14 +85,22 @@ fn decode_step(c: &mut Criterion) {
             || {
                 // Fresh copy of the 2,800-token cache so every step sees the same context length.
                 let mut c2 = model.new_cache(ctx + 64);
-                for (dst, src) in c2.layers_mut().iter_mut().zip(cache.layers_mut().iter_mut()) {
+                for (dst, src) in c2
+                    .layers_mut()
+                    .iter_mut()
+                    .zip(cache.layers_mut().iter_mut())
+                {
                     let k = src.k().unwrap().unwrap();
                     let v = src.v().unwrap().unwrap();
                     dst.append(&k, &v).unwrap();
                 }
                 c2
             },
-            |mut c2| model.forward(&x, &[ctx as i64], &[ctx as i64], &[ctx as i64], &mut c2).unwrap(),
+            |mut c2| {
+                model
+                    .forward(&x, &[ctx as i64], &[ctx as i64], &[ctx as i64], &mut c2)
+                    .unwrap()
+            },
             criterion::BatchSize::PerIteration,
         )
     });

@@ -34,7 +34,10 @@ fn main() {
     if std::env::args().any(|a| a == "--list") {
         return;
     }
-    let runs: usize = std::env::var("GTA1_BENCH_RUNS").ok().and_then(|v| v.parse().ok()).unwrap_or(2);
+    let runs: usize = std::env::var("GTA1_BENCH_RUNS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(2);
     let threads = rayon::current_num_threads();
     let cfg = config_7b();
     println!("gta1 model_shapes: f32, {threads} threads, best of {runs}");
@@ -70,8 +73,11 @@ fn main() {
     drop(map);
 
     // LM head for one token.
-    let head = gta1::model::layers::Linear::new(randn(&[cfg.text.vocab_size, cfg.text.hidden_size]), None);
+    let head =
+        gta1::model::layers::Linear::new(randn(&[cfg.text.vocab_size, cfg.text.hidden_size]), None);
     let h = randn(&[1, cfg.text.hidden_size]);
-    let t = time(runs.max(3), || candle_core::Module::forward(&head, &h).unwrap());
+    let t = time(runs.max(3), || {
+        candle_core::Module::forward(&head, &h).unwrap()
+    });
     println!("LM head (152064 x 3584), one token: {:.1} ms", t * 1e3);
 }

@@ -9,7 +9,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "gta1", version, about = "GUI grounding with Qwen2.5-VL-architecture models (GTA1, UI-TARS-1.5, Qwen2.5-VL)")]
+#[command(
+    name = "gta1",
+    version,
+    about = "GUI grounding with Qwen2.5-VL-architecture models (GTA1, UI-TARS-1.5, Qwen2.5-VL)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -18,7 +22,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Find the point an instruction refers to in a screenshot.
-    Ground(GroundArgs),
+    Ground(Box<GroundArgs>),
     /// List the shipped model profiles.
     Models,
 }
@@ -72,7 +76,9 @@ const EXIT_FAILURE: u8 = 1;
 
 fn main() -> ExitCode {
     tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()))
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()),
+        )
         .with_writer(std::io::stderr)
         .init();
     let cli = Cli::parse();
@@ -89,7 +95,7 @@ fn main() -> ExitCode {
             }
             ExitCode::SUCCESS
         }
-        Command::Ground(args) => match ground(args) {
+        Command::Ground(args) => match ground(*args) {
             Ok(code) => ExitCode::from(code),
             Err((code, msg)) => {
                 eprintln!("error: {msg}");
@@ -118,18 +124,29 @@ fn ground(args: GroundArgs) -> CliResult<u8> {
     let mut instructions: Vec<String> = args.instruction.iter().cloned().collect();
     instructions.extend(args.instructions.iter().cloned());
     if let Some(f) = &args.instructions_file {
-        let text = std::fs::read_to_string(f).map_err(|e| usage(format!("cannot read {}: {e}", f.display())))?;
-        instructions.extend(text.lines().map(str::trim).filter(|l| !l.is_empty()).map(String::from));
+        let text = std::fs::read_to_string(f)
+            .map_err(|e| usage(format!("cannot read {}: {e}", f.display())))?;
+        instructions.extend(
+            text.lines()
+                .map(str::trim)
+                .filter(|l| !l.is_empty())
+                .map(String::from),
+        );
     }
     if instructions.is_empty() {
-        return Err(usage("no instruction given: pass it as the last argument, e.g. \"click the Save button\""));
+        return Err(usage(
+            "no instruction given: pass it as the last argument, e.g. \"click the Save button\"",
+        ));
     }
     let bytes = if args.image == "-" {
         let mut b = Vec::new();
-        std::io::stdin().read_to_end(&mut b).map_err(|e| usage(format!("cannot read the image from stdin: {e}")))?;
+        std::io::stdin()
+            .read_to_end(&mut b)
+            .map_err(|e| usage(format!("cannot read the image from stdin: {e}")))?;
         b
     } else {
-        std::fs::read(&args.image).map_err(|e| usage(format!("cannot read image {}: {e}", args.image)))?
+        std::fs::read(&args.image)
+            .map_err(|e| usage(format!("cannot read image {}: {e}", args.image)))?
     };
     let dtype = match args.dtype.as_str() {
         "f32" => candle_core::DType::F32,
@@ -142,7 +159,10 @@ fn ground(args: GroundArgs) -> CliResult<u8> {
         None => match Profile::detect(&args.model) {
             Some(p) => p,
             None => {
-                tracing::warn!("no shipped profile matches {}; using {DEFAULT_PROFILE} (pass --profile)", args.model);
+                tracing::warn!(
+                    "no shipped profile matches {}; using {DEFAULT_PROFILE} (pass --profile)",
+                    args.model
+                );
                 Profile::load(DEFAULT_PROFILE).map_err(classify)?
             }
         },
@@ -154,17 +174,28 @@ fn ground(args: GroundArgs) -> CliResult<u8> {
         max_pixels: args.max_pixels,
         max_new_tokens: args.max_new_tokens,
     };
-    let (enc, results) = grounder.ground(&bytes, &instructions, &opts).map_err(classify)?;
+    let (enc, results) = grounder
+        .ground(&bytes, &instructions, &opts)
+        .map_err(classify)?;
     if let Some(dir) = &args.dump {
-        gta1::grounding::dump::write(dir, &enc, &results[0]).map_err(|e| (EXIT_FAILURE, e.to_string()))?;
+        gta1::grounding::dump::write(dir, &enc, &results[0])
+            .map_err(|e| (EXIT_FAILURE, e.to_string()))?;
     }
     if let Some(out) = &args.draw {
-        let points: Vec<_> = results.iter().filter_map(|r| r.point.map(|p| p.native)).collect();
-        gta1::grounding::dump::draw(&bytes, &points, out).map_err(|e| (EXIT_FAILURE, e.to_string()))?;
+        let points: Vec<_> = results
+            .iter()
+            .filter_map(|r| r.point.map(|p| p.native))
+            .collect();
+        gta1::grounding::dump::draw(&bytes, &points, out)
+            .map_err(|e| (EXIT_FAILURE, e.to_string()))?;
     }
     let json: Vec<serde_json::Value> = results.iter().map(|r| result_json(r, &grounder)).collect();
     if args.json {
-        let v = if json.len() == 1 { json[0].clone() } else { serde_json::Value::Array(json) };
+        let v = if json.len() == 1 {
+            json[0].clone()
+        } else {
+            serde_json::Value::Array(json)
+        };
         println!("{}", serde_json::to_string_pretty(&v).unwrap());
     } else {
         for r in &results {
@@ -172,13 +203,22 @@ fn ground(args: GroundArgs) -> CliResult<u8> {
             match r.point {
                 Some(p) => println!(
                     "({:.0}, {:.0})  {}  [resized {w}x{h}: ({:.0}, {:.0}); {:.0} ms]",
-                    p.native.x, p.native.y, r.instruction, p.resized.x, p.resized.y, r.timings.total
+                    p.native.x,
+                    p.native.y,
+                    r.instruction,
+                    p.resized.x,
+                    p.resized.y,
+                    r.timings.total
                 ),
                 None => println!("no point  {}  [answer: {:?}]", r.instruction, r.raw),
             }
         }
     }
-    Ok(if results.iter().all(|r| r.point.is_some()) { 0 } else { EXIT_NO_POINT })
+    Ok(if results.iter().all(|r| r.point.is_some()) {
+        0
+    } else {
+        EXIT_NO_POINT
+    })
 }
 
 fn result_json(r: &GroundResult, g: &Grounder) -> serde_json::Value {

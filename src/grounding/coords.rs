@@ -34,7 +34,13 @@ pub struct MappedPoint {
 }
 
 /// Maps `(x, y)` written in `space` to resized and native pixels: resized → native by W/W′ and H/H′.
-pub fn map_point(x: f64, y: f64, space: CoordinateSpace, resized: Size, native: Size) -> MappedPoint {
+pub fn map_point(
+    x: f64,
+    y: f64,
+    space: CoordinateSpace,
+    resized: Size,
+    native: Size,
+) -> MappedPoint {
     let (rw, rh) = (resized.width as f64, resized.height as f64);
     let (rx, ry) = match space {
         CoordinateSpace::Resized => (x, y),
@@ -45,8 +51,14 @@ pub fn map_point(x: f64, y: f64, space: CoordinateSpace, resized: Size, native: 
     let nx = rx * native.width as f64 / rw;
     let ny = ry * native.height as f64 / rh;
     MappedPoint {
-        resized: Point { x: clamp(rx, resized.width), y: clamp(ry, resized.height) },
-        native: Point { x: clamp(nx, native.width), y: clamp(ny, native.height) },
+        resized: Point {
+            x: clamp(rx, resized.width),
+            y: clamp(ry, resized.height),
+        },
+        native: Point {
+            x: clamp(nx, native.width),
+            y: clamp(ny, native.height),
+        },
     }
 }
 
@@ -54,8 +66,14 @@ pub fn map_point(x: f64, y: f64, space: CoordinateSpace, resized: Size, native: 
 mod tests {
     use super::*;
 
-    const R: Size = Size { width: 1932, height: 1092 };
-    const N: Size = Size { width: 1920, height: 1080 };
+    const R: Size = Size {
+        width: 1932,
+        height: 1092,
+    };
+    const N: Size = Size {
+        width: 1920,
+        height: 1080,
+    };
 
     #[test]
     fn resized_pixels_scale_by_the_size_ratio() {

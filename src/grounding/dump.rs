@@ -13,20 +13,50 @@ use std::path::Path;
 pub fn write(dir: &Path, enc: &EncodedImage, r: &GroundResult) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let img = &enc.image;
-    let resized = image::RgbImage::from_raw(img.resized.width as u32, img.resized.height as u32, img.resized.data.clone())
-        .ok_or_else(|| Error::Image("resized buffer has the wrong size".into()))?;
+    let resized = image::RgbImage::from_raw(
+        img.resized.width as u32,
+        img.resized.height as u32,
+        img.resized.data.clone(),
+    )
+    .ok_or_else(|| Error::Image("resized buffer has the wrong size".into()))?;
     let p = dir.join("resized.png");
-    resized.save(&p).map_err(|e| Error::Image(format!("cannot write {}: {e}", p.display())))?;
+    resized
+        .save(&p)
+        .map_err(|e| Error::Image(format!("cannot write {}: {e}", p.display())))?;
     let p = dir.join("prompt.txt");
     std::fs::write(&p, &r.prompt_text).map_err(|e| Error::io(&p, e))?;
     let rows = img.grid_thw.iter().product::<usize>();
     let dev = Device::Cpu;
     let l = r.input_ids.len();
-    let pos: Vec<i64> = [&r.positions.t, &r.positions.h, &r.positions.w].iter().flat_map(|v| v.iter().copied()).collect();
+    let pos: Vec<i64> = [&r.positions.t, &r.positions.h, &r.positions.w]
+        .iter()
+        .flat_map(|v| v.iter().copied())
+        .collect();
     let tensors: HashMap<String, Tensor> = [
-        ("pixel_values", Tensor::from_slice(&img.pixel_values, (rows, img.pixel_values.len() / rows), &dev)?),
-        ("image_grid_thw", Tensor::from_vec(img.grid_thw.iter().map(|&x| x as i64).collect::<Vec<_>>(), (1, 3), &dev)?),
-        ("input_ids", Tensor::from_vec(r.input_ids.iter().map(|&x| x as i64).collect::<Vec<_>>(), l, &dev)?),
+        (
+            "pixel_values",
+            Tensor::from_slice(
+                &img.pixel_values,
+                (rows, img.pixel_values.len() / rows),
+                &dev,
+            )?,
+        ),
+        (
+            "image_grid_thw",
+            Tensor::from_vec(
+                img.grid_thw.iter().map(|&x| x as i64).collect::<Vec<_>>(),
+                (1, 3),
+                &dev,
+            )?,
+        ),
+        (
+            "input_ids",
+            Tensor::from_vec(
+                r.input_ids.iter().map(|&x| x as i64).collect::<Vec<_>>(),
+                l,
+                &dev,
+            )?,
+        ),
         ("position_ids", Tensor::from_vec(pos, (3, l), &dev)?),
     ]
     .into_iter()
@@ -39,7 +69,8 @@ pub fn write(dir: &Path, enc: &EncodedImage, r: &GroundResult) -> Result<()> {
 /// Writes the screenshot with each point marked by a crosshair and a circle: a dark outline under a bright
 /// red stroke, visible on light and dark UIs.
 pub fn draw(screenshot: &[u8], points: &[Point], out: &Path) -> Result<()> {
-    let img = crate::preprocess::decode_image(screenshot, crate::preprocess::DEFAULT_MAX_DECODED_PIXELS)?;
+    let img =
+        crate::preprocess::decode_image(screenshot, crate::preprocess::DEFAULT_MAX_DECODED_PIXELS)?;
     let mut img = img.to_rgb8();
     let (w, h) = (img.width() as i64, img.height() as i64);
     let radius = ((w.min(h) as f64) / 60.0).clamp(8.0, 40.0);
@@ -63,10 +94,15 @@ pub fn draw(screenshot: &[u8], points: &[Point], out: &Path) -> Result<()> {
                 let a = s as f64 / steps as f64 * std::f64::consts::TAU;
                 for t in -thick..=thick {
                     let r = radius + t as f64;
-                    put(cx + (r * a.cos()).round() as i64, cy + (r * a.sin()).round() as i64, colour);
+                    put(
+                        cx + (r * a.cos()).round() as i64,
+                        cy + (r * a.sin()).round() as i64,
+                        colour,
+                    );
                 }
             }
         }
     }
-    img.save(out).map_err(|e| Error::Image(format!("cannot write {}: {e}", out.display())))
+    img.save(out)
+        .map_err(|e| Error::Image(format!("cannot write {}: {e}", out.display())))
 }

@@ -22,7 +22,11 @@ pub fn resolve_model(model: &str, revision: Option<&str>) -> Result<PathBuf> {
     if path.is_dir() {
         return Ok(path.to_path_buf());
     }
-    if path.exists() || model.starts_with('.') || model.starts_with('/') || model.split('/').count() != 2 {
+    if path.exists()
+        || model.starts_with('.')
+        || model.starts_with('/')
+        || model.split('/').count() != 2
+    {
         return Err(Error::Input(format!(
             "--model {model}: not a checkpoint directory and not a hub id of the form owner/name"
         )));
@@ -38,12 +42,17 @@ fn download(id: &str, revision: &str) -> Result<PathBuf> {
              offline, download the checkpoint elsewhere and pass its directory: --model /path/to/checkpoint"
         ))
     };
-    let mut builder = ApiBuilder::from_env().with_progress(std::io::IsTerminal::is_terminal(&std::io::stderr()));
+    let mut builder =
+        ApiBuilder::from_env().with_progress(std::io::IsTerminal::is_terminal(&std::io::stderr()));
     if let Ok(token) = std::env::var("HF_TOKEN") {
         builder = builder.with_token(Some(token));
     }
     let api = builder.build().map_err(|e| offline("the API client", &e))?;
-    let repo = api.repo(Repo::with_revision(id.to_string(), RepoType::Model, revision.to_string()));
+    let repo = api.repo(Repo::with_revision(
+        id.to_string(),
+        RepoType::Model,
+        revision.to_string(),
+    ));
     let mut dir = None;
     for f in REQUIRED {
         let p = repo.get(f).map_err(|e| offline(f, &e))?;
@@ -58,7 +67,11 @@ fn download(id: &str, revision: &str) -> Result<PathBuf> {
             let v = crate::model::config::read_json(&index)?;
             let mut shards: Vec<String> = v["weight_map"]
                 .as_object()
-                .map(|m| m.values().filter_map(|s| s.as_str().map(String::from)).collect())
+                .map(|m| {
+                    m.values()
+                        .filter_map(|s| s.as_str().map(String::from))
+                        .collect()
+                })
                 .unwrap_or_default();
             shards.sort();
             shards.dedup();
@@ -67,7 +80,8 @@ fn download(id: &str, revision: &str) -> Result<PathBuf> {
             }
         }
         Err(_) => {
-            repo.get("model.safetensors").map_err(|e| offline("model.safetensors", &e))?;
+            repo.get("model.safetensors")
+                .map_err(|e| offline("model.safetensors", &e))?;
         }
     }
     Ok(dir)
@@ -81,7 +95,9 @@ mod tests {
     fn local_directories_pass_through_and_bad_specs_are_explained() {
         let d = std::env::temp_dir();
         assert_eq!(resolve_model(d.to_str().unwrap(), None).unwrap(), d);
-        let e = resolve_model("./no/such/dir", None).unwrap_err().to_string();
+        let e = resolve_model("./no/such/dir", None)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("not a checkpoint directory"), "{e}");
         let e = resolve_model("just-a-name", None).unwrap_err().to_string();
         assert!(e.contains("owner/name"), "{e}");
@@ -92,7 +108,9 @@ mod tests {
         // Point the client at a closed local port so the test never depends on the network.
         std::env::set_var("HF_ENDPOINT", "http://127.0.0.1:9");
         std::env::set_var("HF_HOME", std::env::temp_dir().join("gta1-hf-test"));
-        let e = resolve_model("HelloKKMe/GTA1-7B", None).unwrap_err().to_string();
+        let e = resolve_model("HelloKKMe/GTA1-7B", None)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("--model /path/to/checkpoint"), "{e}");
     }
 }

@@ -104,9 +104,18 @@ impl Grounder {
         let preprocess_ms = ms(t);
         let t = Instant::now();
         let rows = image.grid_thw.iter().product::<usize>();
-        let pv = Tensor::from_slice(&image.pixel_values, (rows, image.pixel_values.len() / rows), &Device::Cpu)?;
+        let pv = Tensor::from_slice(
+            &image.pixel_values,
+            (rows, image.pixel_values.len() / rows),
+            &Device::Cpu,
+        )?;
         let embeds = self.model.encode_images(&pv, &[image.grid_thw])?;
-        Ok(EncodedImage { image, embeds, preprocess_ms, vision_ms: ms(t) })
+        Ok(EncodedImage {
+            image,
+            embeds,
+            preprocess_ms,
+            vision_ms: ms(t),
+        })
     }
 
     /// The messages of the profile's request for one instruction.
@@ -115,7 +124,9 @@ impl Grounder {
         if let Some(system) = self.profile.system_text(resized.0, resized.1) {
             messages.push(Message::text("system", &system));
         }
-        let text = ContentPart::Text { text: self.profile.user_text(instruction) };
+        let text = ContentPart::Text {
+            text: self.profile.user_text(instruction),
+        };
         let parts = match self.profile.content_order {
             ContentOrder::ImageFirst => vec![ContentPart::Image, text],
             ContentOrder::TextFirst => vec![text, ContentPart::Image],
@@ -125,9 +136,16 @@ impl Grounder {
     }
 
     /// Grounds one instruction against an encoded screenshot.
-    pub fn ground_encoded(&self, enc: &EncodedImage, instruction: &str, opts: &GroundOptions) -> Result<GroundResult> {
+    pub fn ground_encoded(
+        &self,
+        enc: &EncodedImage,
+        instruction: &str,
+        opts: &GroundOptions,
+    ) -> Result<GroundResult> {
         if instruction.trim().is_empty() {
-            return Err(Error::Input("the instruction is empty: say which element to find".into()));
+            return Err(Error::Input(
+                "the instruction is empty: say which element to find".into(),
+            ));
         }
         let start = Instant::now();
         let img = &enc.image;
@@ -137,7 +155,12 @@ impl Grounder {
         let prompt = self.prompts.encode(&messages, &[img.num_tokens(merge)])?;
         let max_new = opts.max_new_tokens.unwrap_or(self.profile.max_new_tokens);
         let t = Instant::now();
-        let pre = self.model.prefill(&prompt.input_ids, Some(&enc.embeds), &[img.grid_thw], prompt.input_ids.len() + max_new)?;
+        let pre = self.model.prefill(
+            &prompt.input_ids,
+            Some(&enc.embeds),
+            &[img.grid_thw],
+            prompt.input_ids.len() + max_new,
+        )?;
         let first = self.model.last_logits(&pre)?;
         let prefill_ms = ms(t);
         let positions = pre.positions.clone();
@@ -149,7 +172,14 @@ impl Grounder {
             ..Default::default()
         };
         let t = Instant::now();
-        let out = generate(&self.model, &mut state, first, &prompt.input_ids, &params, |_| true)?;
+        let out = generate(
+            &self.model,
+            &mut state,
+            first,
+            &prompt.input_ids,
+            &params,
+            |_| true,
+        )?;
         let decode_ms = ms(t);
         let raw = self.prompts.decode(&out.tokens)?;
         // Parse the text with special tokens kept: `<|box_start|>…<|box_end|>` answers need them.
@@ -165,8 +195,14 @@ impl Grounder {
                 p.x,
                 p.y,
                 self.profile.coordinates,
-                Size { width: w, height: h },
-                Size { width: img.original_size.0, height: img.original_size.1 },
+                Size {
+                    width: w,
+                    height: h,
+                },
+                Size {
+                    width: img.original_size.0,
+                    height: img.original_size.1,
+                },
             )
         });
         Ok(GroundResult {
@@ -178,8 +214,14 @@ impl Grounder {
             input_ids: prompt.input_ids,
             positions,
             generated_tokens: out.tokens.len(),
-            resized: Size { width: w, height: h },
-            original: Size { width: img.original_size.0, height: img.original_size.1 },
+            resized: Size {
+                width: w,
+                height: h,
+            },
+            original: Size {
+                width: img.original_size.0,
+                height: img.original_size.1,
+            },
             timings: Timings {
                 preprocess: enc.preprocess_ms,
                 vision: enc.vision_ms,
@@ -191,9 +233,17 @@ impl Grounder {
     }
 
     /// Grounds several instructions against one screenshot, encoding the image once.
-    pub fn ground(&self, bytes: &[u8], instructions: &[String], opts: &GroundOptions) -> Result<(EncodedImage, Vec<GroundResult>)> {
+    pub fn ground(
+        &self,
+        bytes: &[u8],
+        instructions: &[String],
+        opts: &GroundOptions,
+    ) -> Result<(EncodedImage, Vec<GroundResult>)> {
         let enc = self.encode_image(bytes, opts)?;
-        let results = instructions.iter().map(|i| self.ground_encoded(&enc, i, opts)).collect::<Result<Vec<_>>>()?;
+        let results = instructions
+            .iter()
+            .map(|i| self.ground_encoded(&enc, i, opts))
+            .collect::<Result<Vec<_>>>()?;
         Ok((enc, results))
     }
 }

@@ -35,12 +35,23 @@ static PATTERNS: LazyLock<Vec<(AnswerFormat, Regex)>> = LazyLock::new(|| {
     vec![
         p(
             AnswerFormat::BoxTokens,
-            format!(r"<\|box_start\|>\s*\(\s*{NUM}\s*,\s*{NUM}\s*\)\s*,\s*\(\s*{NUM}\s*,\s*{NUM}\s*\)\s*<\|box_end\|>"),
+            format!(
+                r"<\|box_start\|>\s*\(\s*{NUM}\s*,\s*{NUM}\s*\)\s*,\s*\(\s*{NUM}\s*,\s*{NUM}\s*\)\s*<\|box_end\|>"
+            ),
         ),
-        p(AnswerFormat::Bbox, format!(r"\[\s*{NUM}\s*,\s*{NUM}\s*,\s*{NUM}\s*,\s*{NUM}\s*\]")),
+        p(
+            AnswerFormat::Bbox,
+            format!(r"\[\s*{NUM}\s*,\s*{NUM}\s*,\s*{NUM}\s*,\s*{NUM}\s*\]"),
+        ),
         p(AnswerFormat::Paren, format!(r"\(\s*{NUM}\s*,\s*{NUM}\s*\)")),
-        p(AnswerFormat::Bracket, format!(r"\[\s*{NUM}\s*,\s*{NUM}\s*\]")),
-        p(AnswerFormat::Keywords, format!(r"(?i)\bx\s*=\s*{NUM}\s*,\s*y\s*=\s*{NUM}")),
+        p(
+            AnswerFormat::Bracket,
+            format!(r"\[\s*{NUM}\s*,\s*{NUM}\s*\]"),
+        ),
+        p(
+            AnswerFormat::Keywords,
+            format!(r"(?i)\bx\s*=\s*{NUM}\s*,\s*y\s*=\s*{NUM}"),
+        ),
     ]
 });
 
@@ -49,13 +60,30 @@ static PATTERNS: LazyLock<Vec<(AnswerFormat, Regex)>> = LazyLock::new(|| {
 pub fn parse_point(answer: &str) -> Option<ParsedPoint> {
     let mut best: Option<(usize, usize, ParsedPoint)> = None;
     for (rank, (format, re)) in PATTERNS.iter().enumerate() {
-        let Some(c) = re.captures(answer) else { continue };
+        let Some(c) = re.captures(answer) else {
+            continue;
+        };
         let start = c.get(0).unwrap().start();
-        let nums: Option<Vec<f64>> = (1..c.len()).map(|i| c.get(i)?.as_str().parse::<f64>().ok()).collect();
-        let Some(n) = nums.filter(|n| n.iter().all(|v| v.is_finite())) else { continue };
-        let (x, y) = if n.len() == 4 { ((n[0] + n[2]) / 2.0, (n[1] + n[3]) / 2.0) } else { (n[0], n[1]) };
-        let cand = ParsedPoint { x, y, format: *format };
-        if best.as_ref().is_none_or(|(s, r, _)| start < *s || (start == *s && rank < *r)) {
+        let nums: Option<Vec<f64>> = (1..c.len())
+            .map(|i| c.get(i)?.as_str().parse::<f64>().ok())
+            .collect();
+        let Some(n) = nums.filter(|n| n.iter().all(|v| v.is_finite())) else {
+            continue;
+        };
+        let (x, y) = if n.len() == 4 {
+            ((n[0] + n[2]) / 2.0, (n[1] + n[3]) / 2.0)
+        } else {
+            (n[0], n[1])
+        };
+        let cand = ParsedPoint {
+            x,
+            y,
+            format: *format,
+        };
+        if best
+            .as_ref()
+            .is_none_or(|(s, r, _)| start < *s || (start == *s && rank < *r))
+        {
             best = Some((start, rank, cand));
         }
     }
@@ -78,11 +106,17 @@ mod tests {
         assert_eq!(xy("[100, 200]"), Some((100.0, 200.0)));
         assert_eq!(xy("x=5, y=6"), Some((5.0, 6.0)));
         assert_eq!(xy("pyautogui.click(x=812, y=340)"), Some((812.0, 340.0)));
-        assert_eq!(xy("<|box_start|>(10,20),(30,40)<|box_end|>"), Some((20.0, 30.0)));
+        assert_eq!(
+            xy("<|box_start|>(10,20),(30,40)<|box_end|>"),
+            Some((20.0, 30.0))
+        );
         assert_eq!(xy("<|box_start|>(10,20)<|box_end|>"), Some((10.0, 20.0)));
         assert_eq!(xy("click(start_box='(11,22)')"), Some((11.0, 22.0)));
         assert_eq!(xy("<answer>(7,8)</answer>"), Some((7.0, 8.0)));
-        assert_eq!(xy(r#"{"bbox_2d": [10, 20, 30, 60], "label": "Save"}"#), Some((20.0, 40.0)));
+        assert_eq!(
+            xy(r#"{"bbox_2d": [10, 20, 30, 60], "label": "Save"}"#),
+            Some((20.0, 40.0))
+        );
         assert_eq!(xy(".5,.25 is not a point; (.5,.25) is"), Some((0.5, 0.25)));
     }
 

@@ -11,16 +11,40 @@ const BUILTIN_PROFILES: &[(&str, &str)] = &[
     ("gta1-7b", include_str!("../../models/gta1-7b.toml")),
     ("gta1-32b", include_str!("../../models/gta1-32b.toml")),
     ("gta1-72b", include_str!("../../models/gta1-72b.toml")),
-    ("ui-tars-1.5-7b", include_str!("../../models/ui-tars-1.5-7b.toml")),
-    ("qwen2.5-vl-3b", include_str!("../../models/qwen2.5-vl-3b.toml")),
-    ("qwen2.5-vl-7b", include_str!("../../models/qwen2.5-vl-7b.toml")),
-    ("qwen2.5-vl-32b", include_str!("../../models/qwen2.5-vl-32b.toml")),
-    ("qwen2.5-vl-72b", include_str!("../../models/qwen2.5-vl-72b.toml")),
+    (
+        "ui-tars-1.5-7b",
+        include_str!("../../models/ui-tars-1.5-7b.toml"),
+    ),
+    (
+        "qwen2.5-vl-3b",
+        include_str!("../../models/qwen2.5-vl-3b.toml"),
+    ),
+    (
+        "qwen2.5-vl-7b",
+        include_str!("../../models/qwen2.5-vl-7b.toml"),
+    ),
+    (
+        "qwen2.5-vl-32b",
+        include_str!("../../models/qwen2.5-vl-32b.toml"),
+    ),
+    (
+        "qwen2.5-vl-72b",
+        include_str!("../../models/qwen2.5-vl-72b.toml"),
+    ),
 ];
 const BUILTIN_PROMPTS: &[(&str, &str)] = &[
-    ("gta1_locator.txt", include_str!("../../prompts/gta1_locator.txt")),
-    ("ui_tars_grounding_user.txt", include_str!("../../prompts/ui_tars_grounding_user.txt")),
-    ("qwen2_5_vl_grounding_user.txt", include_str!("../../prompts/qwen2_5_vl_grounding_user.txt")),
+    (
+        "gta1_locator.txt",
+        include_str!("../../prompts/gta1_locator.txt"),
+    ),
+    (
+        "ui_tars_grounding_user.txt",
+        include_str!("../../prompts/ui_tars_grounding_user.txt"),
+    ),
+    (
+        "qwen2_5_vl_grounding_user.txt",
+        include_str!("../../prompts/qwen2_5_vl_grounding_user.txt"),
+    ),
 ];
 
 /// The profile used when a model is not recognised and none is given.
@@ -90,27 +114,41 @@ fn prompt_text(name: &str, base: Option<&Path>) -> Result<String> {
         .iter()
         .find(|(n, _)| *n == name)
         .map(|(_, t)| t.to_string())
-        .ok_or_else(|| Error::Input(format!("prompt file `{name}` not found (looked in prompts/ and next to the profile)")))
+        .ok_or_else(|| {
+            Error::Input(format!(
+                "prompt file `{name}` not found (looked in prompts/ and next to the profile)"
+            ))
+        })
 }
 
 impl Profile {
     fn from_toml(text: &str, origin: &str, prompt_dir: Option<&Path>) -> Result<Self> {
-        let f: ProfileFile =
-            toml::from_str(text).map_err(|e| Error::Input(format!("invalid profile {origin}: {e}")))?;
-        let system_prompt = f.system_prompt.as_deref().map(|n| prompt_text(n, prompt_dir)).transpose()?;
+        let f: ProfileFile = toml::from_str(text)
+            .map_err(|e| Error::Input(format!("invalid profile {origin}: {e}")))?;
+        let system_prompt = f
+            .system_prompt
+            .as_deref()
+            .map(|n| prompt_text(n, prompt_dir))
+            .transpose()?;
         let user_prompt = match (&f.user_prompt, &f.user_prompt_file) {
             (Some(t), None) => t.clone(),
             (None, Some(n)) => prompt_text(n, prompt_dir)?,
             (None, None) => "{instruction}".into(),
             (Some(_), Some(_)) => {
-                return Err(Error::Input(format!("profile {origin}: give user_prompt or user_prompt_file, not both")))
+                return Err(Error::Input(format!(
+                    "profile {origin}: give user_prompt or user_prompt_file, not both"
+                )))
             }
         };
         if !user_prompt.contains("{instruction}") {
-            return Err(Error::Input(format!("profile {origin}: the user prompt has no {{instruction}} placeholder")));
+            return Err(Error::Input(format!(
+                "profile {origin}: the user prompt has no {{instruction}} placeholder"
+            )));
         }
         if f.min_pixels > f.max_pixels || f.max_pixels == 0 {
-            return Err(Error::Input(format!("profile {origin}: min_pixels must be ≤ max_pixels and max_pixels > 0")));
+            return Err(Error::Input(format!(
+                "profile {origin}: min_pixels must be ≤ max_pixels and max_pixels > 0"
+            )));
         }
         Ok(Self {
             name: f.name,
@@ -139,7 +177,10 @@ impl Profile {
     /// A shipped profile by name, or a profile file by path (its prompt files are looked up next to it, then
     /// among the shipped prompts).
     pub fn load(name_or_path: &str) -> Result<Profile> {
-        if let Some(p) = Self::builtin().into_iter().find(|p| p.name.eq_ignore_ascii_case(name_or_path)) {
+        if let Some(p) = Self::builtin()
+            .into_iter()
+            .find(|p| p.name.eq_ignore_ascii_case(name_or_path))
+        {
             return Ok(p);
         }
         let path = Path::new(name_or_path);
@@ -163,16 +204,20 @@ impl Profile {
             p.hub_ids.iter().any(|id| {
                 let id = id.to_ascii_lowercase();
                 let repo = id.rsplit('/').next().unwrap_or(&id).to_string();
-                lower == id || lower.ends_with(&format!("/{id}")) || last == repo || lower.contains(&format!("models--{}", id.replace('/', "--")))
+                lower == id
+                    || lower.ends_with(&format!("/{id}"))
+                    || last == repo
+                    || lower.contains(&format!("models--{}", id.replace('/', "--")))
             })
         })
     }
 
     /// The system prompt for a resized image of `width`×`height`.
     pub fn system_text(&self, width: usize, height: usize) -> Option<String> {
-        self.system_prompt
-            .as_ref()
-            .map(|t| t.replace("{width}", &width.to_string()).replace("{height}", &height.to_string()))
+        self.system_prompt.as_ref().map(|t| {
+            t.replace("{width}", &width.to_string())
+                .replace("{height}", &height.to_string())
+        })
     }
 
     pub fn user_text(&self, instruction: &str) -> String {
@@ -205,10 +250,26 @@ mod tests {
 
     #[test]
     fn detection_by_hub_id_and_directory() {
-        assert_eq!(Profile::detect("HelloKKMe/GTA1-7B").unwrap().name, "gta1-7b");
-        assert_eq!(Profile::detect("Salesforce/GTA1-7B-2507").unwrap().name, "gta1-7b");
-        assert_eq!(Profile::detect("/models/GTA1-32B/").unwrap().name, "gta1-32b");
-        assert_eq!(Profile::detect("/root/.cache/huggingface/hub/models--Qwen--Qwen2.5-VL-3B-Instruct/snapshots/abc").unwrap().name, "qwen2.5-vl-3b");
+        assert_eq!(
+            Profile::detect("HelloKKMe/GTA1-7B").unwrap().name,
+            "gta1-7b"
+        );
+        assert_eq!(
+            Profile::detect("Salesforce/GTA1-7B-2507").unwrap().name,
+            "gta1-7b"
+        );
+        assert_eq!(
+            Profile::detect("/models/GTA1-32B/").unwrap().name,
+            "gta1-32b"
+        );
+        assert_eq!(
+            Profile::detect(
+                "/root/.cache/huggingface/hub/models--Qwen--Qwen2.5-VL-3B-Instruct/snapshots/abc"
+            )
+            .unwrap()
+            .name,
+            "qwen2.5-vl-3b"
+        );
         assert!(Profile::detect("/tmp/something-else").is_none());
         let e = Profile::load("nope").unwrap_err().to_string();
         assert!(e.contains("gta1-7b"), "{e}");

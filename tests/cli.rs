@@ -1,0 +1,262 @@
+//! End-to-end tests of `gta1 ground` and `gta1 models` on the tiny fixture checkpoint.
+
+mod common;
+
+use common::*;
+use std::process::Command;
+
+fn gta1() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_gta1"))
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("gta1-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn json_output_dump_and_draw() {
+    let dir = tmp("dump");
+    let model = fixtures().join("tiny-f32");
+    let image = fixtures().join("image_a.png");
+    let out = gta1()
+        .args([
+            "ground",
+            "--profile",
+            "gta1-7b",
+            "--json",
+            "--max-new-tokens",
+            "8",
+        ])
+        .arg("--model")
+        .arg(&model)
+        .arg("--image")
+        .arg(&image)
+        .arg("--dump")
+        .arg(dir.join("dump"))
+        .arg("--draw")
+        .arg(dir.join("draw.png"))
+        .arg("click the blue Save button")
+        .output()
+        .unwrap();
+    let code = out.status.code().unwrap();
+    assert!(
+        code == 0 || code == 3,
+        "exit {code}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "x",
+        "y",
+        "point_resized",
+        "resized",
+        "original",
+        "raw",
+        "profile",
+        "timings_ms",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key} in {v}");
+    }
+    assert_eq!(
+        v["resized"],
+        serde_json::json!({"width": 224, "height": 140})
+    );
+    assert_eq!(
+        v["original"],
+        serde_json::json!({"width": 230, "height": 150})
+    );
+    assert_eq!(v["profile"], "gta1-7b");
+    for t in ["preprocess", "vision", "prefill", "decode", "total"] {
+        assert!(v["timings_ms"][t].as_f64().unwrap() >= 0.0);
+    }
+    assert!(v["generated_tokens"].as_u64().unwrap() <= 8);
+    // Exit 3 exactly when there is no point, and then `error` says so.
+    assert_eq!(code == 3, v["x"].is_null());
+    if code == 3 {
+        assert!(v["error"].is_string());
+    }
+    // The dump is what transformers computed for the same request ("single" case of the fixture).
+    let refs = load_refs(&model.join("reference.safetensors"));
+    let meta = read_json(&model.join("reference_prompts.json"));
+    let dump = load_refs(&dir.join("dump/inputs.safetensors"));
+    assert_eq!(
+        to_i64(&dump["input_ids"]),
+        to_i64(&refs["single.input_ids"])
+    );
+    assert_eq!(
+        to_i64(&dump["position_ids"]),
+        to_i64(&refs["single.position_ids"])
+    );
+    assert_eq!(to_i64(&dump["image_grid_thw"]), vec![1, 10, 16]);
+    let pv = dump["pixel_values"]
+        .flatten_all()
+        .unwrap()
+        .to_vec1::<f32>()
+        .unwrap();
+    assert_eq!(
+        sha256_f32(&pv),
+        meta["single"]["pixel_values_sha256"].as_str().unwrap()
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("dump/prompt.txt")).unwrap(),
+        meta["single"]["text"].as_str().unwrap()
+    );
+    let resized = image::open(dir.join("dump/resized.png")).unwrap();
+    assert_eq!((resized.width(), resized.height()), (224, 140));
+    if code == 0 {
+        let drawn = image::open(dir.join("draw.png")).unwrap().to_rgb8();
+        let orig = image::open(&image).unwrap().to_rgb8();
+        assert_ne!(drawn.as_raw(), orig.as_raw());
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn several_instructions_against_one_screenshot() {
+    let dir = tmp("multi");
+    std::fs::write(
+        dir.join("list.txt"),
+        "the search box\n\nthe language menu\n",
+    )
+    .unwrap();
+    let out = gta1()
+        .args([
+            "ground",
+            "--profile",
+            "gta1-7b",
+            "--json",
+            "--max-new-tokens",
+            "4",
+            "--instruction",
+            "first",
+        ])
+        .arg("--model")
+        .arg(fixtures().join("tiny-f32"))
+        .arg("--image")
+        .arg(fixtures().join("image_b.png"))
+        .arg("--instructions-file")
+        .arg(dir.join("list.txt"))
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let list = v.as_array().unwrap();
+    let names: Vec<&str> = list
+        .iter()
+        .map(|r| r["instruction"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["first", "the search box", "the language menu"]);
+    // The image was encoded once: the same vision time is reported for every instruction.
+    let vision: Vec<f64> = list
+        .iter()
+        .map(|r| r["timings_ms"]["vision"].as_f64().unwrap())
+        .collect();
+    assert!(vision.windows(2).all(|w| w[0] == w[1]), "{vision:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn real_screenshot_from_screenspot_v2() {
+    let image = shared_data().join(
+        "screenspot-v2-sample/screenspotv2_image/web_dfacd48d-d2c2-492f-b94c-41e6a34ea99f.png",
+    );
+    let out = gta1()
+        .args([
+            "ground",
+            "--profile",
+            "gta1-7b",
+            "--json",
+            "--max-new-tokens",
+            "2",
+            "--max-pixels",
+            "200704",
+        ])
+        .arg("--model")
+        .arg(fixtures().join("tiny-tied-v5"))
+        .arg("--image")
+        .arg(&image)
+        .arg("enter the wikipedia page of champions league")
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        v["original"],
+        serde_json::json!({"width": 2560, "height": 1440})
+    );
+    // smart_resize(1440, 2560, max 200704) = 336×588.
+    assert_eq!(
+        v["resized"],
+        serde_json::json!({"width": 588, "height": 336})
+    );
+}
+
+#[test]
+fn usage_and_input_errors_exit_2_with_a_message() {
+    let model = fixtures().join("tiny-f32");
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec!["--image".into(), "/no/such.png".into(), "x".into()],
+            "cannot read image",
+        ),
+        (
+            vec![
+                "--image".into(),
+                fixtures()
+                    .join("tiny-f32/config.json")
+                    .display()
+                    .to_string(),
+                "x".into(),
+            ],
+            "image",
+        ),
+        (
+            vec![
+                "--profile".into(),
+                "nope".into(),
+                "--image".into(),
+                fixtures().join("image_a.png").display().to_string(),
+                "x".into(),
+            ],
+            "unknown profile",
+        ),
+        (
+            vec![
+                "--image".into(),
+                fixtures().join("image_a.png").display().to_string(),
+            ],
+            "no instruction",
+        ),
+    ];
+    for (args, needle) in cases {
+        let out = gta1()
+            .arg("ground")
+            .arg("--model")
+            .arg(&model)
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn models_lists_every_profile() {
+    let out = gta1().arg("models").output().unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    for name in [
+        "gta1-7b",
+        "gta1-32b",
+        "gta1-72b",
+        "ui-tars-1.5-7b",
+        "qwen2.5-vl-3b",
+        "qwen2.5-vl-7b",
+        "qwen2.5-vl-32b",
+        "qwen2.5-vl-72b",
+    ] {
+        assert!(text.contains(name), "{name} missing from:\n{text}");
+    }
+}
