@@ -28,6 +28,9 @@ pub fn attention(q: &Tensor, k: &Tensor, v: &Tensor, mask: Mask, scale: f64) -> 
     let (s, h, d) = q.dims3()?;
     let (_t, kvh, _) = k.dims3()?;
     let groups = h / kvh;
+    // Scaling the queries (S·H·D values) instead of the scores (H·S·T values) saves a pass over the largest
+    // tensor of the layer.
+    let q = &(q * scale)?;
     match mask {
         Mask::Segments(cu) => {
             // [H, S, D] head-major copies, made once.
@@ -44,7 +47,7 @@ pub fn attention(q: &Tensor, k: &Tensor, v: &Tensor, mask: Mask, scale: f64) -> 
                 }
                 let runs = j - i;
                 if len > 0 {
-                    outs.push(segment_run(&qh, &kh, &vh, cu[i], len, runs, groups, scale)?);
+                    outs.push(segment_run(&qh, &kh, &vh, cu[i], len, runs, groups)?);
                 }
                 i = j;
             }
@@ -67,7 +70,7 @@ pub fn attention(q: &Tensor, k: &Tensor, v: &Tensor, mask: Mask, scale: f64) -> 
                 let k_c = kh.narrow(1, 0, kv_len)?;
                 let v_c = vh.narrow(1, 0, kv_len)?;
                 let q_c = qh.narrow(1, a, c)?.reshape((kvh, groups * c, d))?; // query head j → kv head j / groups
-                let mut scores = (q_c.matmul(&k_c.t()?)? * scale)?.to_dtype(DType::F32)?;
+                let mut scores = q_c.matmul(&k_c.t()?)?.to_dtype(DType::F32)?;
                 if offset + a + 1 < kv_len || c > 1 {
                     let bias = causal_bias(c, kv_len, offset + a, groups, q.device())?;
                     scores = scores.broadcast_add(&bias)?;
@@ -94,7 +97,6 @@ fn segment_run(
     len: usize,
     runs: usize,
     groups: usize,
-    scale: f64,
 ) -> Result<Tensor> {
     let (h, _, d) = qh.dims3()?;
     let kvh = kh.dim(0)?;
@@ -117,7 +119,7 @@ fn segment_run(
             };
             let k = k.reshape((h * r, len, d))?;
             let v = v.reshape((h * r, len, d))?;
-            let scores = (q.matmul(&k.t()?)? * scale)?.to_dtype(DType::F32)?;
+            let scores = q.matmul(&k.t()?)?.to_dtype(DType::F32)?;
             let probs = candle_nn::ops::softmax_last_dim(&scores)?.to_dtype(qh.dtype())?;
             outs.push(probs.matmul(&v)?.reshape((h, r * len, d))?);
             r0 += r;
@@ -140,7 +142,7 @@ fn segment_run(
         while q0 < len {
             let c = chunk.min(len - q0);
             let q = qh.narrow(1, a + q0, c)?;
-            let scores = (q.matmul(&k.t()?)? * scale)?.to_dtype(DType::F32)?;
+            let scores = q.matmul(&k.t()?)?.to_dtype(DType::F32)?;
             let probs = candle_nn::ops::softmax_last_dim(&scores)?.to_dtype(qh.dtype())?;
             outs.push(probs.matmul(&v)?);
             q0 += c;
