@@ -14,19 +14,25 @@ pub fn config_7b() -> ModelConfig {
     ModelConfig::from_file(path).expect("the real 7B config in ../shared/data")
 }
 
-/// A VarBuilder whose tensors are created on demand (zeros), plus the map to randomise them afterwards.
-pub fn random_vb() -> (VarMap, VarBuilder<'static>) {
+/// Builds a module with N(0, 0.02) random weights. The names and shapes are discovered with a first load on a
+/// `VarMap`; the real load then uses plain tensors, because `Var`s would make candle record a backprop graph
+/// that keeps every intermediate alive.
+pub fn with_random_weights<T>(load: impl Fn(VarBuilder<'static>) -> candle_core::Result<T>) -> T {
     let map = VarMap::new();
-    let vb = VarBuilder::from_varmap(&map, DType::F32, &Device::Cpu);
-    (map, vb)
-}
-
-/// Fills every variable with N(0, 0.02) so no kernel sees a degenerate all-zero input.
-pub fn randomise(map: &VarMap) {
-    for v in map.all_vars() {
-        let r = Tensor::randn(0f32, 0.02, v.shape(), &Device::Cpu).unwrap();
-        v.set(&r).unwrap();
-    }
+    drop(load(VarBuilder::from_varmap(&map, DType::F32, &Device::Cpu)).unwrap());
+    let tensors = map
+        .data()
+        .lock()
+        .unwrap()
+        .iter()
+        .map(|(k, v)| {
+            (
+                k.clone(),
+                Tensor::randn(0f32, 0.02, v.shape(), &Device::Cpu).unwrap(),
+            )
+        })
+        .collect();
+    load(VarBuilder::from_tensors(tensors, DType::F32, &Device::Cpu)).unwrap()
 }
 
 /// A screenshot-like image: flat panels, text-like stripes and noise.

@@ -43,25 +43,45 @@ fn main() {
     println!("gta1 model_shapes: f32, {threads} threads, best of {runs}");
 
     // Vision tower.
-    let (map, vb) = random_vb();
-    let tower = VisionTower::load(vb, &cfg.vision).unwrap();
-    randomise(&map);
+    let tower = with_random_weights(|vb| VisionTower::load(vb, &cfg.vision));
     let grids = [[1usize, 78, 138]];
+    {
+        use gta1::model::vision::WindowLayout;
+        let layout = WindowLayout::new(&grids, 2, cfg.vision.window_merged());
+        let x = randn(&[78 * 138, 1280]);
+        let ang = randn(&[78 * 138, 40]);
+        let (c, s) = (ang.cos().unwrap(), ang.sin().unwrap());
+        let b = &tower.blocks()[0];
+        let t = Instant::now();
+        b.forward(&x, &c, &s, &layout.cu_window_seqlens).unwrap();
+        println!(
+            "  one window block {:.2} s, peak RSS {:.0} MiB",
+            t.elapsed().as_secs_f64(),
+            peak_rss_mib()
+        );
+        let t = Instant::now();
+        b.forward(&x, &c, &s, &layout.cu_seqlens).unwrap();
+        println!(
+            "  one full block {:.2} s, peak RSS {:.0} MiB",
+            t.elapsed().as_secs_f64(),
+            peak_rss_mib()
+        );
+    }
     let pixels = randn(&[78 * 138, cfg.vision.patch_dim()]);
+    if std::env::var("GTA1_BENCH_BLOCKS_ONLY").is_ok() {
+        return;
+    }
     let before = peak_rss_mib();
     let t = time(runs, || tower.forward(&pixels, &grids).unwrap());
     let after = peak_rss_mib();
     println!("vision tower (32 blocks + merger), 10764 patches: {t:.2} s; peak RSS {before:.0} → {after:.0} MiB");
     drop(tower);
-    drop(map);
 
     // One decoder layer prefill over 2,800 tokens.
     let mut text_cfg = cfg.text.clone();
     text_cfg.num_hidden_layers = 1;
     text_cfg.vocab_size = 1024;
-    let (map, vb) = random_vb();
-    let layer = TextModel::load(vb, &text_cfg).unwrap();
-    randomise(&map);
+    let layer = with_random_weights(|vb| TextModel::load(vb, &text_cfg));
     let x = randn(&[2800, text_cfg.hidden_size]);
     let pos: Vec<i64> = (0..2800).collect();
     let t = time(runs, || {
@@ -70,7 +90,6 @@ fn main() {
     });
     println!("decoder layer prefill, 2800 tokens: {t:.2} s");
     drop(layer);
-    drop(map);
 
     // LM head for one token.
     let head =

@@ -7,8 +7,8 @@
 
 use candle_core::{DType, Result, Tensor};
 
-/// Upper bound on the elements of one score block (`heads × query rows × keys`): 32 Mi f32 = 128 MiB.
-pub const SCORE_BUDGET: usize = 32 << 20;
+/// Upper bound on the elements of one score block (`heads × query rows × keys`): 4 Mi f32 = 16 MiB, small enough for the allocator to reuse between chunks.
+pub const SCORE_BUDGET: usize = 4 << 20;
 
 /// Which keys each query may attend to.
 #[derive(Debug, Clone, Copy)]
