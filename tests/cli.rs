@@ -114,6 +114,71 @@ fn json_output_dump_and_draw() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// `tiny-scripted` always answers "(12,34)" (see generate_fixtures.py), so the point-found path runs for real.
+#[test]
+fn point_found_maps_to_native_pixels_and_draws() {
+    let dir = tmp("found");
+    let image = fixtures().join("image_a.png");
+    let out = gta1()
+        .args(["ground", "--json"])
+        .arg("--model")
+        .arg(fixtures().join("tiny-scripted"))
+        .arg("--profile")
+        .arg("gta1-7b")
+        .arg("--image")
+        .arg(&image)
+        .arg("--draw")
+        .arg(dir.join("draw.png"))
+        .arg("the Save button")
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["raw"], "(12,34)");
+    assert_eq!(
+        v["point_resized"],
+        serde_json::json!({"x": 12.0, "y": 34.0})
+    );
+    // Resized 224×140 → native 230×150.
+    assert!((v["x"].as_f64().unwrap() - 12.0 * 230.0 / 224.0).abs() < 1e-9);
+    assert!((v["y"].as_f64().unwrap() - 34.0 * 150.0 / 140.0).abs() < 1e-9);
+    assert!(v.get("error").unwrap().is_null());
+    let drawn = image::open(dir.join("draw.png")).unwrap().to_rgb8();
+    let orig = image::open(&image).unwrap().to_rgb8();
+    assert_eq!(drawn.dimensions(), orig.dimensions());
+    assert_ne!(drawn.as_raw(), orig.as_raw());
+    // Human output, image from standard input.
+    let mut child = gta1()
+        .args(["ground", "--image", "-", "--profile", "gta1-7b"])
+        .arg("--model")
+        .arg(fixtures().join("tiny-scripted"))
+        .arg("the Save button")
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    use std::io::Write;
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(&std::fs::read(&image).unwrap())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.starts_with("(12, 36)") && text.contains("resized 224x140"),
+        "{text}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn several_instructions_against_one_screenshot() {
     let dir = tmp("multi");
