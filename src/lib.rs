@@ -4,11 +4,13 @@
 //! screenshot → [`preprocess`] → pixel values; messages → [`prompt`] → token ids; both → [`model`] →
 //! [`generate`] → text.
 
+pub mod engine;
 pub mod error;
 pub mod generate;
 pub mod grounding;
 pub mod model;
 pub mod preprocess;
 pub mod prompt;
+pub mod server;
 
 pub use error::{Error, Result};

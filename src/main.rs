@@ -25,6 +25,58 @@ enum Command {
     Ground(Box<GroundArgs>),
     /// List the shipped model profiles.
     Models,
+    /// Run the OpenAI-compatible grounding server.
+    Serve(Box<ServeArgs>),
+}
+
+#[derive(Args)]
+struct ServeArgs {
+    /// Checkpoint directory or Hugging Face hub id.
+    #[arg(long, env = "GTA1_MODEL", default_value = DEFAULT_MODEL)]
+    model: String,
+    #[arg(long, env = "GTA1_REVISION")]
+    revision: Option<String>,
+    /// Profile name or path; detected from the model when omitted.
+    #[arg(long, env = "GTA1_PROFILE")]
+    profile: Option<String>,
+    /// Name reported by /v1/models (any name is accepted in requests).
+    #[arg(long, env = "GTA1_SERVED_MODEL_NAME")]
+    served_model_name: Option<String>,
+    #[arg(long, env = "GTA1_DTYPE", default_value = "f32")]
+    dtype: String,
+    #[arg(long, env = "GTA1_HOST", default_value = "0.0.0.0")]
+    host: String,
+    #[arg(long, env = "GTA1_PORT", default_value_t = 8000)]
+    port: u16,
+    /// Require `Authorization: Bearer <key>` on the API endpoints.
+    #[arg(long, env = "GTA1_API_KEY")]
+    api_key: Option<String>,
+    /// Requests admitted at once (queued + running); beyond it the server answers 429.
+    #[arg(long, env = "GTA1_MAX_CONCURRENT_REQUESTS", default_value_t = 16)]
+    max_concurrent_requests: usize,
+    /// Largest request body in bytes (413 beyond).
+    #[arg(long, env = "GTA1_MAX_BODY_BYTES", default_value_t = 32 * 1024 * 1024)]
+    max_body_bytes: usize,
+    /// Largest decoded image in pixels, checked from the header before decoding.
+    #[arg(long, env = "GTA1_MAX_IMAGE_PIXELS", default_value_t = 100_000_000)]
+    max_image_pixels: u64,
+    /// Default and upper limit of max_tokens.
+    #[arg(long, env = "GTA1_DEFAULT_MAX_TOKENS", default_value_t = 100)]
+    default_max_tokens: usize,
+    #[arg(long, env = "GTA1_MAX_NEW_TOKENS_LIMIT", default_value_t = 1024)]
+    max_new_tokens_limit: usize,
+    /// Seconds before a request is cancelled (504).
+    #[arg(long, env = "GTA1_REQUEST_TIMEOUT", default_value_t = 600)]
+    request_timeout: u64,
+    /// Allow http(s) image URLs (private addresses are always refused).
+    #[arg(long, env = "GTA1_ALLOW_REMOTE_IMAGES")]
+    allow_remote_images: bool,
+    /// Allow local image paths under this directory.
+    #[arg(long, env = "GTA1_ALLOWED_LOCAL_MEDIA_PATH")]
+    allowed_local_media_path: Option<PathBuf>,
+    /// Log as JSON lines.
+    #[arg(long, env = "GTA1_LOG_JSON")]
+    log_json: bool,
 }
 
 #[derive(Args)]
@@ -74,15 +126,33 @@ const EXIT_NO_POINT: u8 = 3;
 const EXIT_USAGE: u8 = 2;
 const EXIT_FAILURE: u8 = 1;
 
+fn init_logs(json: bool, default: &str) {
+    let filter =
+        tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| default.into());
+    let b = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr);
+    if json {
+        b.json().init();
+    } else {
+        b.init();
+    }
+}
+
 fn main() -> ExitCode {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()),
-        )
-        .with_writer(std::io::stderr)
-        .init();
     let cli = Cli::parse();
+    match &cli.command {
+        Command::Serve(a) => init_logs(a.log_json, "info"),
+        _ => init_logs(false, "warn"),
+    }
     match cli.command {
+        Command::Serve(args) => match serve(*args) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err((code, msg)) => {
+                eprintln!("error: {msg}");
+                ExitCode::from(code)
+            }
+        },
         Command::Models => {
             for p in Profile::builtin() {
                 println!(
@@ -118,6 +188,117 @@ fn classify(e: gta1::Error) -> (u8, String) {
         Candle(_) => EXIT_FAILURE,
     };
     (code, e.to_string())
+}
+
+fn parse_dtype(s: &str) -> CliResult<candle_core::DType> {
+    match s {
+        "f32" => Ok(candle_core::DType::F32),
+        "bf16" => Ok(candle_core::DType::BF16),
+        "f16" => Ok(candle_core::DType::F16),
+        other => Err(usage(format!("--dtype {other}: use f32, bf16 or f16"))),
+    }
+}
+
+fn pick_profile(profile: Option<&str>, model: &str) -> CliResult<Profile> {
+    match profile {
+        Some(p) => Profile::load(p).map_err(classify),
+        None => {
+            match Profile::detect(model) {
+                Some(p) => Ok(p),
+                None => {
+                    tracing::warn!("no shipped profile matches {model}; using {DEFAULT_PROFILE} (pass --profile)");
+                    Profile::load(DEFAULT_PROFILE).map_err(classify)
+                }
+            }
+        }
+    }
+}
+
+fn serve(args: ServeArgs) -> CliResult<()> {
+    use gta1::engine::Engine;
+    use gta1::server::{media::MediaPolicy, router, AppState, ServerConfig};
+    let dtype = parse_dtype(&args.dtype)?;
+    let profile = pick_profile(args.profile.as_deref(), &args.model)?;
+    if args.max_concurrent_requests == 0 {
+        return Err(usage("--max-concurrent-requests must be at least 1"));
+    }
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .map_err(|e| (EXIT_FAILURE, e.to_string()))?;
+    let addr = format!("{}:{}", args.host, args.port);
+    let listener = rt
+        .block_on(tokio::net::TcpListener::bind(&addr))
+        .map_err(|e| usage(format!("cannot listen on {addr}: {e}")))?;
+    let local = listener
+        .local_addr()
+        .map_err(|e| (EXIT_FAILURE, e.to_string()))?;
+    let dir = resolve_model(&args.model, args.revision.as_deref()).map_err(classify)?;
+    tracing::info!(model = %dir.display(), profile = %profile.name, "loading");
+    let mut grounder = Grounder::load(&dir, profile, dtype).map_err(classify)?;
+    grounder.processor.max_decoded_pixels = args.max_image_pixels;
+    let name = args
+        .served_model_name
+        .clone()
+        .unwrap_or_else(|| args.model.clone());
+    let engine = Engine::start(grounder, args.max_concurrent_requests, &name);
+    let cfg = ServerConfig {
+        api_key: args.api_key.clone(),
+        max_body_bytes: args.max_body_bytes,
+        max_new_tokens_limit: args.max_new_tokens_limit,
+        default_max_tokens: args.default_max_tokens.min(args.max_new_tokens_limit),
+        request_timeout: std::time::Duration::from_secs(args.request_timeout),
+        media: MediaPolicy {
+            allow_remote: args.allow_remote_images,
+            allowed_local_dir: args.allowed_local_media_path.clone(),
+            max_bytes: args.max_body_bytes,
+            fetch_timeout: std::time::Duration::from_secs(30),
+        },
+    };
+    let app = router(AppState {
+        engine: engine.clone(),
+        cfg: std::sync::Arc::new(cfg),
+    });
+    rt.block_on(async move {
+        // Readiness: /health answers 503 until one forward pass has run.
+        let warm = engine.clone();
+        tokio::spawn(async move {
+            match warm.warm_up().await {
+                Ok(()) => tracing::info!("model warmed up; ready"),
+                Err(e) => tracing::error!("warm-up failed: {e}"),
+            }
+        });
+        eprintln!("gta1 listening on http://{local}");
+        tracing::info!(%local, "listening");
+        axum::serve(listener, app)
+            .with_graceful_shutdown(shutdown_signal())
+            .await
+            .map_err(|e| (EXIT_FAILURE, e.to_string()))
+    })?;
+    tracing::info!("shut down cleanly");
+    Ok(())
+}
+
+/// Resolves on SIGINT or SIGTERM; axum then stops accepting and lets in-flight requests finish.
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        if let Ok(mut s) = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+        {
+            s.recv().await;
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {},
+        _ = term => {},
+    }
+    tracing::info!("shutdown signal: finishing in-flight requests");
 }
 
 fn ground(args: GroundArgs) -> CliResult<u8> {

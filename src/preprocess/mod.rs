@@ -163,13 +163,19 @@ pub struct PixelBudget {
 #[derive(Debug, Clone)]
 pub struct ImageProcessor {
     pub config: PreprocessorConfig,
+    /// Images above this many pixels are refused from their header, before decoding (decompression bombs).
+    pub max_decoded_pixels: u64,
     normalizer: Normalizer,
 }
 
 impl ImageProcessor {
     pub fn new(config: PreprocessorConfig) -> Self {
         let normalizer = Normalizer::new(config.image_mean, config.image_std);
-        Self { config, normalizer }
+        Self {
+            config,
+            normalizer,
+            max_decoded_pixels: DEFAULT_MAX_DECODED_PIXELS,
+        }
     }
 
     pub fn default_budget(&self) -> PixelBudget {
@@ -208,7 +214,7 @@ impl ImageProcessor {
 
     /// Decodes and processes encoded image bytes.
     pub fn process_bytes(&self, bytes: &[u8], budget: PixelBudget) -> Result<ImageInput> {
-        let img = decode_image(bytes, DEFAULT_MAX_DECODED_PIXELS)?;
+        let img = decode_image(bytes, self.max_decoded_pixels)?;
         self.process(&to_rgb(&img)?, budget)
     }
 }

@@ -1,0 +1,466 @@
+//! The engine: one worker thread that owns the model, fed by a queue whose admission is bounded by a
+//! semaphore (`max_concurrent_requests` = queued + running). HTTP handlers never touch tensors; they submit a
+//! [`Job`] and await its events. A job whose receiver is gone (client disconnected, timeout) is cancelled at the
+//! next token.
+
+mod metrics;
+
+pub use metrics::Metrics;
+
+use crate::error::Error;
+use crate::generate::{generate, FinishReason, SamplingParams};
+use crate::grounding::{GroundOptions, GroundResult, Grounder};
+use crate::preprocess::ImageInput;
+use crate::prompt::Message;
+use candle_core::{Device, Tensor};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+use tokio::sync::{mpsc, oneshot, OwnedSemaphorePermit, Semaphore};
+
+/// Why a job failed, with the HTTP status class it maps to.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum EngineError {
+    /// The request is well-formed but its content cannot be served (bad image, too many tokens, ...): 400.
+    #[error("{0}")]
+    Invalid(String),
+    /// Queue full: 429.
+    #[error("the server is at its limit of {0} concurrent requests; retry shortly")]
+    Overloaded(usize),
+    /// The model failed: 500.
+    #[error("inference failed: {0}")]
+    Internal(String),
+    /// The engine thread is gone: 503.
+    #[error("the model worker is not running")]
+    Unavailable,
+}
+
+impl From<Error> for EngineError {
+    fn from(e: Error) -> Self {
+        match e {
+            Error::Candle(e) => EngineError::Internal(e.to_string()),
+            other => EngineError::Invalid(other.to_string()),
+        }
+    }
+}
+
+/// A chat completion request, already validated and with its images fetched.
+#[derive(Debug, Clone)]
+pub struct ChatJob {
+    pub messages: Vec<Message>,
+    /// Encoded image bytes, in the order of the image parts.
+    pub images: Vec<Vec<u8>>,
+    pub params: SamplingParams,
+    pub n: usize,
+    pub stop: Vec<String>,
+    pub max_pixels: Option<usize>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Choice {
+    pub text: String,
+    pub finish_reason: &'static str,
+    pub completion_tokens: usize,
+}
+
+#[derive(Debug, Clone)]
+pub struct ChatOutput {
+    pub choices: Vec<Choice>,
+    pub prompt_tokens: usize,
+    pub timings: StageTimes,
+}
+
+/// Seconds spent per stage of one job.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StageTimes {
+    pub queue: f64,
+    pub preprocess: f64,
+    pub vision: f64,
+    pub prefill: f64,
+    pub decode: f64,
+}
+
+/// Streamed to the handler while a chat job runs.
+#[derive(Debug)]
+pub enum ChatEvent {
+    /// New text of choice `index`.
+    Delta {
+        index: usize,
+        text: String,
+    },
+    Done(Result<ChatOutput, EngineError>),
+}
+
+pub struct GroundJob {
+    pub image: Vec<u8>,
+    pub instructions: Vec<String>,
+    pub opts: GroundOptions,
+}
+
+pub type GroundOutput = Result<(ImageSizes, Vec<GroundResult>), EngineError>;
+
+#[derive(Debug, Clone, Copy)]
+pub struct ImageSizes {
+    pub resized: (usize, usize),
+    pub original: (usize, usize),
+}
+
+enum Work {
+    Chat(ChatJob, mpsc::Sender<ChatEvent>),
+    Ground(GroundJob, oneshot::Sender<GroundOutput>),
+    Warmup(oneshot::Sender<Result<(), EngineError>>),
+}
+
+struct Job {
+    work: Work,
+    enqueued: Instant,
+    _permit: Option<OwnedSemaphorePermit>,
+}
+
+/// Handle to the worker. Cheap to clone.
+#[derive(Clone)]
+pub struct Engine {
+    tx: std::sync::mpsc::Sender<Job>,
+    permits: Arc<Semaphore>,
+    max_concurrent: usize,
+    ready: Arc<AtomicBool>,
+    pub metrics: Arc<Metrics>,
+    pub model_name: Arc<str>,
+    pub profile_name: Arc<str>,
+    pub context_length: usize,
+    pub stop_ids: Arc<[u32]>,
+}
+
+impl Engine {
+    /// Starts the worker thread that owns `grounder`.
+    pub fn start(grounder: Grounder, max_concurrent: usize, model_name: &str) -> Self {
+        let (tx, rx) = std::sync::mpsc::channel::<Job>();
+        let metrics = Arc::new(Metrics::new());
+        let ready = Arc::new(AtomicBool::new(false));
+        let context_length = grounder.model.config.text.max_position_embeddings;
+        let profile_name: Arc<str> = grounder.profile.name.as_str().into();
+        let stop_ids: Arc<[u32]> = grounder.stop_ids.clone().into();
+        let m = metrics.clone();
+        std::thread::Builder::new()
+            .name("gta1-model".into())
+            .spawn(move || worker(grounder, rx, m))
+            .expect("spawn the model thread");
+        Self {
+            tx,
+            permits: Arc::new(Semaphore::new(max_concurrent)),
+            max_concurrent,
+            ready,
+            metrics,
+            model_name: model_name.into(),
+            profile_name,
+            context_length,
+            stop_ids,
+        }
+    }
+
+    pub fn is_ready(&self) -> bool {
+        self.ready.load(Ordering::Acquire)
+    }
+
+    /// Runs one forward pass (a small image and a short prompt) and marks the engine ready when it succeeds.
+    pub async fn warm_up(&self) -> Result<(), EngineError> {
+        let (tx, rx) = oneshot::channel();
+        self.send(Job {
+            work: Work::Warmup(tx),
+            enqueued: Instant::now(),
+            _permit: None,
+        })?;
+        rx.await.map_err(|_| EngineError::Unavailable)??;
+        self.ready.store(true, Ordering::Release);
+        Ok(())
+    }
+
+    fn admit(&self) -> Result<OwnedSemaphorePermit, EngineError> {
+        self.permits
+            .clone()
+            .try_acquire_owned()
+            .map_err(|_| EngineError::Overloaded(self.max_concurrent))
+    }
+
+    fn send(&self, job: Job) -> Result<(), EngineError> {
+        self.metrics.queue_depth.inc();
+        self.tx.send(job).map_err(|_| {
+            self.metrics.queue_depth.dec();
+            EngineError::Unavailable
+        })
+    }
+
+    /// Submits a chat job; events arrive on the returned receiver. Dropping it cancels the job.
+    pub fn chat(&self, job: ChatJob) -> Result<mpsc::Receiver<ChatEvent>, EngineError> {
+        let permit = self.admit()?;
+        let (tx, rx) = mpsc::channel(256);
+        self.send(Job {
+            work: Work::Chat(job, tx),
+            enqueued: Instant::now(),
+            _permit: Some(permit),
+        })?;
+        Ok(rx)
+    }
+
+    /// Submits a grounding job.
+    pub fn ground(&self, job: GroundJob) -> Result<oneshot::Receiver<GroundOutput>, EngineError> {
+        let permit = self.admit()?;
+        let (tx, rx) = oneshot::channel();
+        self.send(Job {
+            work: Work::Ground(job, tx),
+            enqueued: Instant::now(),
+            _permit: Some(permit),
+        })?;
+        Ok(rx)
+    }
+
+    /// Requests admitted and not finished (queued + running).
+    pub fn in_flight(&self) -> usize {
+        self.max_concurrent - self.permits.available_permits()
+    }
+}
+
+fn worker(g: Grounder, rx: std::sync::mpsc::Receiver<Job>, metrics: Arc<Metrics>) {
+    while let Ok(job) = rx.recv() {
+        metrics.queue_depth.dec();
+        let queued = job.enqueued.elapsed().as_secs_f64();
+        metrics.queue_seconds.observe(queued);
+        metrics.running.inc();
+        // A panic inside the model must not take the server down: it fails this job only.
+        let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match job.work {
+            Work::Chat(c, tx) => {
+                if tx.is_closed() {
+                    return;
+                }
+                let r = run_chat(&g, &c, &tx, queued, &metrics);
+                let _ = tx.blocking_send(ChatEvent::Done(r));
+            }
+            Work::Ground(j, tx) => {
+                if tx.is_closed() {
+                    return;
+                }
+                let r = run_ground(&g, &j, &metrics);
+                let _ = tx.send(r);
+            }
+            Work::Warmup(tx) => {
+                let _ = tx.send(warm_up(&g));
+            }
+        }));
+        if outcome.is_err() {
+            tracing::error!(
+                "a request panicked in the model worker; it failed, the server goes on"
+            );
+        }
+        metrics.running.dec();
+    }
+}
+
+fn warm_up(g: &Grounder) -> Result<(), EngineError> {
+    let mut png = Vec::new();
+    image::RgbImage::from_pixel(56, 56, image::Rgb([128, 128, 128]))
+        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .map_err(|e| EngineError::Internal(e.to_string()))?;
+    let opts = GroundOptions {
+        max_new_tokens: Some(1),
+        ..Default::default()
+    };
+    g.ground(&png, &["warm-up".to_string()], &opts)?;
+    Ok(())
+}
+
+fn run_ground(g: &Grounder, j: &GroundJob, metrics: &Metrics) -> GroundOutput {
+    let enc = g.encode_image(&j.image, &j.opts)?;
+    metrics.preprocess_seconds.observe(enc.preprocess_ms / 1e3);
+    metrics.vision_seconds.observe(enc.vision_ms / 1e3);
+    let mut out = Vec::new();
+    for i in &j.instructions {
+        let r = g.ground_encoded(&enc, i, &j.opts)?;
+        metrics.prefill_seconds.observe(r.timings.prefill / 1e3);
+        metrics.decode_seconds.observe(r.timings.decode / 1e3);
+        metrics.prompt_tokens.observe(r.input_ids.len() as f64);
+        metrics.generated_tokens.observe(r.generated_tokens as f64);
+        out.push(r);
+    }
+    let sizes = ImageSizes {
+        resized: enc.image.resized_size(),
+        original: enc.image.original_size,
+    };
+    Ok((sizes, out))
+}
+
+/// Longest prefix of `text` that can be sent without cutting a stop string or a UTF-8 sequence short.
+fn safe_prefix_len(text: &str, stop: &[String]) -> usize {
+    let hold = stop
+        .iter()
+        .map(|s| s.len().saturating_sub(1))
+        .max()
+        .unwrap_or(0);
+    let mut end = text.len().saturating_sub(hold);
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    if text[..end].ends_with('\u{FFFD}') {
+        end -= '\u{FFFD}'.len_utf8();
+    }
+    end
+}
+
+fn run_chat(
+    g: &Grounder,
+    c: &ChatJob,
+    tx: &mpsc::Sender<ChatEvent>,
+    queued: f64,
+    metrics: &Metrics,
+) -> Result<ChatOutput, EngineError> {
+    let mut times = StageTimes {
+        queue: queued,
+        ..Default::default()
+    };
+    let t = Instant::now();
+    let budget = crate::preprocess::PixelBudget {
+        min_pixels: g.profile.min_pixels,
+        max_pixels: c.max_pixels.unwrap_or(g.profile.max_pixels),
+    };
+    let images: Vec<ImageInput> = c
+        .images
+        .iter()
+        .enumerate()
+        .map(|(k, b)| {
+            g.processor
+                .process_bytes(b, budget)
+                .map_err(|e| EngineError::Invalid(format!("image {}: {e}", k + 1)))
+        })
+        .collect::<Result<_, _>>()?;
+    times.preprocess = t.elapsed().as_secs_f64();
+    metrics.preprocess_seconds.observe(times.preprocess);
+    let merge = g.model.config.vision.spatial_merge_size;
+    let counts: Vec<usize> = images.iter().map(|i| i.num_tokens(merge)).collect();
+    let prompt = g.prompts.encode(&c.messages, &counts)?;
+    let ctx = g.model.config.text.max_position_embeddings;
+    if prompt.input_ids.len() + c.params.max_new_tokens > ctx {
+        return Err(EngineError::Invalid(format!(
+            "the prompt has {} tokens (images included) and max_tokens is {}, above the context length of {ctx}: \
+             lower max_pixels, send a smaller screenshot, or ask for fewer tokens",
+            prompt.input_ids.len(),
+            c.params.max_new_tokens
+        )));
+    }
+    metrics.prompt_tokens.observe(prompt.input_ids.len() as f64);
+    let t = Instant::now();
+    let embeds = if images.is_empty() {
+        None
+    } else {
+        let mut pv = Vec::new();
+        for i in &images {
+            pv.extend_from_slice(&i.pixel_values);
+        }
+        let rows = pv.len() / g.model.config.vision.patch_dim();
+        let pv = Tensor::from_vec(pv, (rows, g.model.config.vision.patch_dim()), &Device::Cpu)
+            .map_err(|e| EngineError::Internal(e.to_string()))?;
+        let grids: Vec<[usize; 3]> = images.iter().map(|i| i.grid_thw).collect();
+        Some(g.model.encode_images(&pv, &grids)?)
+    };
+    times.vision = t.elapsed().as_secs_f64();
+    metrics.vision_seconds.observe(times.vision);
+    let grids: Vec<[usize; 3]> = images.iter().map(|i| i.grid_thw).collect();
+    let mut choices = Vec::new();
+    for index in 0..c.n {
+        let t = Instant::now();
+        let pre = g.model.prefill(
+            &prompt.input_ids,
+            embeds.as_ref(),
+            &grids,
+            prompt.input_ids.len() + c.params.max_new_tokens,
+        )?;
+        let first = g.model.last_logits(&pre)?;
+        times.prefill += t.elapsed().as_secs_f64();
+        let mut state = pre.state;
+        let mut params = c.params.clone();
+        params.seed = c.params.seed.wrapping_add(index as u64);
+        let t = Instant::now();
+        let mut tokens = Vec::new();
+        let mut sent = 0usize;
+        let mut text = String::new();
+        let mut stopped_by_string = false;
+        let mut disconnected = false;
+        let out = generate(
+            &g.model,
+            &mut state,
+            first,
+            &prompt.input_ids,
+            &params,
+            |tok| {
+                tokens.push(tok);
+                text = g.prompts.decode(&tokens).unwrap_or_default();
+                if let Some(pos) = c.stop.iter().filter_map(|s| text.find(s.as_str())).min() {
+                    text.truncate(pos);
+                    stopped_by_string = true;
+                }
+                let end = if stopped_by_string {
+                    text.len()
+                } else {
+                    safe_prefix_len(&text, &c.stop)
+                };
+                if end > sent {
+                    if tx
+                        .blocking_send(ChatEvent::Delta {
+                            index,
+                            text: text[sent..end].to_string(),
+                        })
+                        .is_err()
+                    {
+                        disconnected = true;
+                        return false;
+                    }
+                    sent = end;
+                }
+                !stopped_by_string && !tx.is_closed()
+            },
+        )?;
+        times.decode += t.elapsed().as_secs_f64();
+        if disconnected || (tx.is_closed() && !stopped_by_string) {
+            return Err(EngineError::Invalid("the client went away".into()));
+        }
+        if !stopped_by_string {
+            text = g.prompts.decode(&out.tokens)?;
+        }
+        if text.len() > sent {
+            let _ = tx.blocking_send(ChatEvent::Delta {
+                index,
+                text: text[sent..].to_string(),
+            });
+        }
+        let finish_reason = match out.finish {
+            _ if stopped_by_string => "stop",
+            FinishReason::Stop => "stop",
+            FinishReason::Length => "length",
+            FinishReason::Cancelled => "stop",
+        };
+        metrics.generated_tokens.observe(out.tokens.len() as f64);
+        choices.push(Choice {
+            text,
+            finish_reason,
+            completion_tokens: out.tokens.len(),
+        });
+    }
+    metrics.prefill_seconds.observe(times.prefill);
+    metrics.decode_seconds.observe(times.decode);
+    Ok(ChatOutput {
+        choices,
+        prompt_tokens: prompt.input_ids.len(),
+        timings: times,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::safe_prefix_len;
+
+    #[test]
+    fn holds_back_possible_stop_prefixes_and_partial_characters() {
+        assert_eq!(safe_prefix_len("hello", &[]), 5);
+        assert_eq!(safe_prefix_len("hello", &["END".into()]), 3);
+        assert_eq!(safe_prefix_len("ab\u{FFFD}", &[]), 2);
+        assert_eq!(safe_prefix_len("aé", &["xy".into()]), 1);
+    }
+}

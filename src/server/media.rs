@@ -1,0 +1,248 @@
+//! Turning an image reference from a request into bytes: data URLs and bare base64 always; http(s) URLs only
+//! when enabled (size, time and redirect caps, private address ranges refused); local files only under an
+//! allow-listed directory.
+
+use super::error::ApiError;
+use base64::Engine as _;
+use std::io::Read;
+use std::net::{IpAddr, SocketAddr, ToSocketAddrs};
+use std::path::PathBuf;
+use std::time::Duration;
+
+#[derive(Debug, Clone)]
+pub struct MediaPolicy {
+    pub allow_remote: bool,
+    pub allowed_local_dir: Option<PathBuf>,
+    pub max_bytes: usize,
+    pub fetch_timeout: Duration,
+}
+
+/// Decodes a `data:image/...;base64,` URL or bare base64.
+pub fn decode_base64_image(s: &str) -> Result<Vec<u8>, ApiError> {
+    let payload = if let Some(rest) = s.strip_prefix("data:") {
+        let (meta, data) = rest.split_once(',').ok_or_else(|| {
+            ApiError::bad_request("malformed data URL: expected data:image/<type>;base64,<data>")
+        })?;
+        if !meta.ends_with(";base64") {
+            return Err(ApiError::bad_request(
+                "data URLs must be base64-encoded (data:image/png;base64,...)",
+            ));
+        }
+        data
+    } else {
+        s
+    };
+    let cleaned: String = payload
+        .chars()
+        .filter(|c| !c.is_ascii_whitespace())
+        .collect();
+    base64::engine::general_purpose::STANDARD
+        .decode(cleaned.as_bytes())
+        .or_else(|_| {
+            base64::engine::general_purpose::STANDARD_NO_PAD
+                .decode(cleaned.trim_end_matches('=').as_bytes())
+        })
+        .map_err(|e| {
+            ApiError::bad_request(format!(
+                "the image is not valid base64 ({e}); send data:image/png;base64,..."
+            ))
+        })
+}
+
+/// True for loopback, private, link-local, CGNAT, multicast and other non-public addresses.
+pub fn is_private(ip: IpAddr) -> bool {
+    match ip {
+        IpAddr::V4(v) => {
+            let o = v.octets();
+            v.is_private()
+                || v.is_loopback()
+                || v.is_link_local()
+                || v.is_broadcast()
+                || v.is_unspecified()
+                || v.is_multicast()
+                || v.is_documentation()
+                || (o[0] == 100 && (64..128).contains(&o[1]))
+                || o[0] == 0
+                || o[0] >= 240
+        }
+        IpAddr::V6(v) => {
+            if let Some(v4) = v.to_ipv4_mapped() {
+                return is_private(IpAddr::V4(v4));
+            }
+            let s = v.segments();
+            v.is_loopback()
+                || v.is_unspecified()
+                || v.is_multicast()
+                || (s[0] & 0xfe00) == 0xfc00
+                || (s[0] & 0xffc0) == 0xfe80
+        }
+    }
+}
+
+/// A resolver that refuses hosts resolving to non-public addresses (applied to every redirect as well).
+struct PublicOnly;
+
+impl ureq::Resolver for PublicOnly {
+    fn resolve(&self, netloc: &str) -> std::io::Result<Vec<SocketAddr>> {
+        let addrs: Vec<SocketAddr> = netloc.to_socket_addrs()?.collect();
+        if addrs.is_empty() || addrs.iter().any(|a| is_private(a.ip())) {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::PermissionDenied,
+                "private address refused",
+            ));
+        }
+        Ok(addrs)
+    }
+}
+
+impl MediaPolicy {
+    /// Resolves one image reference to its bytes (blocking: call from a blocking task).
+    pub fn fetch(&self, url: &str) -> Result<Vec<u8>, ApiError> {
+        let url = url.trim();
+        if url.is_empty() {
+            return Err(ApiError::bad_request("empty image URL"));
+        }
+        if url.starts_with("data:") {
+            return decode_base64_image(url);
+        }
+        if url.starts_with("http://") || url.starts_with("https://") {
+            return self.fetch_remote(url);
+        }
+        if let Some(path) = url
+            .strip_prefix("file://")
+            .or_else(|| url.starts_with('/').then_some(url))
+        {
+            return self.read_local(path);
+        }
+        decode_base64_image(url)
+    }
+
+    fn fetch_remote(&self, url: &str) -> Result<Vec<u8>, ApiError> {
+        if !self.allow_remote {
+            return Err(ApiError::bad_request(
+                "remote image URLs are disabled on this server: send the image as a data URL \
+                 (data:image/png;base64,...) or start the server with --allow-remote-images",
+            ));
+        }
+        let agent = ureq::AgentBuilder::new()
+            .resolver(PublicOnly)
+            .redirects(3)
+            .timeout(self.fetch_timeout)
+            .build();
+        let resp = agent
+            .get(url)
+            .call()
+            .map_err(|e| ApiError::bad_request(format!("cannot fetch the image at {url}: {e}")))?;
+        let mut buf = Vec::new();
+        resp.into_reader()
+            .take(self.max_bytes as u64 + 1)
+            .read_to_end(&mut buf)
+            .map_err(|e| ApiError::bad_request(format!("cannot read the image at {url}: {e}")))?;
+        if buf.len() > self.max_bytes {
+            return Err(ApiError::bad_request(format!(
+                "the image at {url} is larger than {} bytes",
+                self.max_bytes
+            )));
+        }
+        Ok(buf)
+    }
+
+    fn read_local(&self, path: &str) -> Result<Vec<u8>, ApiError> {
+        let Some(root) = &self.allowed_local_dir else {
+            return Err(ApiError::bad_request(
+                "local image paths are disabled: start the server with --allowed-local-media-path DIR",
+            ));
+        };
+        let root = root
+            .canonicalize()
+            .map_err(|e| ApiError::bad_request(format!("allowed media dir: {e}")))?;
+        let p = std::path::Path::new(path)
+            .canonicalize()
+            .map_err(|_| ApiError::bad_request(format!("no such image file: {path}")))?;
+        if !p.starts_with(&root) {
+            return Err(ApiError::bad_request(format!(
+                "{path} is outside the allowed media directory"
+            )));
+        }
+        let meta = std::fs::metadata(&p).map_err(|e| ApiError::bad_request(e.to_string()))?;
+        if meta.len() as usize > self.max_bytes {
+            return Err(ApiError::bad_request(format!(
+                "{path} is larger than {} bytes",
+                self.max_bytes
+            )));
+        }
+        std::fs::read(&p).map_err(|e| ApiError::bad_request(format!("cannot read {path}: {e}")))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn private_ranges_are_refused() {
+        for ip in [
+            "127.0.0.1",
+            "10.1.2.3",
+            "172.16.0.1",
+            "192.168.1.1",
+            "169.254.169.254",
+            "100.64.0.1",
+            "0.0.0.0",
+            "::1",
+            "fd00::1",
+            "fe80::1",
+            "::ffff:127.0.0.1",
+        ] {
+            assert!(is_private(ip.parse().unwrap()), "{ip}");
+        }
+        for ip in ["8.8.8.8", "1.1.1.1", "2606:4700::1111"] {
+            assert!(!is_private(ip.parse().unwrap()), "{ip}");
+        }
+    }
+
+    #[test]
+    fn base64_forms() {
+        assert_eq!(
+            decode_base64_image("data:image/png;base64,aGVsbG8=").unwrap(),
+            b"hello"
+        );
+        assert_eq!(decode_base64_image("aGVsbG8").unwrap(), b"hello");
+        assert!(decode_base64_image("data:image/png,raw").is_err());
+        assert!(decode_base64_image("data:image/png;base64,%%%").is_err());
+    }
+
+    #[test]
+    fn remote_and_local_are_off_by_default() {
+        let p = MediaPolicy {
+            allow_remote: false,
+            allowed_local_dir: None,
+            max_bytes: 1 << 20,
+            fetch_timeout: Duration::from_secs(1),
+        };
+        assert!(p
+            .fetch("http://example.com/a.png")
+            .unwrap_err()
+            .message
+            .contains("--allow-remote-images"));
+        assert!(p
+            .fetch("file:///etc/passwd")
+            .unwrap_err()
+            .message
+            .contains("--allowed-local-media-path"));
+        let on = MediaPolicy {
+            allow_remote: true,
+            ..p.clone()
+        };
+        assert!(on.fetch("http://127.0.0.1:1/a.png").is_err());
+        let local = MediaPolicy {
+            allowed_local_dir: Some(std::env::temp_dir()),
+            ..p
+        };
+        assert!(local
+            .fetch("/etc/passwd")
+            .unwrap_err()
+            .message
+            .contains("outside"));
+    }
+}

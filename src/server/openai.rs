@@ -1,0 +1,211 @@
+//! Wire types of the OpenAI-compatible endpoints and of GTA1's `/call_llm`, and their conversion into prompt
+//! messages plus the image references they carry.
+
+use super::error::ApiError;
+use crate::prompt::{Content, ContentPart, Message};
+use serde::Deserialize;
+use serde_json::Value;
+
+#[derive(Debug, Deserialize)]
+pub struct ChatRequest {
+    #[serde(default)]
+    pub model: Option<String>,
+    pub messages: Vec<WireMessage>,
+    pub max_tokens: Option<usize>,
+    pub max_completion_tokens: Option<usize>,
+    pub temperature: Option<f64>,
+    pub top_p: Option<f64>,
+    pub top_k: Option<i64>,
+    pub seed: Option<u64>,
+    pub stop: Option<Stop>,
+    pub n: Option<usize>,
+    #[serde(default)]
+    pub stream: bool,
+    /// Extension: per-request pixel budget (the coordinate space follows it).
+    pub max_pixels: Option<usize>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+pub enum Stop {
+    One(String),
+    Many(Vec<String>),
+}
+
+impl Stop {
+    pub fn into_vec(self) -> Vec<String> {
+        match self {
+            Stop::One(s) => vec![s],
+            Stop::Many(v) => v,
+        }
+        .into_iter()
+        .filter(|s| !s.is_empty())
+        .collect()
+    }
+}
+
+#[derive(Debug, Deserialize)]
+pub struct WireMessage {
+    pub role: String,
+    #[serde(default)]
+    pub content: Value,
+}
+
+/// GTA1's OpenCUA-style client (`POST /call_llm`).
+#[derive(Debug, Deserialize)]
+pub struct CallLlmRequest {
+    pub messages: Vec<WireMessage>,
+    pub max_new_tokens: Option<usize>,
+    pub temperature: Option<f64>,
+    pub top_p: Option<f64>,
+}
+
+/// Native grounding request (`POST /v1/ground`).
+#[derive(Debug, Deserialize)]
+pub struct GroundRequest {
+    pub image: String,
+    pub instruction: Option<String>,
+    pub instructions: Option<Vec<String>>,
+    pub max_pixels: Option<usize>,
+    pub max_new_tokens: Option<usize>,
+}
+
+/// Converts wire messages into prompt messages, collecting image references in order.
+pub fn to_messages(wire: &[WireMessage]) -> Result<(Vec<Message>, Vec<String>), ApiError> {
+    if wire.is_empty() {
+        return Err(
+            ApiError::bad_request("`messages` is empty: send at least one user message")
+                .param("messages"),
+        );
+    }
+    let mut images = Vec::new();
+    let mut out = Vec::new();
+    for (i, m) in wire.iter().enumerate() {
+        if !matches!(m.role.as_str(), "system" | "user" | "assistant") {
+            return Err(ApiError::bad_request(format!(
+                "messages[{i}].role is `{}`: use system, user or assistant",
+                m.role
+            ))
+            .param("messages"));
+        }
+        let content = match &m.content {
+            Value::String(s) => Content::Text(s.clone()),
+            Value::Null => Content::Text(String::new()),
+            Value::Array(parts) => {
+                let mut ps = Vec::new();
+                for (j, p) in parts.iter().enumerate() {
+                    ps.push(part(p, &mut images).map_err(|e| {
+                        ApiError::bad_request(format!("messages[{i}].content[{j}]: {e}"))
+                            .param("messages")
+                    })?);
+                }
+                Content::Parts(ps)
+            }
+            other => {
+                return Err(ApiError::bad_request(format!(
+                    "messages[{i}].content must be a string or a list of parts, got {}",
+                    kind(other)
+                ))
+                .param("messages"))
+            }
+        };
+        out.push(Message {
+            role: m.role.clone(),
+            content,
+        });
+    }
+    Ok((out, images))
+}
+
+fn kind(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "a list",
+        Value::Object(_) => "an object",
+    }
+}
+
+fn part(p: &Value, images: &mut Vec<String>) -> Result<ContentPart, String> {
+    if let Value::String(s) = p {
+        return Ok(ContentPart::Text { text: s.clone() });
+    }
+    let ty = p.get("type").and_then(Value::as_str).unwrap_or("");
+    let url = match (ty, p.get("image_url"), p.get("image")) {
+        (_, Some(Value::String(u)), _) => Some(u.clone()),
+        (_, Some(Value::Object(o)), _) => Some(
+            o.get("url")
+                .and_then(Value::as_str)
+                .ok_or("image_url needs a string `url`")?
+                .to_string(),
+        ),
+        (_, _, Some(Value::String(u))) => Some(u.clone()),
+        ("image_url" | "image", _, _) => {
+            return Err("image part without an image_url.url or image".into())
+        }
+        _ => None,
+    };
+    if let Some(u) = url {
+        images.push(u);
+        return Ok(ContentPart::Image);
+    }
+    match (ty, p.get("text")) {
+        ("text" | "", Some(Value::String(t))) => Ok(ContentPart::Text { text: t.clone() }),
+        ("text", _) => Err("text part without a string `text`".into()),
+        (other, _) => Err(format!(
+            "unsupported content part type `{other}` (use text or image_url)"
+        )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn wire(v: Value) -> Vec<WireMessage> {
+        serde_json::from_value(v).unwrap()
+    }
+
+    #[test]
+    fn gta1_agent_request_converts_in_order() {
+        let w = wire(json!([
+            {"role": "system", "content": "You are an expert UI element locator."},
+            {"role": "user", "content": [{"type": "text", "text": "the Save button"},
+                                          {"type": "image_url", "image_url": {"url": "data:image/png;base64,AAAA"}}]}
+        ]));
+        let (m, imgs) = to_messages(&w).unwrap();
+        assert_eq!(imgs, vec!["data:image/png;base64,AAAA"]);
+        assert_eq!(
+            m[1].content,
+            Content::Parts(vec![
+                ContentPart::Text {
+                    text: "the Save button".into()
+                },
+                ContentPart::Image
+            ])
+        );
+    }
+
+    #[test]
+    fn call_llm_image_parts_and_errors() {
+        let (_, imgs) = to_messages(&wire(
+            json!([{"role": "user", "content": [{"type": "image", "image": "data:x;base64,AA"}]}]),
+        ))
+        .unwrap();
+        assert_eq!(imgs.len(), 1);
+        assert!(to_messages(&[]).is_err());
+        assert!(to_messages(&wire(json!([{"role": "tool", "content": "x"}]))).is_err());
+        assert!(to_messages(&wire(json!([{"role": "user", "content": 5}]))).is_err());
+        assert!(to_messages(&wire(
+            json!([{"role": "user", "content": [{"type": "audio"}]}])
+        ))
+        .is_err());
+        assert!(to_messages(&wire(
+            json!([{"role": "user", "content": [{"type": "image_url", "image_url": {}}]}])
+        ))
+        .is_err());
+    }
+}
