@@ -79,6 +79,9 @@ async fn auth(State(s): State<AppState>, headers: HeaderMap, req: Request, next:
             .and_then(|v| v.to_str().ok())
             .and_then(|v| v.strip_prefix("Bearer "));
         if given != Some(key.as_str()) {
+            // Read the body first so the client is not cut off mid-upload (it would see a broken pipe instead
+            // of the 401).
+            let _ = axum::body::to_bytes(req.into_body(), s.cfg.max_body_bytes).await;
             return ApiError::new(
                 StatusCode::UNAUTHORIZED,
                 "authentication_error",

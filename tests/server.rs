@@ -1,0 +1,549 @@
+//! Integration tests of `gta1 serve`: the real binary on an ephemeral loopback port with the scripted tiny
+//! checkpoint (which always answers "(12,34)").
+
+mod common;
+
+use base64::Engine as _;
+use common::*;
+use serde_json::{json, Value};
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+struct Server {
+    child: Child,
+    base: String,
+}
+
+impl Server {
+    fn start(extra: &[&str]) -> Server {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_gta1"))
+            .args([
+                "serve",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                "0",
+                "--profile",
+                "gta1-7b",
+            ])
+            .arg("--model")
+            .arg(fixtures().join("tiny-scripted"))
+            .args(extra)
+            .env("RUST_LOG", "warn")
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let stderr = child.stderr.take().unwrap();
+        let mut lines = BufReader::new(stderr).lines();
+        let base = loop {
+            let line = lines
+                .next()
+                .expect("server exited before listening")
+                .unwrap();
+            if let Some(rest) = line.strip_prefix("gta1 listening on ") {
+                break rest.trim().to_string();
+            }
+        };
+        std::thread::spawn(move || for _ in lines {});
+        let s = Server { child, base };
+        let t = Instant::now();
+        loop {
+            if let Ok(r) = ureq::get(&s.url("/health")).call() {
+                if r.status() == 200 {
+                    break;
+                }
+            }
+            assert!(
+                t.elapsed() < Duration::from_secs(60),
+                "server never became healthy"
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        s
+    }
+
+    fn url(&self, path: &str) -> String {
+        format!("{}{path}", self.base)
+    }
+
+    /// POSTs a raw body; returns status, headers we care about, and the body.
+    fn post_raw(
+        &self,
+        path: &str,
+        body: &[u8],
+        auth: Option<&str>,
+    ) -> (u16, Option<String>, String) {
+        let mut req = ureq::post(&self.url(path)).set("content-type", "application/json");
+        if let Some(a) = auth {
+            req = req.set("authorization", a);
+        }
+        let resp = match req.send_bytes(body) {
+            Ok(r) => r,
+            Err(ureq::Error::Status(_, r)) => r,
+            Err(e) => panic!("{path}: {e}"),
+        };
+        let status = resp.status();
+        let retry = resp.header("retry-after").map(String::from);
+        (status, retry, resp.into_string().unwrap())
+    }
+
+    fn post(&self, path: &str, body: &Value) -> (u16, Value) {
+        let (status, _, text) = self.post_raw(path, body.to_string().as_bytes(), None);
+        (
+            status,
+            serde_json::from_str(&text).unwrap_or_else(|e| panic!("{path}: {e}: {text}")),
+        )
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn data_url(bytes: &[u8], mime: &str) -> String {
+    format!(
+        "data:{mime};base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(bytes)
+    )
+}
+
+fn image_a() -> String {
+    data_url(
+        &std::fs::read(fixtures().join("image_a.png")).unwrap(),
+        "image/png",
+    )
+}
+
+fn png(w: u32, h: u32) -> Vec<u8> {
+    let mut out = Vec::new();
+    image::RgbImage::from_pixel(w, h, image::Rgb([200, 30, 60]))
+        .write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png)
+        .unwrap();
+    out
+}
+
+const LOCATOR_140X224: &str = "You are an expert UI element locator. Given a GUI image and a user's element description, provide the coordinates of the specified element as a single (x,y) point. The image resolution is height 140 and width 224. For elements with area, return the center point.\n\nOutput the coordinate pair exactly:\n(x,y)";
+
+/// Exactly what GTA1's agent sends: system prompt with the resized size, text then image_url.
+fn gta1_request(image: &str) -> Value {
+    json!({
+        "model": "sk-some-client-sends-its-key-here",
+        "messages": [
+            {"role": "system", "content": LOCATOR_140X224},
+            {"role": "user", "content": [
+                {"type": "text", "text": "the Save button"},
+                {"type": "image_url", "image_url": {"url": image}}]}],
+        "max_tokens": 100, "temperature": 0, "n": 1,
+    })
+}
+
+#[test]
+fn every_endpoint() {
+    let s = Server::start(&[]);
+    let (st, v) = s.post("/v1/chat/completions", &gta1_request(&image_a()));
+    assert_eq!(st, 200, "{v}");
+    assert_eq!(v["object"], "chat.completion");
+    assert_eq!(v["choices"][0]["message"]["content"], "(12,34)");
+    assert_eq!(v["choices"][0]["finish_reason"], "stop");
+    assert_eq!(v["model"], "sk-some-client-sends-its-key-here");
+    let u = &v["usage"];
+    assert_eq!(
+        u["completion_tokens"].as_u64().unwrap() + u["prompt_tokens"].as_u64().unwrap(),
+        u["total_tokens"].as_u64().unwrap()
+    );
+    // n = 2 and max_completion_tokens; a stop string cuts the answer.
+    let mut r = gta1_request(&image_a());
+    r["n"] = json!(2);
+    r["stop"] = json!(",");
+    let (st, v) = s.post("/v1/chat/completions", &r);
+    assert_eq!(st, 200, "{v}");
+    assert_eq!(v["choices"].as_array().unwrap().len(), 2);
+    assert_eq!(v["choices"][1]["message"]["content"], "(12");
+    r["n"] = json!(1);
+    r["stop"] = Value::Null;
+    r["max_completion_tokens"] = json!(3);
+    let (_, v) = s.post("/v1/chat/completions", &r);
+    assert_eq!(v["choices"][0]["finish_reason"], "length");
+    assert_eq!(v["usage"]["completion_tokens"], 3);
+
+    // Native grounding: one image, two instructions, native pixels back.
+    let (st, v) = s.post(
+        "/v1/ground",
+        &json!({"image": image_a(), "instructions": ["the Save button", "the menu"]}),
+    );
+    assert_eq!(st, 200, "{v}");
+    assert_eq!(v["resized"], json!({"width": 224, "height": 140}));
+    assert_eq!(v["original"], json!({"width": 230, "height": 150}));
+    let res = v["results"].as_array().unwrap();
+    assert_eq!(res.len(), 2);
+    assert!((res[0]["x"].as_f64().unwrap() - 12.0 * 230.0 / 224.0).abs() < 1e-9);
+    assert_eq!(res[1]["point_resized"], json!({"x": 12.0, "y": 34.0}));
+
+    // GTA1's OpenCUA-style client.
+    let (st, v) = s.post(
+        "/call_llm",
+        &json!({"messages": [{"role": "user", "content": [{"type": "image", "image": image_a()}, {"type": "text", "text": "the Save button"}]}],
+                "max_new_tokens": 100, "temperature": 0.0, "top_p": 0.9}),
+    );
+    assert_eq!(st, 200, "{v}");
+    assert_eq!(v["response"], "(12,34)");
+    assert_eq!(v["error"], "");
+
+    let models: Value = ureq::get(&s.url("/v1/models"))
+        .call()
+        .unwrap()
+        .into_json()
+        .unwrap();
+    assert_eq!(models["object"], "list");
+    let spec: Value = ureq::get(&s.url("/openapi.json"))
+        .call()
+        .unwrap()
+        .into_json()
+        .unwrap();
+    assert!(spec["paths"]["/v1/chat/completions"].is_object());
+    let metrics = ureq::get(&s.url("/metrics"))
+        .call()
+        .unwrap()
+        .into_string()
+        .unwrap();
+    for name in [
+        "gta1_requests_total{endpoint=\"/v1/chat/completions\",status=\"200\"}",
+        "gta1_vision_duration_seconds_count",
+        "gta1_prefill_duration_seconds",
+        "gta1_decode_duration_seconds",
+        "gta1_queue_duration_seconds",
+        "gta1_prompt_tokens",
+        "gta1_generated_tokens",
+        "gta1_queue_size",
+        "gta1_in_flight",
+        "gta1_request_duration_seconds",
+    ] {
+        assert!(metrics.contains(name), "{name} missing from /metrics");
+    }
+    let (st, _, body) = s.post_raw("/v1/nope", b"{}", None);
+    assert_eq!(st, 404);
+    assert!(body.contains("\"error\""));
+}
+
+#[test]
+fn streaming_sends_chunks_then_done() {
+    let s = Server::start(&[]);
+    let mut r = gta1_request(&image_a());
+    r["stream"] = json!(true);
+    let (st, _, body) = s.post_raw("/v1/chat/completions", r.to_string().as_bytes(), None);
+    assert_eq!(st, 200);
+    let events: Vec<&str> = body
+        .lines()
+        .filter_map(|l| l.strip_prefix("data: "))
+        .collect();
+    assert_eq!(events.last(), Some(&"[DONE]"));
+    let mut text = String::new();
+    let mut finish = None;
+    for e in &events[..events.len() - 1] {
+        let v: Value = serde_json::from_str(e).unwrap();
+        assert_eq!(v["object"], "chat.completion.chunk");
+        if let Some(t) = v["choices"][0]["delta"]["content"].as_str() {
+            text.push_str(t);
+        }
+        if let Some(f) = v["choices"][0]["finish_reason"].as_str() {
+            finish = Some(f.to_string());
+        }
+    }
+    assert_eq!(text, "(12,34)");
+    assert_eq!(finish.as_deref(), Some("stop"));
+    assert!(events.len() >= 4, "expected several chunks, got {events:?}");
+}
+
+#[test]
+fn bad_inputs_get_clear_errors_and_the_server_keeps_working() {
+    let s = Server::start(&["--max-body-bytes", "2000000"]);
+    let chat = |image: &str| gta1_request(image).to_string();
+    let wide = png(100_000, 1);
+    let not_png = data_url(b"\x89PNG\r\n\x1a\nthis is not really a png", "image/png");
+    let truncated = {
+        let u = image_a();
+        u[..u.len() / 2 + 1].to_string()
+    };
+    let big = format!(
+        "{{\"messages\": [{{\"role\": \"user\", \"content\": \"{}\"}}]}}",
+        "a".repeat(2_100_000)
+    );
+    let cases: Vec<(&str, &str, String, u16, &str)> = vec![
+        (
+            "malformed JSON",
+            "/v1/chat/completions",
+            "{\"messages\": [".into(),
+            400,
+            "invalid JSON",
+        ),
+        (
+            "wrong JSON type",
+            "/v1/chat/completions",
+            "{\"messages\": 3}".into(),
+            422,
+            "invalid JSON",
+        ),
+        (
+            "no messages",
+            "/v1/chat/completions",
+            "{\"messages\": []}".into(),
+            400,
+            "messages",
+        ),
+        (
+            "truncated base64",
+            "/v1/chat/completions",
+            chat(&truncated),
+            400,
+            "image",
+        ),
+        (
+            "a PNG that is not a PNG",
+            "/v1/chat/completions",
+            chat(&not_png),
+            400,
+            "image",
+        ),
+        (
+            "100,000-pixel-wide image",
+            "/v1/chat/completions",
+            chat(&data_url(&wide, "image/png")),
+            400,
+            "aspect ratio",
+        ),
+        (
+            "remote URL while disabled",
+            "/v1/chat/completions",
+            chat("http://169.254.169.254/latest"),
+            400,
+            "--allow-remote-images",
+        ),
+        (
+            "local path while disabled",
+            "/v1/chat/completions",
+            chat("file:///etc/passwd"),
+            400,
+            "--allowed-local-media-path",
+        ),
+        (
+            "temperature out of range",
+            "/v1/chat/completions",
+            json!({"messages": [{"role": "user", "content": "x"}], "temperature": 9}).to_string(),
+            400,
+            "temperature",
+        ),
+        (
+            "max_tokens too large",
+            "/v1/chat/completions",
+            json!({"messages": [{"role": "user", "content": "x"}], "max_tokens": 1_000_000})
+                .to_string(),
+            400,
+            "max_tokens",
+        ),
+        (
+            "n = 0",
+            "/v1/chat/completions",
+            json!({"messages": [{"role": "user", "content": "x"}], "n": 0}).to_string(),
+            400,
+            "n must be",
+        ),
+        (
+            "bad role",
+            "/v1/chat/completions",
+            json!({"messages": [{"role": "robot", "content": "x"}]}).to_string(),
+            400,
+            "role",
+        ),
+        (
+            "image count vs placeholders",
+            "/v1/chat/completions",
+            json!({"messages": [{"role": "user", "content": [{"type": "audio_url"}]}]}).to_string(),
+            400,
+            "unsupported",
+        ),
+        (
+            "body too large",
+            "/v1/chat/completions",
+            big,
+            413,
+            "larger than",
+        ),
+        (
+            "empty instruction",
+            "/v1/ground",
+            json!({"image": image_a(), "instruction": "  "}).to_string(),
+            400,
+            "instruction",
+        ),
+        (
+            "ground without image",
+            "/v1/ground",
+            json!({"instruction": "x"}).to_string(),
+            422,
+            "image",
+        ),
+        (
+            "call_llm bad body",
+            "/call_llm",
+            "[]".into(),
+            422,
+            "invalid JSON",
+        ),
+    ];
+    for (name, path, body, want, needle) in &cases {
+        let (st, _, text) = s.post_raw(path, body.as_bytes(), None);
+        assert_eq!(st, *want, "{name}: {text}");
+        assert!(
+            text.contains(needle),
+            "{name}: message should mention {needle:?}: {text}"
+        );
+        let v: Value =
+            serde_json::from_str(&text).unwrap_or_else(|_| panic!("{name}: not JSON: {text}"));
+        assert!(v.get("error").is_some(), "{name}: {text}");
+    }
+    // Odd but valid: a 1×1 image and a unicode instruction.
+    let mut r = gta1_request(&data_url(&png(1, 1), "image/png"));
+    r["messages"][1]["content"][0]["text"] = json!("le bouton « Enregistrer » ✓ 保存");
+    let (st, v) = s.post("/v1/chat/completions", &r);
+    assert_eq!(st, 200, "{v}");
+    // And a good request still works after all of that.
+    let (st, v) = s.post("/v1/chat/completions", &gta1_request(&image_a()));
+    assert_eq!(st, 200);
+    assert_eq!(v["choices"][0]["message"]["content"], "(12,34)");
+}
+
+#[test]
+fn api_key_is_enforced() {
+    let s = Server::start(&["--api-key", "secret"]);
+    let body = gta1_request(&image_a()).to_string();
+    let (st, _, text) = s.post_raw("/v1/chat/completions", body.as_bytes(), None);
+    assert_eq!(st, 401, "{text}");
+    let (st, _, _) = s.post_raw(
+        "/v1/chat/completions",
+        body.as_bytes(),
+        Some("Bearer wrong"),
+    );
+    assert_eq!(st, 401);
+    let (st, _, text) = s.post_raw(
+        "/v1/chat/completions",
+        body.as_bytes(),
+        Some("Bearer secret"),
+    );
+    assert_eq!(st, 200, "{text}");
+    // Health and metrics stay open for orchestrators.
+    assert_eq!(ureq::get(&s.url("/health")).call().unwrap().status(), 200);
+}
+
+#[test]
+fn more_requests_than_the_limit_get_429_and_none_is_lost() {
+    let s = Server::start(&["--max-concurrent-requests", "2"]);
+    // A large screenshot keeps the worker busy long enough for the requests to overlap.
+    let shot = std::fs::read(shared_data().join(
+        "screenspot-v2-sample/screenspotv2_image/web_6f93090a-81f6-489e-bb35-1a2838b18c01.png",
+    ))
+    .unwrap();
+    let mut req = gta1_request(&data_url(&shot, "image/png"));
+    req["max_pixels"] = json!(1_500_000);
+    let body = std::sync::Arc::new(req.to_string());
+    let base = std::sync::Arc::new(s.base.clone());
+    let handles: Vec<_> = (0..8)
+        .map(|_| {
+            let (body, base) = (body.clone(), base.clone());
+            std::thread::spawn(move || {
+                match ureq::post(&format!("{base}/v1/chat/completions"))
+                    .set("content-type", "application/json")
+                    .send_string(&body)
+                {
+                    Ok(r) => (200u16, None, r.into_json::<Value>().unwrap()),
+                    Err(ureq::Error::Status(c, r)) => (
+                        c,
+                        r.header("retry-after").map(String::from),
+                        r.into_json::<Value>().unwrap(),
+                    ),
+                    Err(e) => panic!("{e}"),
+                }
+            })
+        })
+        .collect();
+    let results: Vec<_> = handles.into_iter().map(|h| h.join().unwrap()).collect();
+    let ok = results.iter().filter(|r| r.0 == 200).count();
+    let busy = results.iter().filter(|r| r.0 == 429).count();
+    assert_eq!(ok + busy, 8, "{results:?}");
+    assert!(busy >= 1 && ok >= 1, "ok {ok}, 429 {busy}");
+    for (code, retry, v) in &results {
+        if *code == 200 {
+            assert_eq!(v["choices"][0]["message"]["content"], "(12,34)");
+        } else {
+            assert_eq!(retry.as_deref(), Some("1"));
+            assert_eq!(v["error"]["type"], "overloaded");
+        }
+    }
+    // Capacity comes back.
+    let (st, _) = s.post("/v1/chat/completions", &gta1_request(&image_a()));
+    assert_eq!(st, 200);
+}
+
+#[test]
+fn sigterm_finishes_in_flight_requests() {
+    let mut s = Server::start(&[]);
+    let shot = std::fs::read(shared_data().join(
+        "screenspot-v2-sample/screenspotv2_image/web_dfacd48d-d2c2-492f-b94c-41e6a34ea99f.png",
+    ))
+    .unwrap();
+    let mut req = gta1_request(&data_url(&shot, "image/png"));
+    req["max_pixels"] = json!(2_000_000);
+    let url = s.url("/v1/chat/completions");
+    let h = std::thread::spawn(move || {
+        ureq::post(&url)
+            .set("content-type", "application/json")
+            .send_string(&req.to_string())
+            .map(|r| r.into_json::<Value>().unwrap())
+    });
+    std::thread::sleep(Duration::from_millis(400));
+    let pid = s.child.id().to_string();
+    assert!(Command::new("kill")
+        .args(["-TERM", &pid])
+        .status()
+        .unwrap()
+        .success());
+    let v = h.join().unwrap().expect("the in-flight request completes");
+    assert_eq!(v["choices"][0]["message"]["content"], "(12,34)");
+    let status = s.child.wait().unwrap();
+    assert!(status.success(), "exit status {status:?}");
+}
+
+/// The official `openai` Python client, sending GTA1's exact agent request. `.ci/run` installs it and sets
+/// GTA1_PYTHON; elsewhere the test is skipped unless GTA1_REQUIRE_PYTHON is set.
+#[test]
+fn official_openai_python_client() {
+    let Ok(python) = std::env::var("GTA1_PYTHON") else {
+        assert!(
+            std::env::var("GTA1_REQUIRE_PYTHON").is_err(),
+            "GTA1_PYTHON is required but not set"
+        );
+        eprintln!("skipped: set GTA1_PYTHON to a python with the `openai` package");
+        return;
+    };
+    let s = Server::start(&[]);
+    let out = Command::new(python)
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/openai_client.py"
+        ))
+        .arg(format!("{}/v1", s.base))
+        .arg(fixtures().join("image_a.png"))
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("content=(12,34)"), "{stdout}");
+    assert!(stdout.contains("stream=(12,34)"), "{stdout}");
+}
