@@ -502,6 +502,7 @@ fn sigterm_finishes_in_flight_requests() {
             .set("content-type", "application/json")
             .send_string(&req.to_string())
             .map(|r| r.into_json::<Value>().unwrap())
+            .map_err(|e| e.to_string())
     });
     std::thread::sleep(Duration::from_millis(400));
     let pid = s.child.id().to_string();
