@@ -517,6 +517,54 @@ fn sigterm_finishes_in_flight_requests() {
     assert!(status.success(), "exit status {status:?}");
 }
 
+fn metric(s: &Server, name: &str) -> f64 {
+    let text = ureq::get(&s.url("/metrics")).call().unwrap().into_string().unwrap();
+    text.lines()
+        .find(|l| l.starts_with(name) && l[name.len()..].starts_with(' '))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0.0)
+}
+
+#[test]
+fn a_client_that_disconnects_cancels_its_generation() {
+    // tiny-f32 never emits a stop token, so only cancellation can end this early.
+    let s = Server::start_model("tiny-f32", &["--max-new-tokens-limit", "4000"]);
+    let mut r = gta1_request(&image_a());
+    r["stream"] = json!(true);
+    r["max_tokens"] = json!(4000);
+    let addr = s.base.trim_start_matches("http://").to_string();
+    {
+        use std::io::{Read, Write};
+        let mut c = std::net::TcpStream::connect(&addr).unwrap();
+        let body = r.to_string();
+        write!(c, "POST /v1/chat/completions HTTP/1.1\r\nhost: x\r\ncontent-type: application/json\r\ncontent-length: {}\r\n\r\n{body}", body.len()).unwrap();
+        let mut buf = [0u8; 2048];
+        let mut got = 0;
+        while got < 600 {
+            got += c.read(&mut buf).unwrap();
+        }
+    } // dropped: the client is gone
+    let t = Instant::now();
+    while metric(&s, "gta1_generated_tokens_count") < 1.0 {
+        assert!(t.elapsed() < Duration::from_secs(30), "the generation was not cancelled");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(metric(&s, "gta1_generated_tokens_sum") < 4000.0);
+    // The worker is free again.
+    let (st, _) = s.post("/v1/chat/completions", &json!({"messages": [{"role": "user", "content": "hi"}], "max_tokens": 2}));
+    assert_eq!(st, 200);
+}
+
+#[test]
+fn slow_requests_time_out_with_504() {
+    let s = Server::start(&["--request-timeout", "1"]);
+    let shot = std::fs::read(shared_data().join("screenspot-v2-sample/screenspotv2_image/web_6f93090a-81f6-489e-bb35-1a2838b18c01.png")).unwrap();
+    let (st, v) = s.post("/v1/chat/completions", &gta1_request(&data_url(&shot, "image/png")));
+    assert_eq!(st, 504, "{v}");
+    assert_eq!(v["error"]["type"], "timeout");
+}
+
 /// The official `openai` Python client, sending GTA1's exact agent request. `.ci/run` installs it and sets
 /// GTA1_PYTHON; elsewhere the test is skipped unless GTA1_REQUIRE_PYTHON is set.
 #[test]

@@ -329,6 +329,7 @@ fn with_timings(mut resp: Response, out: &ChatOutput) -> Response {
             t.preprocess + t.vision + t.prefill + t.decode,
         ),
         ("x-vision-time", t.vision),
+        ("x-model-time", t.vision + t.prefill + t.decode),
     ] {
         if let Ok(v) = format!("{:.1}", v * 1e3).parse() {
             h.insert(name, v);

@@ -1,0 +1,25 @@
+# gta1 server image. Build:  docker build -t gta1 .
+# Run:    docker run -p 8000:8000 -v gta1-hf:/data/hf gta1 --model HelloKKMe/GTA1-7B
+# The build step is the README's: cargo build --release --locked --bin gta1
+
+FROM rust:1-bookworm AS build
+WORKDIR /src
+COPY . .
+RUN cargo build --release --locked --bin gta1
+
+FROM debian:bookworm-slim
+RUN apt-get update \
+ && apt-get install -y --no-install-recommends ca-certificates curl \
+ && rm -rf /var/lib/apt/lists/* \
+ && useradd --create-home --uid 10001 gta1 \
+ && mkdir -p /data/hf && chown gta1:gta1 /data/hf
+COPY --from=build /src/target/release/gta1 /usr/local/bin/gta1
+USER gta1
+# The Hugging Face cache (downloaded checkpoints) lives on a volume so restarts do not download again.
+ENV HF_HOME=/data/hf GTA1_HOST=0.0.0.0 GTA1_PORT=8000
+VOLUME ["/data/hf"]
+EXPOSE 8000
+# Loading and warming a 7B model on CPU takes minutes: give it a long start period.
+HEALTHCHECK --interval=30s --timeout=5s --start-period=900s --retries=3 \
+  CMD curl -fsS http://127.0.0.1:8000/health || exit 1
+ENTRYPOINT ["gta1", "serve"]
