@@ -17,6 +17,10 @@ struct Server {
 
 impl Server {
     fn start(extra: &[&str]) -> Server {
+        Self::start_model("tiny-scripted", extra)
+    }
+
+    fn start_model(model: &str, extra: &[&str]) -> Server {
         let mut child = Command::new(env!("CARGO_BIN_EXE_gta1"))
             .args([
                 "serve",
@@ -28,7 +32,7 @@ impl Server {
                 "gta1-7b",
             ])
             .arg("--model")
-            .arg(fixtures().join("tiny-scripted"))
+            .arg(fixtures().join(model))
             .args(extra)
             .env("RUST_LOG", "warn")
             .stderr(Stdio::piped())
@@ -518,7 +522,11 @@ fn sigterm_finishes_in_flight_requests() {
 }
 
 fn metric(s: &Server, name: &str) -> f64 {
-    let text = ureq::get(&s.url("/metrics")).call().unwrap().into_string().unwrap();
+    let text = ureq::get(&s.url("/metrics"))
+        .call()
+        .unwrap()
+        .into_string()
+        .unwrap();
     text.lines()
         .find(|l| l.starts_with(name) && l[name.len()..].starts_with(' '))
         .and_then(|l| l.split_whitespace().nth(1))
@@ -532,7 +540,7 @@ fn a_client_that_disconnects_cancels_its_generation() {
     let s = Server::start_model("tiny-f32", &["--max-new-tokens-limit", "4000"]);
     let mut r = gta1_request(&image_a());
     r["stream"] = json!(true);
-    r["max_tokens"] = json!(4000);
+    r["max_tokens"] = json!(3900);
     let addr = s.base.trim_start_matches("http://").to_string();
     {
         use std::io::{Read, Write};
@@ -547,20 +555,31 @@ fn a_client_that_disconnects_cancels_its_generation() {
     } // dropped: the client is gone
     let t = Instant::now();
     while metric(&s, "gta1_generated_tokens_count") < 1.0 {
-        assert!(t.elapsed() < Duration::from_secs(30), "the generation was not cancelled");
+        assert!(
+            t.elapsed() < Duration::from_secs(30),
+            "the generation was not cancelled"
+        );
         std::thread::sleep(Duration::from_millis(50));
     }
-    assert!(metric(&s, "gta1_generated_tokens_sum") < 4000.0);
+    assert!(metric(&s, "gta1_generated_tokens_sum") < 3900.0);
     // The worker is free again.
-    let (st, _) = s.post("/v1/chat/completions", &json!({"messages": [{"role": "user", "content": "hi"}], "max_tokens": 2}));
+    let (st, _) = s.post(
+        "/v1/chat/completions",
+        &json!({"messages": [{"role": "user", "content": "hi"}], "max_tokens": 2}),
+    );
     assert_eq!(st, 200);
 }
 
 #[test]
 fn slow_requests_time_out_with_504() {
     let s = Server::start(&["--request-timeout", "1"]);
-    let shot = std::fs::read(shared_data().join("screenspot-v2-sample/screenspotv2_image/web_6f93090a-81f6-489e-bb35-1a2838b18c01.png")).unwrap();
-    let (st, v) = s.post("/v1/chat/completions", &gta1_request(&data_url(&shot, "image/png")));
+    let shot = std::fs::read(shared_data().join(
+        "screenspot-v2-sample/screenspotv2_image/web_6f93090a-81f6-489e-bb35-1a2838b18c01.png",
+    ))
+    .unwrap();
+    let mut r = gta1_request(&data_url(&shot, "image/png"));
+    r["max_pixels"] = json!(2_400_000);
+    let (st, v) = s.post("/v1/chat/completions", &r);
     assert_eq!(st, 504, "{v}");
     assert_eq!(v["error"]["type"], "timeout");
 }

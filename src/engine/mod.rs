@@ -418,6 +418,7 @@ fn run_chat(
             },
         )?;
         times.decode += t.elapsed().as_secs_f64();
+        metrics.generated_tokens.observe(out.tokens.len() as f64);
         if disconnected || (tx.is_closed() && !stopped_by_string) {
             return Err(EngineError::Invalid("the client went away".into()));
         }
@@ -436,7 +437,6 @@ fn run_chat(
             FinishReason::Length => "length",
             FinishReason::Cancelled => "stop",
         };
-        metrics.generated_tokens.observe(out.tokens.len() as f64);
         choices.push(Choice {
             text,
             finish_reason,
