@@ -38,16 +38,20 @@ def main():
     ap.add_argument("image")
     ap.add_argument("--requests", type=int, default=48)
     ap.add_argument("--levels", default="1,4,16")
+    ap.add_argument("--max-pixels", type=int, help="per-request pixel budget (gta1 extension)")
     a = ap.parse_args()
     u = urllib.parse.urlparse(a.base)
     if u.hostname not in ("127.0.0.1", "localhost", "::1"):
         raise SystemExit("refusing a non-loopback target")
     img = Image.open(a.image)
     b64 = base64.b64encode(open(a.image, "rb").read()).decode()
-    body = json.dumps({"model": "gta1", "max_tokens": 100, "temperature": 0, "messages": [
+    body = {"model": "gta1", "max_tokens": 100, "temperature": 0, "messages": [
         {"role": "system", "content": LOCATOR.format(height=img.height, width=img.width)},
         {"role": "user", "content": [{"type": "text", "text": "the Save button"},
-                                     {"type": "image_url", "image_url": {"url": f"data:image/png;base64,{b64}"}}]}]})
+                                     {"type": "image_url", "image_url": {"url": f"data:image/png;base64,{b64}"}}]}]}
+    if a.max_pixels:
+        body["max_pixels"] = a.max_pixels
+    body = json.dumps(body)
     print(f"image {img.width}x{img.height}, body {len(body)} bytes, {a.requests} requests per level")
     print("| clients | throughput (req/s) | p50 latency (ms) | p95 latency (ms) | model time p50 (ms) | overhead p50 (ms) | non-200 |")
     print("|---|---|---|---|---|---|---|")
@@ -85,6 +89,9 @@ def main():
         for t in threads:
             t.join()
         wall = time.perf_counter() - t0
+        if not lat:
+            print(f"| {level} | all {len(bad)} requests failed: {sorted(set(bad))} |")
+            continue
         over = [l - m - q for l, (m, q) in zip(lat, comp)]
         comp = [m for m, _ in comp]
         print(f"| {level} | {len(lat) / wall:.1f} | {statistics.median(lat):.1f} | {pct(lat, 95):.1f} | "
