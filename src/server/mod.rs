@@ -68,6 +68,10 @@ pub fn router(state: AppState) -> Router {
         .layer(axum::extract::DefaultBodyLimit::max(
             state.cfg.max_body_bytes,
         ))
+        .layer(middleware::from_fn_with_state(
+            state.clone(),
+            refuse_large_bodies,
+        ))
         .layer(middleware::from_fn_with_state(state.clone(), record))
         .with_state(state)
 }
@@ -91,6 +95,39 @@ async fn auth(State(s): State<AppState>, headers: HeaderMap, req: Request, next:
         }
     }
     next.run(req).await
+}
+
+/// A declared `Content-Length` above the limit gets its 413 after the upload is read (up to a cap), so the
+/// client sees the error message rather than a connection reset mid-upload.
+async fn refuse_large_bodies(State(s): State<AppState>, req: Request, next: Next) -> Response {
+    let declared = req
+        .headers()
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.parse::<u64>().ok());
+    match declared {
+        Some(n) if n > s.cfg.max_body_bytes as u64 => {
+            if n <= (s.cfg.max_body_bytes as u64)
+                .saturating_mul(4)
+                .max(64 << 20)
+            {
+                use tokio_stream::StreamExt;
+                let mut body = req.into_body().into_data_stream();
+                while let Some(Ok(_)) = body.next().await {}
+            }
+            ApiError::new(
+                StatusCode::PAYLOAD_TOO_LARGE,
+                "invalid_request_error",
+                format!(
+                    "the request body ({n} bytes) is larger than the server's limit of {} bytes: send a smaller \
+                     (or JPEG) screenshot or raise --max-body-bytes",
+                    s.cfg.max_body_bytes
+                ),
+            )
+            .into_response()
+        }
+        _ => next.run(req).await,
+    }
 }
 
 /// Counts every request by endpoint and status and times it; adds `x-total-time` (ms).
