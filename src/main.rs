@@ -27,6 +27,57 @@ enum Command {
     Models,
     /// Run the OpenAI-compatible grounding server.
     Serve(Box<ServeArgs>),
+    /// Score a model on ScreenSpot v1/v2/Pro or OSWorld-G.
+    Bench(Box<BenchArgs>),
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// Dataset file or directory.
+    #[arg(long)]
+    dataset: PathBuf,
+    /// auto, screenspot, screenspot-v2, screenspot-pro or osworld-g.
+    #[arg(long, default_value = "auto")]
+    format: String,
+    /// Where image paths are resolved from (default: next to the dataset).
+    #[arg(long)]
+    images: Option<PathBuf>,
+    /// Run this checkpoint in process (directory or hub id).
+    #[arg(long, conflicts_with = "endpoint")]
+    model: Option<String>,
+    #[arg(long)]
+    revision: Option<String>,
+    /// Profile (prompt, parser, coordinates); detected from --model, gta1-7b for endpoints.
+    #[arg(long)]
+    profile: Option<String>,
+    /// OpenAI-compatible server(s) to send samples to, round-robin (repeat the flag).
+    #[arg(long)]
+    endpoint: Vec<String>,
+    #[arg(long, env = "GTA1_API_KEY")]
+    api_key: Option<String>,
+    /// Remote request kind: chat (/v1/chat/completions, any OpenAI server) or ground (gta1's /v1/ground).
+    #[arg(long, default_value = "chat")]
+    remote_api: String,
+    /// Concurrent requests per endpoint (remote mode).
+    #[arg(long, default_value_t = 4)]
+    concurrency: usize,
+    #[arg(long)]
+    limit: Option<usize>,
+    /// Keep samples whose label matches, e.g. split=web, ui_type=icon, group=CAD, category=refusal.
+    #[arg(long = "filter")]
+    filters: Vec<String>,
+    #[arg(long)]
+    max_pixels: Option<usize>,
+    #[arg(long, default_value = "f32")]
+    dtype: String,
+    #[arg(long)]
+    out: PathBuf,
+    /// Skip samples already in OUT/results.jsonl.
+    #[arg(long)]
+    resume: bool,
+    /// Draw the misses into OUT/gallery.
+    #[arg(long)]
+    gallery: bool,
 }
 
 #[derive(Args)]
@@ -146,6 +197,13 @@ fn main() -> ExitCode {
         _ => init_logs(false, "warn"),
     }
     match cli.command {
+        Command::Bench(args) => match bench(*args) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err((code, msg)) => {
+                eprintln!("error: {msg}");
+                ExitCode::from(code)
+            }
+        },
         Command::Serve(args) => match serve(*args) {
             Ok(()) => ExitCode::SUCCESS,
             Err((code, msg)) => {
@@ -212,6 +270,73 @@ fn pick_profile(profile: Option<&str>, model: &str) -> CliResult<Profile> {
             }
         }
     }
+}
+
+fn bench(a: BenchArgs) -> CliResult<()> {
+    use gta1::bench::{dataset, run, Backend, BenchOptions, RemoteApi};
+    let format = match a.format.as_str() {
+        "auto" => None,
+        f => Some(f.parse::<dataset::Format>().map_err(usage)?),
+    };
+    let filters = a
+        .filters
+        .iter()
+        .map(|f| {
+            f.split_once('=')
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .ok_or_else(|| usage(format!("--filter {f}: use KEY=VALUE, e.g. split=web")))
+        })
+        .collect::<CliResult<Vec<_>>>()?;
+    let ds = dataset::load(&a.dataset, format, a.images.as_deref()).map_err(classify)?;
+    let opts = BenchOptions {
+        limit: a.limit,
+        filters,
+        max_pixels: a.max_pixels,
+        resume: a.resume,
+        gallery: a.gallery,
+        out: a.out.clone(),
+        progress_every: std::time::Duration::from_secs(10),
+    };
+    let started = std::time::Instant::now();
+    let report = if let Some(model) = &a.model {
+        let profile = pick_profile(a.profile.as_deref(), model)?;
+        let dir = resolve_model(model, a.revision.as_deref()).map_err(classify)?;
+        let g = Grounder::load(&dir, profile, parse_dtype(&a.dtype)?).map_err(classify)?;
+        run(&ds, Backend::Local(&g), &opts).map_err(classify)?
+    } else if !a.endpoint.is_empty() {
+        let profile =
+            Profile::load(a.profile.as_deref().unwrap_or(DEFAULT_PROFILE)).map_err(classify)?;
+        let api = match a.remote_api.as_str() {
+            "chat" => RemoteApi::Chat,
+            "ground" => RemoteApi::Ground,
+            other => return Err(usage(format!("--remote-api {other}: use chat or ground"))),
+        };
+        let backend = Backend::Remote(Box::new(gta1::bench::Remote {
+            endpoints: a.endpoint.clone(),
+            api_key: a.api_key.clone(),
+            profile,
+            concurrency: a.concurrency,
+            api,
+        }));
+        run(&ds, backend, &opts).map_err(classify)?
+    } else {
+        return Err(usage(
+            "give --model (run in process) or --endpoint URL (an OpenAI-compatible server)",
+        ));
+    };
+    let o = &report.overall;
+    eprintln!(
+        "bench: {} samples in {:.1} s: {} correct ({:.1}%), {} wrong format, {} errors; report in {}",
+        o.total,
+        started.elapsed().as_secs_f64(),
+        o.correct,
+        o.accuracy,
+        o.wrong_format,
+        o.errors,
+        a.out.join("report.md").display()
+    );
+    print!("{}", gta1::bench::report::markdown(&report));
+    Ok(())
 }
 
 fn serve(args: ServeArgs) -> CliResult<()> {

@@ -62,6 +62,26 @@ pub fn map_point(
     }
 }
 
+/// The answer's point in native pixels without clamping (benchmarks judge refusals by the sign of the raw point).
+pub fn to_native_unclamped(
+    x: f64,
+    y: f64,
+    space: CoordinateSpace,
+    resized: Size,
+    native: Size,
+) -> (f64, f64) {
+    let (rw, rh) = (resized.width as f64, resized.height as f64);
+    let (rx, ry) = match space {
+        CoordinateSpace::Resized => (x, y),
+        CoordinateSpace::Relative1000 => (x / 1000.0 * rw, y / 1000.0 * rh),
+        CoordinateSpace::Relative1 => (x * rw, y * rh),
+    };
+    (
+        rx * native.width as f64 / rw,
+        ry * native.height as f64 / rh,
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

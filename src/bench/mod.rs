@@ -1,0 +1,617 @@
+//! `gta1 bench`: ScreenSpot-style benchmark runner. Local mode runs the model in process and encodes each
+//! screenshot once for all its instructions; remote mode sends each sample to one of several OpenAI-compatible
+//! endpoints (ours or vLLM). Results are appended to `results.jsonl` and fsynced per line, so `--resume` after a
+//! crash or Ctrl-C loses nothing.
+
+pub mod dataset;
+pub mod report;
+pub mod score;
+
+use crate::error::{Error, Result};
+use crate::grounding::coords::{to_native_unclamped, Size};
+use crate::grounding::parse::parse_point;
+use crate::grounding::profile::{ContentOrder, Profile};
+use crate::grounding::{GroundOptions, Grounder};
+use crate::preprocess::smart_resize;
+use base64::Engine as _;
+use dataset::{Dataset, Sample};
+use report::SampleResult;
+use score::{judge, Target, Verdict};
+use std::collections::{BTreeMap, HashSet};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// Where predictions come from.
+pub enum Backend<'a> {
+    Local(&'a Grounder),
+    Remote(Box<Remote>),
+}
+
+/// Remote mode: OpenAI-compatible endpoints asked with a profile's request.
+pub struct Remote {
+    pub endpoints: Vec<String>,
+    pub api_key: Option<String>,
+    pub profile: Profile,
+    /// Concurrent requests per endpoint.
+    pub concurrency: usize,
+    pub api: RemoteApi,
+}
+
+/// The answer's point in native and in resized pixels, when it has one.
+type Prediction = Option<((f64, f64), (f64, f64))>;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RemoteApi {
+    /// `/v1/chat/completions` with the profile's prompt (works with vLLM too).
+    Chat,
+    /// gta1's native `/v1/ground`.
+    Ground,
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct BenchOptions {
+    pub limit: Option<usize>,
+    pub filters: Vec<(String, String)>,
+    pub max_pixels: Option<usize>,
+    pub resume: bool,
+    pub gallery: bool,
+    pub out: PathBuf,
+    /// Print progress lines (when stderr is not a terminal) at most this often.
+    pub progress_every: Duration,
+}
+
+/// Selects the samples to run: filters (`key=value` on labels or `category`), then `limit`.
+pub fn select(ds: &Dataset, opts: &BenchOptions) -> Vec<Sample> {
+    let mut v: Vec<Sample> = ds
+        .samples
+        .iter()
+        .filter(|s| {
+            opts.filters.iter().all(|(k, val)| {
+                if k == "category" {
+                    s.categories.iter().any(|c| c == val)
+                } else {
+                    s.labels.get(k).is_some_and(|x| x == val)
+                }
+            })
+        })
+        .cloned()
+        .collect();
+    if let Some(n) = opts.limit {
+        v.truncate(n);
+    }
+    v
+}
+
+/// Appends results, one fsynced JSON line each.
+struct ResultsFile {
+    file: std::fs::File,
+}
+
+impl ResultsFile {
+    fn append(&mut self, r: &SampleResult) -> Result<()> {
+        let mut line = serde_json::to_string(r).expect("results serialise");
+        line.push('\n');
+        self.file
+            .write_all(line.as_bytes())
+            .map_err(|e| Error::io("results.jsonl", e))?;
+        self.file
+            .sync_data()
+            .map_err(|e| Error::io("results.jsonl", e))
+    }
+}
+
+/// Reads `results.jsonl`, tolerating a torn last line from a crash.
+pub fn read_results(path: &Path) -> Vec<SampleResult> {
+    std::fs::read_to_string(path)
+        .unwrap_or_default()
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect()
+}
+
+fn record(
+    sample: &Sample,
+    raw: String,
+    point: Prediction,
+    latency_ms: f64,
+    error: Option<String>,
+) -> SampleResult {
+    let native = point.map(|p| p.0);
+    let verdict = if error.is_some() {
+        Verdict::WrongFormat
+    } else {
+        judge(native, &sample.target)
+    };
+    SampleResult {
+        id: sample.id.clone(),
+        image: sample.image.display().to_string(),
+        instruction: sample.instruction.clone(),
+        prediction: native.map(|(x, y)| [x, y]),
+        prediction_resized: point.map(|p| [p.1 .0, p.1 .1]),
+        raw,
+        correct: verdict == Verdict::Correct,
+        verdict,
+        latency_ms,
+        labels: sample.labels.clone(),
+        categories: sample.categories.clone(),
+        error,
+        refusal_item: sample.target == Target::Refusal,
+    }
+}
+
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    total: usize,
+    done: usize,
+    last: Instant,
+    every: Duration,
+    start: Instant,
+}
+
+impl Progress {
+    fn new(total: usize, every: Duration) -> Self {
+        let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
+            let b = indicatif::ProgressBar::new(total as u64);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} samples  {per_sec}  eta {eta}",
+                )
+                .expect("valid template"),
+            );
+            b
+        });
+        Self {
+            bar,
+            total,
+            done: 0,
+            last: Instant::now(),
+            every,
+            start: Instant::now(),
+        }
+    }
+    fn tick(&mut self) {
+        self.done += 1;
+        if let Some(b) = &self.bar {
+            b.inc(1);
+        } else if self.last.elapsed() >= self.every || self.done == self.total {
+            let rate = self.done as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
+            let eta = (self.total - self.done) as f64 / rate.max(1e-9);
+            eprintln!(
+                "bench: {}/{} samples, {rate:.2}/s, eta {eta:.0} s",
+                self.done, self.total
+            );
+            self.last = Instant::now();
+        }
+    }
+}
+
+/// Runs the benchmark, writing `results.jsonl`, `report.json`, `report.md` (and `gallery/`) into `opts.out`.
+pub fn run(ds: &Dataset, backend: Backend, opts: &BenchOptions) -> Result<report::Report> {
+    std::fs::create_dir_all(&opts.out).map_err(|e| Error::io(&opts.out, e))?;
+    let results_path = opts.out.join("results.jsonl");
+    let selected = select(ds, opts);
+    if !opts.resume && results_path.exists() {
+        std::fs::remove_file(&results_path).map_err(|e| Error::io(&results_path, e))?;
+    }
+    let done: HashSet<String> = read_results(&results_path)
+        .into_iter()
+        .map(|r| r.id)
+        .collect();
+    let todo: Vec<Sample> = selected
+        .iter()
+        .filter(|s| !done.contains(&s.id))
+        .cloned()
+        .collect();
+    // Repair a torn last line so appends start on a fresh line.
+    if let Ok(text) = std::fs::read_to_string(&results_path) {
+        if !text.is_empty() && !text.ends_with('\n') {
+            let keep: String = text
+                .lines()
+                .filter(|l| serde_json::from_str::<SampleResult>(l).is_ok())
+                .map(|l| format!("{l}\n"))
+                .collect();
+            std::fs::write(&results_path, keep).map_err(|e| Error::io(&results_path, e))?;
+        }
+    }
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&results_path)
+        .map_err(|e| Error::io(&results_path, e))?;
+    let out = Arc::new(Mutex::new(ResultsFile { file }));
+    let progress = Arc::new(Mutex::new(Progress::new(todo.len(), opts.progress_every)));
+    match backend {
+        Backend::Local(g) => run_local(g, &todo, opts, &out, &progress)?,
+        Backend::Remote(r) => run_remote(
+            &r.endpoints,
+            r.api_key.as_deref(),
+            &r.profile,
+            r.concurrency.max(1),
+            r.api,
+            &todo,
+            opts,
+            &out,
+            &progress,
+        )?,
+    }
+    if let Some(b) = &progress.lock().unwrap().bar {
+        b.finish_and_clear();
+    }
+    // The report covers the selected samples, from the file (so resumed runs include earlier results).
+    let wanted: HashSet<&str> = selected.iter().map(|s| s.id.as_str()).collect();
+    let mut by_id: BTreeMap<String, SampleResult> = BTreeMap::new();
+    for r in read_results(&results_path) {
+        if wanted.contains(r.id.as_str()) {
+            by_id.insert(r.id.clone(), r);
+        }
+    }
+    let order: Vec<SampleResult> = selected
+        .iter()
+        .filter_map(|s| by_id.get(&s.id).cloned())
+        .collect();
+    let rep = report::build(ds.format, &order);
+    let json = serde_json::to_string_pretty(&rep).expect("report serialises");
+    std::fs::write(opts.out.join("report.json"), json)
+        .map_err(|e| Error::io(opts.out.join("report.json"), e))?;
+    std::fs::write(opts.out.join("report.md"), report::markdown(&rep))
+        .map_err(|e| Error::io(opts.out.join("report.md"), e))?;
+    if opts.gallery {
+        write_gallery(&selected, &order, &opts.out.join("gallery"))?;
+    }
+    Ok(rep)
+}
+
+fn run_local(
+    g: &Grounder,
+    todo: &[Sample],
+    opts: &BenchOptions,
+    out: &Mutex<ResultsFile>,
+    progress: &Mutex<Progress>,
+) -> Result<()> {
+    // Group by screenshot, in first-appearance order: each image is encoded once for all its instructions.
+    let mut groups: Vec<(PathBuf, Vec<&Sample>)> = Vec::new();
+    for s in todo {
+        match groups.iter_mut().find(|(p, _)| *p == s.image) {
+            Some((_, v)) => v.push(s),
+            None => groups.push((s.image.clone(), vec![s])),
+        }
+    }
+    let gopts = GroundOptions {
+        max_pixels: opts.max_pixels,
+        ..Default::default()
+    };
+    for (path, samples) in groups {
+        let t = Instant::now();
+        let enc = std::fs::read(&path)
+            .map_err(|e| format!("cannot read image {}: {e}", path.display()))
+            .and_then(|b| g.encode_image(&b, &gopts).map_err(|e| e.to_string()));
+        let enc = match enc {
+            Ok(e) => e,
+            Err(msg) => {
+                for s in samples {
+                    out.lock().unwrap().append(&record(
+                        s,
+                        String::new(),
+                        None,
+                        0.0,
+                        Some(msg.clone()),
+                    ))?;
+                    progress.lock().unwrap().tick();
+                }
+                continue;
+            }
+        };
+        let encode_ms = t.elapsed().as_secs_f64() * 1e3;
+        let (rw, rh) = enc.image.resized_size();
+        let (nw, nh) = enc.image.original_size;
+        for (k, s) in samples.iter().enumerate() {
+            let t = Instant::now();
+            let res = g.ground_encoded(&enc, &s.instruction, &gopts);
+            // The first sample of an image carries its encoding time.
+            let latency = t.elapsed().as_secs_f64() * 1e3 + if k == 0 { encode_ms } else { 0.0 };
+            let r = match res {
+                Ok(r) => {
+                    let point = r.parsed.map(|p| {
+                        let native = to_native_unclamped(
+                            p.x,
+                            p.y,
+                            g.profile.coordinates,
+                            Size {
+                                width: rw,
+                                height: rh,
+                            },
+                            Size {
+                                width: nw,
+                                height: nh,
+                            },
+                        );
+                        let resized = to_native_unclamped(
+                            p.x,
+                            p.y,
+                            g.profile.coordinates,
+                            Size {
+                                width: rw,
+                                height: rh,
+                            },
+                            Size {
+                                width: rw,
+                                height: rh,
+                            },
+                        );
+                        (native, resized)
+                    });
+                    record(s, r.raw, point, latency, None)
+                }
+                Err(e) => record(s, String::new(), None, latency, Some(e.to_string())),
+            };
+            out.lock().unwrap().append(&r)?;
+            progress.lock().unwrap().tick();
+        }
+    }
+    Ok(())
+}
+
+fn mime_of(path: &Path) -> &'static str {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase())
+        .as_deref()
+    {
+        Some("jpg" | "jpeg") => "image/jpeg",
+        Some("webp") => "image/webp",
+        _ => "image/png",
+    }
+}
+
+/// One sample against one endpoint: returns (raw answer, native+resized point).
+fn remote_sample(
+    agent: &ureq::Agent,
+    endpoint: &str,
+    api_key: Option<&str>,
+    profile: &Profile,
+    api: RemoteApi,
+    s: &Sample,
+    max_pixels: Option<usize>,
+) -> std::result::Result<(String, Prediction), String> {
+    let bytes = std::fs::read(&s.image)
+        .map_err(|e| format!("cannot read image {}: {e}", s.image.display()))?;
+    let (nw, nh) = image::ImageReader::new(std::io::Cursor::new(&bytes))
+        .with_guessed_format()
+        .map_err(|e| e.to_string())?
+        .into_dimensions()
+        .map_err(|e| format!("cannot read image {}: {e}", s.image.display()))?;
+    let (nw, nh) = (nw as usize, nh as usize);
+    let max = max_pixels.unwrap_or(profile.max_pixels);
+    let (rh, rw) = smart_resize(nh, nw, 28, profile.min_pixels, max).map_err(|e| e.to_string())?;
+    let url = format!(
+        "data:{};base64,{}",
+        mime_of(&s.image),
+        base64::engine::general_purpose::STANDARD.encode(&bytes)
+    );
+    let base = endpoint.trim_end_matches('/').trim_end_matches("/v1");
+    let (path, body) = match api {
+        RemoteApi::Ground => (
+            "/v1/ground",
+            serde_json::json!({"image": url, "instruction": s.instruction, "max_pixels": max}),
+        ),
+        RemoteApi::Chat => {
+            let image = serde_json::json!({"type": "image_url", "image_url": {"url": url}});
+            let text =
+                serde_json::json!({"type": "text", "text": profile.user_text(&s.instruction)});
+            let parts = match profile.content_order {
+                ContentOrder::ImageFirst => vec![image, text],
+                ContentOrder::TextFirst => vec![text, image],
+            };
+            let mut messages = Vec::new();
+            if let Some(sys) = profile.system_text(rw, rh) {
+                messages.push(serde_json::json!({"role": "system", "content": sys}));
+            }
+            messages.push(serde_json::json!({"role": "user", "content": parts}));
+            (
+                "/v1/chat/completions",
+                serde_json::json!({"model": profile.name, "messages": messages, "max_tokens": profile.max_new_tokens,
+                                   "temperature": 0.0, "max_pixels": max}),
+            )
+        }
+    };
+    let mut backoff = Duration::from_millis(200);
+    let v: serde_json::Value = loop {
+        let mut req = agent
+            .post(&format!("{base}{path}"))
+            .set("content-type", "application/json");
+        if let Some(k) = api_key {
+            req = req.set("authorization", &format!("Bearer {k}"));
+        }
+        match req.send_string(&body.to_string()) {
+            Ok(r) => {
+                break r
+                    .into_json()
+                    .map_err(|e| format!("bad JSON from {endpoint}: {e}"))?
+            }
+            Err(ureq::Error::Status(code, _))
+                if (code == 429 || code >= 500) && backoff < Duration::from_secs(30) =>
+            {
+                std::thread::sleep(backoff);
+                backoff *= 2;
+            }
+            Err(ureq::Error::Status(code, r)) => {
+                return Err(format!(
+                    "{endpoint} answered {code}: {}",
+                    r.into_string().unwrap_or_default()
+                ))
+            }
+            Err(e) => return Err(format!("{endpoint}: {e}")),
+        }
+    };
+    let raw = match api {
+        RemoteApi::Chat => v["choices"][0]["message"]["content"]
+            .as_str()
+            .unwrap_or_default()
+            .to_string(),
+        RemoteApi::Ground => v["results"][0]["raw"]
+            .as_str()
+            .unwrap_or_default()
+            .to_string(),
+    };
+    let point = parse_point(&raw).map(|p| {
+        let r = Size {
+            width: rw,
+            height: rh,
+        };
+        (
+            to_native_unclamped(
+                p.x,
+                p.y,
+                profile.coordinates,
+                r,
+                Size {
+                    width: nw,
+                    height: nh,
+                },
+            ),
+            to_native_unclamped(p.x, p.y, profile.coordinates, r, r),
+        )
+    });
+    Ok((raw, point))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_remote(
+    endpoints: &[String],
+    api_key: Option<&str>,
+    profile: &Profile,
+    concurrency: usize,
+    api: RemoteApi,
+    todo: &[Sample],
+    opts: &BenchOptions,
+    out: &Mutex<ResultsFile>,
+    progress: &Mutex<Progress>,
+) -> Result<()> {
+    if endpoints.is_empty() {
+        return Err(Error::Input(
+            "remote mode needs at least one --endpoint".into(),
+        ));
+    }
+    let next = Mutex::new(0usize);
+    let failure: Mutex<Option<Error>> = Mutex::new(None);
+    let agent = ureq::AgentBuilder::new()
+        .timeout(Duration::from_secs(600))
+        .build();
+    std::thread::scope(|scope| {
+        // `concurrency` workers per endpoint; each worker takes the next sample (round-robin over endpoints).
+        for w in 0..endpoints.len() * concurrency {
+            let endpoint = &endpoints[w % endpoints.len()];
+            let (next, failure, agent) = (&next, &failure, &agent);
+            scope.spawn(move || loop {
+                let i = {
+                    let mut n = next.lock().unwrap();
+                    let i = *n;
+                    *n += 1;
+                    i
+                };
+                let Some(s) = todo.get(i) else { break };
+                let t = Instant::now();
+                let r =
+                    match remote_sample(agent, endpoint, api_key, profile, api, s, opts.max_pixels)
+                    {
+                        Ok((raw, point)) => {
+                            record(s, raw, point, t.elapsed().as_secs_f64() * 1e3, None)
+                        }
+                        Err(e) => record(
+                            s,
+                            String::new(),
+                            None,
+                            t.elapsed().as_secs_f64() * 1e3,
+                            Some(e),
+                        ),
+                    };
+                if let Err(e) = out.lock().unwrap().append(&r) {
+                    *failure.lock().unwrap() = Some(e);
+                    break;
+                }
+                progress.lock().unwrap().tick();
+            });
+        }
+    });
+    match failure.into_inner().unwrap() {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
+/// Images of the misses with the ground-truth target (green) and the predicted point (red).
+fn write_gallery(samples: &[Sample], results: &[SampleResult], dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    for (s, r) in samples.iter().zip(results) {
+        if r.correct || s.id != r.id {
+            continue;
+        }
+        let Ok(img) = image::open(&s.image) else {
+            continue;
+        };
+        let mut img = img.to_rgb8();
+        let (w, h) = (img.width() as i64, img.height() as i64);
+        let mut put = |x: i64, y: i64, c: [u8; 3]| {
+            if x >= 0 && y >= 0 && x < w && y < h {
+                img.put_pixel(x as u32, y as u32, image::Rgb(c));
+            }
+        };
+        let green = [0, 200, 0];
+        match &s.target {
+            Target::Box { x1, y1, x2, y2 } => {
+                let (x1, y1, x2, y2) = (*x1 as i64, *y1 as i64, *x2 as i64, *y2 as i64);
+                for t in 0..3 {
+                    for x in x1..=x2 {
+                        put(x, y1 + t, green);
+                        put(x, y2 - t, green);
+                    }
+                    for y in y1..=y2 {
+                        put(x1 + t, y, green);
+                        put(x2 - t, y, green);
+                    }
+                }
+            }
+            Target::Polygon { points } => {
+                for i in 0..points.len() {
+                    let (a, b) = (points[i], points[(i + 1) % points.len()]);
+                    let steps = ((b.0 - a.0).abs().max((b.1 - a.1).abs()) as i64).max(1);
+                    for k in 0..=steps {
+                        let f = k as f64 / steps as f64;
+                        put(
+                            (a.0 + f * (b.0 - a.0)) as i64,
+                            (a.1 + f * (b.1 - a.1)) as i64,
+                            green,
+                        );
+                    }
+                }
+            }
+            Target::Refusal => {}
+        }
+        if let Some([x, y]) = r.prediction {
+            let (cx, cy) = (x.round() as i64, y.round() as i64);
+            for d in -15..=15 {
+                for t in -1..=1 {
+                    put(cx + d, cy + t, [255, 0, 0]);
+                    put(cx + t, cy + d, [255, 0, 0]);
+                }
+            }
+        }
+        let name: String =
+            s.id.chars()
+                .map(|c| {
+                    if c.is_ascii_alphanumeric() || c == '-' {
+                        c
+                    } else {
+                        '_'
+                    }
+                })
+                .collect();
+        let p = dir.join(format!("{name}.png"));
+        img.save(&p)
+            .map_err(|e| Error::Image(format!("cannot write {}: {e}", p.display())))?;
+    }
+    Ok(())
+}

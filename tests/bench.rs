@@ -1,0 +1,404 @@
+//! `gta1 bench` end to end with the scripted tiny checkpoint (answers "(12,34)" = native (23.34, 67.25) on the
+//! 2560×1440 screenshots at --max-pixels 1003520). Expected scores are computed by hand from
+//! tests/fixtures/bench/*.
+
+mod common;
+
+use common::*;
+use gta1::bench::dataset::{self, Format};
+use gta1::bench::score::Target;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn bench_dir() -> PathBuf {
+    fixtures().join("bench")
+}
+
+fn images() -> PathBuf {
+    shared_data().join("screenspot-v2-sample/screenspotv2_image")
+}
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("gta1-bench-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn gta1_bench(dataset: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_gta1"))
+        .arg("bench")
+        .arg("--dataset")
+        .arg(dataset)
+        .arg("--images")
+        .arg(images())
+        .arg("--out")
+        .arg(out)
+        .args(["--max-pixels", "1003520", "--profile", "gta1-7b"])
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+fn local(dataset: &Path, out: &Path, extra: &[&str]) -> Value {
+    let model = fixtures().join("tiny-scripted").display().to_string();
+    let mut args = vec!["--model", model.as_str()];
+    args.extend_from_slice(extra);
+    let o = gta1_bench(dataset, out, &args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    read_json(&out.join("report.json"))
+}
+
+#[test]
+fn formats_are_detected_and_loaded() {
+    let d = bench_dir();
+    assert_eq!(
+        dataset::detect(&d.join("v2")).unwrap(),
+        Format::ScreenspotV2
+    );
+    assert_eq!(
+        dataset::detect(&d.join("v1/screenspot_web.json")).unwrap(),
+        Format::Screenspot
+    );
+    assert_eq!(
+        dataset::detect(&d.join("pro")).unwrap(),
+        Format::ScreenspotPro
+    );
+    assert_eq!(
+        dataset::detect(&d.join("pro/annotations/vscode_macos.json")).unwrap(),
+        Format::ScreenspotPro
+    );
+    assert_eq!(
+        dataset::detect(&d.join("osworld")).unwrap(),
+        Format::OsworldG
+    );
+    assert_eq!(
+        dataset::detect(&shared_data().join("screenspot-v2-sample/screenspot_web_v2.json"))
+            .unwrap(),
+        Format::ScreenspotV2
+    );
+    let e = dataset::detect(&d.join("unknown_format.json"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("match no known format"), "{e}");
+    // [x, y, w, h] → corners; split from the file name.
+    let v2 = dataset::load(&d.join("v2"), None, Some(&images())).unwrap();
+    assert_eq!(v2.samples.len(), 5);
+    let first = v2
+        .samples
+        .iter()
+        .find(|s| s.labels["split"] == "mobile")
+        .unwrap();
+    assert_eq!(
+        first.target,
+        Target::Box {
+            x1: 10.0,
+            y1: 50.0,
+            x2: 30.0,
+            y2: 70.0
+        }
+    );
+    // [x1, y1, x2, y2] for Pro, with groups.
+    let pro = dataset::load(&d.join("pro"), None, Some(&images())).unwrap();
+    let s = pro.samples.iter().find(|s| s.id == "vscode_1").unwrap();
+    assert_eq!(
+        s.target,
+        Target::Box {
+            x1: 20.0,
+            y1: 60.0,
+            x2: 30.0,
+            y2: 70.0
+        }
+    );
+    assert_eq!(s.labels["group"], "Dev");
+    // OSWorld-G: polygon, refusal, categories from classification_result.json.
+    let os = dataset::load(&d.join("osworld"), None, Some(&images())).unwrap();
+    let bbox = os.samples.iter().find(|s| s.id == "bbox_hit").unwrap();
+    assert_eq!(
+        bbox.categories,
+        vec![
+            "layout_understanding".to_string(),
+            "text_matching".to_string()
+        ]
+    );
+    assert!(matches!(
+        os.samples
+            .iter()
+            .find(|s| s.id == "polygon_hit")
+            .unwrap()
+            .target,
+        Target::Polygon { .. }
+    ));
+    assert_eq!(
+        os.samples
+            .iter()
+            .find(|s| s.id == "refusal_1")
+            .unwrap()
+            .target,
+        Target::Refusal
+    );
+}
+
+#[test]
+fn screenspot_v2_report_with_a_missing_image() {
+    let out = out_dir("v2");
+    let rep = local(&bench_dir().join("v2"), &out, &["--gallery"]);
+    assert_eq!(rep["overall"]["total"], 5);
+    assert_eq!(rep["overall"]["correct"], 2);
+    assert_eq!(
+        rep["overall"]["errors"], 1,
+        "the missing image is reported per sample"
+    );
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let want = "## ScreenSpot-v2\n\n| Mobile Text | Mobile Icon | Desktop Text | Desktop Icon | Avg (sample-weighted) | Avg (cell mean) |\n|---|---|---|---|---|---|\n| 100.0 | 50.0 | 0.0 | – | 40.0 | 50.0 |\n\n5 samples, 2 correct (40.0%), 0 wrong format, 1 errors.\n";
+    assert_eq!(md, want);
+    let lines: Vec<Value> = std::fs::read_to_string(out.join("results.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 5);
+    let hit = lines.iter().find(|l| l["correct"] == true).unwrap();
+    assert_eq!(hit["prediction_resized"], serde_json::json!([12.0, 34.0]));
+    assert!((hit["prediction"][0].as_f64().unwrap() - 12.0 * 2560.0 / 1316.0).abs() < 1e-9);
+    assert!(lines.iter().any(|l| l["error"]
+        .as_str()
+        .is_some_and(|e| e.contains("missing_screenshot.png"))));
+    // Gallery: one image per miss that has a screenshot (2 misses; the missing image cannot be drawn).
+    assert_eq!(std::fs::read_dir(out.join("gallery")).unwrap().count(), 2);
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn screenspot_pro_table() {
+    let out = out_dir("pro");
+    local(&bench_dir().join("pro"), &out, &[]);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let want = "## ScreenSpot-Pro\n\n| Group | Text | Icon | Avg |\n|---|---|---|---|\n| Dev | 100.0 | 0.0 | 50.0 |\n| CAD | 0.0 | 100.0 | 33.3 |\n| **Overall** | 33.3 | 50.0 | 40.0 |\n\n5 samples, 2 correct (40.0%), 0 wrong format, 0 errors.\n";
+    assert_eq!(md, want);
+    let rep = read_json(&out.join("report.json"));
+    assert_eq!(rep["slices"]["application"]["vscode"]["correct"], 1);
+    assert_eq!(rep["slices"]["platform"]["windows"]["total"], 3);
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn osworld_g_categories_polygon_and_refusal() {
+    let out = out_dir("osworld");
+    let rep = local(&bench_dir().join("osworld"), &out, &[]);
+    assert_eq!(rep["overall"]["correct"], 2);
+    assert_eq!(rep["overall"]["total"], 4);
+    assert_eq!(rep["overall_without_refusal"]["total"], 3);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for row in [
+        "| text_matching | 2 | 1 | 50.0 |",
+        "| element_recognition | 1 | 1 | 100.0 |",
+        "| layout_understanding | 1 | 1 | 100.0 |",
+        "| refusal | 1 | 0 | 0.0 |",
+        "| **Overall** | 4 | 2 | 50.0 |",
+        "| Overall without refusal items | 3 | 2 | 66.7 |",
+    ] {
+        assert!(md.contains(row), "missing {row:?} in\n{md}");
+    }
+    // Filters and limits.
+    let out2 = out_dir("osworld-filter");
+    let rep = local(
+        &bench_dir().join("osworld"),
+        &out2,
+        &["--filter", "category=text_matching"],
+    );
+    assert_eq!(rep["overall"]["total"], 2);
+    let rep = local(&bench_dir().join("osworld"), &out2, &["--limit", "1"]);
+    assert_eq!(rep["overall"]["total"], 1);
+    std::fs::remove_dir_all(&out).unwrap();
+    std::fs::remove_dir_all(&out2).unwrap();
+}
+
+/// A dataset of `n` distinct screenshot files (copies of the real ones) so the run takes a while.
+fn many_images(n: usize) -> PathBuf {
+    let dir = out_dir("many-images");
+    std::fs::create_dir_all(dir.join("img")).unwrap();
+    let src = [
+        "web_6f93090a-81f6-489e-bb35-1a2838b18c01.png",
+        "web_dfacd48d-d2c2-492f-b94c-41e6a34ea99f.png",
+    ];
+    let mut recs = Vec::new();
+    for i in 0..n {
+        let name = format!("shot_{i}.png");
+        std::fs::copy(images().join(src[i % 2]), dir.join("img").join(&name)).unwrap();
+        let bbox = if i % 3 == 0 {
+            [0, 0, 100, 100]
+        } else {
+            [500, 500, 10, 10]
+        };
+        recs.push(serde_json::json!({"img_filename": name, "bbox": bbox, "instruction": format!("item {i}"), "data_type": if i % 2 == 0 { "text" } else { "icon" }, "data_source": "x"}));
+    }
+    std::fs::write(
+        dir.join("screenspot_web_v2.json"),
+        serde_json::to_string(&recs).unwrap(),
+    )
+    .unwrap();
+    dir
+}
+
+fn without_timings(mut rep: Value) -> Value {
+    rep.as_object_mut().unwrap().remove("timings");
+    rep
+}
+
+#[test]
+fn resume_after_a_kill_gives_the_same_report() {
+    let data = many_images(8);
+    let file = data.join("screenspot_web_v2.json");
+    let model = fixtures().join("tiny-scripted");
+    let full = out_dir("full");
+    let o = Command::new(env!("CARGO_BIN_EXE_gta1"))
+        .args(["bench", "--max-pixels", "1003520", "--profile", "gta1-7b"])
+        .arg("--dataset")
+        .arg(&file)
+        .arg("--images")
+        .arg(data.join("img"))
+        .arg("--model")
+        .arg(&model)
+        .arg("--out")
+        .arg(&full)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Start again, kill it once a few results are on disk, then resume.
+    let part = out_dir("part");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gta1"))
+        .args(["bench", "--max-pixels", "1003520", "--profile", "gta1-7b"])
+        .arg("--dataset")
+        .arg(&file)
+        .arg("--images")
+        .arg(data.join("img"))
+        .arg("--model")
+        .arg(&model)
+        .arg("--out")
+        .arg(&part)
+        .stderr(Stdio::null())
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t = Instant::now();
+    loop {
+        let n = std::fs::read_to_string(part.join("results.jsonl"))
+            .map(|s| s.lines().count())
+            .unwrap_or(0);
+        if n >= 2 {
+            break;
+        }
+        assert!(t.elapsed() < Duration::from_secs(120), "no progress");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let before = std::fs::read_to_string(part.join("results.jsonl"))
+        .unwrap()
+        .lines()
+        .count();
+    assert!(
+        before < 8,
+        "the run finished before it could be killed ({before} results)"
+    );
+    let o = Command::new(env!("CARGO_BIN_EXE_gta1"))
+        .args([
+            "bench",
+            "--max-pixels",
+            "1003520",
+            "--profile",
+            "gta1-7b",
+            "--resume",
+        ])
+        .arg("--dataset")
+        .arg(&file)
+        .arg("--images")
+        .arg(data.join("img"))
+        .arg("--model")
+        .arg(&model)
+        .arg("--out")
+        .arg(&part)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        without_timings(read_json(&part.join("report.json"))),
+        without_timings(read_json(&full.join("report.json")))
+    );
+    assert_eq!(
+        std::fs::read_to_string(part.join("report.md")).unwrap(),
+        std::fs::read_to_string(full.join("report.md")).unwrap()
+    );
+    let lines = std::fs::read_to_string(part.join("results.jsonl"))
+        .unwrap()
+        .lines()
+        .count();
+    assert_eq!(lines, 8, "no sample run twice or lost");
+    for d in [data, full, part] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}
+
+#[test]
+fn remote_mode_against_our_server_matches_local_mode() {
+    let mut server = Command::new(env!("CARGO_BIN_EXE_gta1"))
+        .args([
+            "serve",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            "0",
+            "--profile",
+            "gta1-7b",
+        ])
+        .arg("--model")
+        .arg(fixtures().join("tiny-scripted"))
+        .env("RUST_LOG", "warn")
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    use std::io::BufRead;
+    let mut lines = std::io::BufReader::new(server.stderr.take().unwrap()).lines();
+    let base = loop {
+        let l = lines.next().unwrap().unwrap();
+        if let Some(b) = l.strip_prefix("gta1 listening on ") {
+            break b.trim().to_string();
+        }
+    };
+    std::thread::spawn(move || for _ in lines {});
+    let t = Instant::now();
+    while ureq::get(&format!("{base}/health")).call().is_err() {
+        assert!(t.elapsed() < Duration::from_secs(60));
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let local_out = out_dir("remote-local");
+    let want = local(&bench_dir().join("pro"), &local_out, &[]);
+    for api in ["chat", "ground"] {
+        let out = out_dir(&format!("remote-{api}"));
+        // Two endpoint entries (the same server) exercise the round-robin.
+        let o = gta1_bench(
+            &bench_dir().join("pro"),
+            &out,
+            &[
+                "--endpoint",
+                &base,
+                "--endpoint",
+                &format!("{base}/v1"),
+                "--concurrency",
+                "2",
+                "--remote-api",
+                api,
+            ],
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let got = read_json(&out.join("report.json"));
+        assert_eq!(got["overall"], want["overall"], "{api}");
+        assert_eq!(got["slices"], want["slices"], "{api}");
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+    let _ = server.kill();
+    let _ = server.wait();
+    std::fs::remove_dir_all(&local_out).unwrap();
+}
