@@ -125,6 +125,9 @@ struct ServeArgs {
     /// Allow local image paths under this directory.
     #[arg(long, env = "GTA1_ALLOWED_LOCAL_MEDIA_PATH")]
     allowed_local_media_path: Option<PathBuf>,
+    /// Vision encodings of recent screenshots kept for reuse (0 disables).
+    #[arg(long, env = "GTA1_IMAGE_CACHE_SIZE", default_value_t = 16)]
+    image_cache_size: usize,
     /// Log as JSON lines.
     #[arg(long, env = "GTA1_LOG_JSON")]
     log_json: bool,
@@ -367,7 +370,12 @@ fn serve(args: ServeArgs) -> CliResult<()> {
         .served_model_name
         .clone()
         .unwrap_or_else(|| args.model.clone());
-    let engine = Engine::start(grounder, args.max_concurrent_requests, &name);
+    let engine = Engine::start(
+        grounder,
+        args.max_concurrent_requests,
+        &name,
+        args.image_cache_size,
+    );
     let cfg = ServerConfig {
         api_key: args.api_key.clone(),
         max_body_bytes: args.max_body_bytes,

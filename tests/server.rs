@@ -571,6 +571,27 @@ fn a_client_that_disconnects_cancels_its_generation() {
 }
 
 #[test]
+fn the_same_screenshot_is_encoded_once() {
+    let s = Server::start(&[]);
+    let (_, a) = s.post("/v1/chat/completions", &gta1_request(&image_a()));
+    let (_, b) = s.post(
+        "/v1/ground",
+        &json!({"image": image_a(), "instruction": "the Save button", "max_pixels": 8847360}),
+    );
+    let (_, c) = s.post("/v1/chat/completions", &gta1_request(&image_a()));
+    assert_eq!(a["choices"], c["choices"]);
+    assert_eq!(b["results"][0]["raw"], "(12,34)");
+    assert_eq!(metric(&s, "gta1_image_cache_misses_total"), 1.0);
+    assert_eq!(metric(&s, "gta1_image_cache_hits_total"), 2.0);
+    // A different pixel budget is a different encoding.
+    let mut r = gta1_request(&image_a());
+    r["max_pixels"] = json!(3136);
+    let (st, _) = s.post("/v1/chat/completions", &r);
+    assert_eq!(st, 200);
+    assert_eq!(metric(&s, "gta1_image_cache_misses_total"), 2.0);
+}
+
+#[test]
 fn slow_requests_time_out_with_504() {
     let s = Server::start(&["--request-timeout", "1"]);
     let shot = std::fs::read(shared_data().join(

@@ -17,6 +17,8 @@ pub struct Metrics {
     pub generated_tokens: Histogram,
     pub queue_depth: IntGauge,
     pub running: IntGauge,
+    pub image_cache_hits: prometheus::IntCounter,
+    pub image_cache_misses: prometheus::IntCounter,
 }
 
 fn seconds(name: &str, help: &str) -> Histogram {
@@ -82,6 +84,16 @@ impl Metrics {
                 .expect("valid gauge"),
             running: IntGauge::new("gta1_in_flight", "Jobs running on the model")
                 .expect("valid gauge"),
+            image_cache_hits: prometheus::IntCounter::new(
+                "gta1_image_cache_hits_total",
+                "Screenshots whose vision encoding was reused",
+            )
+            .expect("valid counter"),
+            image_cache_misses: prometheus::IntCounter::new(
+                "gta1_image_cache_misses_total",
+                "Screenshots encoded",
+            )
+            .expect("valid counter"),
             registry,
         };
         let r = &m.registry;
@@ -100,6 +112,8 @@ impl Metrics {
         }
         r.register(Box::new(m.queue_depth.clone())).unwrap();
         r.register(Box::new(m.running.clone())).unwrap();
+        r.register(Box::new(m.image_cache_hits.clone())).unwrap();
+        r.register(Box::new(m.image_cache_misses.clone())).unwrap();
         m
     }
 

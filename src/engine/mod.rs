@@ -9,10 +9,9 @@ pub use metrics::Metrics;
 
 use crate::error::Error;
 use crate::generate::{generate, FinishReason, SamplingParams};
-use crate::grounding::{GroundOptions, GroundResult, Grounder};
-use crate::preprocess::ImageInput;
+use crate::grounding::{EncodedImage, GroundOptions, GroundResult, Grounder};
 use crate::prompt::Message;
-use candle_core::{Device, Tensor};
+use candle_core::Tensor;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
@@ -133,7 +132,13 @@ pub struct Engine {
 
 impl Engine {
     /// Starts the worker thread that owns `grounder`.
-    pub fn start(grounder: Grounder, max_concurrent: usize, model_name: &str) -> Self {
+    /// `image_cache` is how many vision encodings of recent screenshots to keep (0 disables the cache).
+    pub fn start(
+        grounder: Grounder,
+        max_concurrent: usize,
+        model_name: &str,
+        image_cache: usize,
+    ) -> Self {
         let (tx, rx) = std::sync::mpsc::channel::<Job>();
         let metrics = Arc::new(Metrics::new());
         let ready = Arc::new(AtomicBool::new(false));
@@ -143,7 +148,7 @@ impl Engine {
         let m = metrics.clone();
         std::thread::Builder::new()
             .name("gta1-model".into())
-            .spawn(move || worker(grounder, rx, m))
+            .spawn(move || worker(grounder, rx, m, ImageCache::new(image_cache)))
             .expect("spawn the model thread");
         Self {
             tx,
@@ -220,7 +225,59 @@ impl Engine {
     }
 }
 
-fn worker(g: Grounder, rx: std::sync::mpsc::Receiver<Job>, metrics: Arc<Metrics>) {
+/// Vision encodings of recent screenshots, keyed by SHA-256 of the bytes and the pixel budget: an agent that
+/// grounds several proposals (or a drag and its drop) on one screenshot pays for one vision pass. Owned by the
+/// worker thread, so it needs no lock.
+struct ImageCache {
+    lru: Option<lru::LruCache<[u8; 32], Arc<EncodedImage>>>,
+}
+
+impl ImageCache {
+    fn new(capacity: usize) -> Self {
+        Self {
+            lru: std::num::NonZeroUsize::new(capacity).map(lru::LruCache::new),
+        }
+    }
+
+    fn get(
+        &mut self,
+        g: &Grounder,
+        bytes: &[u8],
+        opts: &GroundOptions,
+        metrics: &Metrics,
+    ) -> crate::error::Result<Arc<EncodedImage>> {
+        use sha2::{Digest, Sha256};
+        let budget = g.budget(opts);
+        let mut h = Sha256::new();
+        h.update(budget.min_pixels.to_le_bytes());
+        h.update(budget.max_pixels.to_le_bytes());
+        h.update(bytes);
+        let key: [u8; 32] = h.finalize().into();
+        if let Some(hit) = self.lru.as_mut().and_then(|c| c.get(&key)) {
+            metrics.image_cache_hits.inc();
+            return Ok(hit.clone());
+        }
+        metrics.image_cache_misses.inc();
+        let mut enc = g.encode_image(bytes, opts)?;
+        metrics.preprocess_seconds.observe(enc.preprocess_ms / 1e3);
+        metrics.vision_seconds.observe(enc.vision_ms / 1e3);
+        // Keep only what grounding needs: sizes, grid and embeddings, not the pixels.
+        enc.image.pixel_values = Vec::new();
+        enc.image.resized.data = Vec::new();
+        let enc = Arc::new(enc);
+        if let Some(c) = self.lru.as_mut() {
+            c.put(key, enc.clone());
+        }
+        Ok(enc)
+    }
+}
+
+fn worker(
+    g: Grounder,
+    rx: std::sync::mpsc::Receiver<Job>,
+    metrics: Arc<Metrics>,
+    mut cache: ImageCache,
+) {
     while let Ok(job) = rx.recv() {
         metrics.queue_depth.dec();
         let queued = job.enqueued.elapsed().as_secs_f64();
@@ -232,14 +289,14 @@ fn worker(g: Grounder, rx: std::sync::mpsc::Receiver<Job>, metrics: Arc<Metrics>
                 if tx.is_closed() {
                     return;
                 }
-                let r = run_chat(&g, &c, &tx, queued, &metrics);
+                let r = run_chat(&g, &c, &tx, queued, &metrics, &mut cache);
                 let _ = tx.blocking_send(ChatEvent::Done(r));
             }
             Work::Ground(j, tx) => {
                 if tx.is_closed() {
                     return;
                 }
-                let r = run_ground(&g, &j, &metrics);
+                let r = run_ground(&g, &j, &metrics, &mut cache);
                 let _ = tx.send(r);
             }
             Work::Warmup(tx) => {
@@ -268,10 +325,13 @@ fn warm_up(g: &Grounder) -> Result<(), EngineError> {
     Ok(())
 }
 
-fn run_ground(g: &Grounder, j: &GroundJob, metrics: &Metrics) -> GroundOutput {
-    let enc = g.encode_image(&j.image, &j.opts)?;
-    metrics.preprocess_seconds.observe(enc.preprocess_ms / 1e3);
-    metrics.vision_seconds.observe(enc.vision_ms / 1e3);
+fn run_ground(
+    g: &Grounder,
+    j: &GroundJob,
+    metrics: &Metrics,
+    cache: &mut ImageCache,
+) -> GroundOutput {
+    let enc = cache.get(g, &j.image, &j.opts, metrics)?;
     let mut out = Vec::new();
     for i in &j.instructions {
         let r = g.ground_encoded(&enc, i, &j.opts)?;
@@ -311,30 +371,31 @@ fn run_chat(
     tx: &mpsc::Sender<ChatEvent>,
     queued: f64,
     metrics: &Metrics,
+    cache: &mut ImageCache,
 ) -> Result<ChatOutput, EngineError> {
     let mut times = StageTimes {
         queue: queued,
         ..Default::default()
     };
     let t = Instant::now();
-    let budget = crate::preprocess::PixelBudget {
-        min_pixels: g.profile.min_pixels,
-        max_pixels: c.max_pixels.unwrap_or(g.profile.max_pixels),
+    let opts = GroundOptions {
+        max_pixels: c.max_pixels,
+        ..Default::default()
     };
-    let images: Vec<ImageInput> = c
+    let images: Vec<Arc<EncodedImage>> = c
         .images
         .iter()
         .enumerate()
         .map(|(k, b)| {
-            g.processor
-                .process_bytes(b, budget)
+            cache
+                .get(g, b, &opts, metrics)
                 .map_err(|e| EngineError::Invalid(format!("image {}: {e}", k + 1)))
         })
         .collect::<Result<_, _>>()?;
-    times.preprocess = t.elapsed().as_secs_f64();
-    metrics.preprocess_seconds.observe(times.preprocess);
+    times.preprocess = images.iter().map(|i| i.preprocess_ms / 1e3).sum();
+    times.vision = t.elapsed().as_secs_f64() - times.preprocess;
     let merge = g.model.config.vision.spatial_merge_size;
-    let counts: Vec<usize> = images.iter().map(|i| i.num_tokens(merge)).collect();
+    let counts: Vec<usize> = images.iter().map(|i| i.image.num_tokens(merge)).collect();
     let prompt = g.prompts.encode(&c.messages, &counts)?;
     let ctx = g.model.config.text.max_position_embeddings;
     if prompt.input_ids.len() + c.params.max_new_tokens > ctx {
@@ -346,23 +407,14 @@ fn run_chat(
         )));
     }
     metrics.prompt_tokens.observe(prompt.input_ids.len() as f64);
-    let t = Instant::now();
+    // Images never attend to each other, so per-image encodings concatenate to the batched result.
     let embeds = if images.is_empty() {
         None
     } else {
-        let mut pv = Vec::new();
-        for i in &images {
-            pv.extend_from_slice(&i.pixel_values);
-        }
-        let rows = pv.len() / g.model.config.vision.patch_dim();
-        let pv = Tensor::from_vec(pv, (rows, g.model.config.vision.patch_dim()), &Device::Cpu)
-            .map_err(|e| EngineError::Internal(e.to_string()))?;
-        let grids: Vec<[usize; 3]> = images.iter().map(|i| i.grid_thw).collect();
-        Some(g.model.encode_images(&pv, &grids)?)
+        let parts: Vec<&Tensor> = images.iter().map(|i| &i.embeds).collect();
+        Some(Tensor::cat(&parts, 0).map_err(|e| EngineError::Internal(e.to_string()))?)
     };
-    times.vision = t.elapsed().as_secs_f64();
-    metrics.vision_seconds.observe(times.vision);
-    let grids: Vec<[usize; 3]> = images.iter().map(|i| i.grid_thw).collect();
+    let grids: Vec<[usize; 3]> = images.iter().map(|i| i.image.grid_thw).collect();
     let mut choices = Vec::new();
     for index in 0..c.n {
         let t = Instant::now();
