@@ -46,6 +46,25 @@ fn main() {
     let tower = with_random_weights(|vb| VisionTower::load(vb, &cfg.vision));
     let grids = [[1usize, 78, 138]];
     {
+        // Full attention alone (16 heads × 10,764 × 80) at several score-block budgets.
+        use gta1::model::attention::{attention, set_score_budget, Mask};
+        let (q, k, v) = (
+            randn(&[10764, 16, 80]),
+            randn(&[10764, 16, 80]),
+            randn(&[10764, 16, 80]),
+        );
+        for budget in [1usize << 18, 1 << 20, 4 << 20, 32 << 20] {
+            set_score_budget(budget);
+            let t = Instant::now();
+            attention(&q, &k, &v, Mask::Segments(&[0, 10764]), 0.1).unwrap();
+            println!(
+                "  full attention, score budget {budget}: {:.2} s",
+                t.elapsed().as_secs_f64()
+            );
+        }
+        set_score_budget(0);
+    }
+    {
         use gta1::model::vision::WindowLayout;
         let layout = WindowLayout::new(&grids, 2, cfg.vision.window_merged());
         let x = randn(&[78 * 138, 1280]);

@@ -7,6 +7,7 @@ pub mod attention;
 pub mod config;
 pub mod layers;
 pub mod rope;
+pub mod softmax;
 pub mod text;
 pub mod vision;
 pub mod weights;
