@@ -413,10 +413,15 @@ fn remote_sample(
             (
                 "/v1/chat/completions",
                 serde_json::json!({"model": profile.name, "messages": messages, "max_tokens": profile.max_new_tokens,
-                                   "temperature": 0.0, "max_pixels": max}),
+                                   "temperature": 0.0}),
             )
         }
     };
+    // The pixel-budget extension goes to OpenAI-style servers only when asked for (others may reject it).
+    let mut body = body;
+    if let (RemoteApi::Chat, Some(m)) = (api, max_pixels) {
+        body["max_pixels"] = serde_json::json!(m);
+    }
     let mut backoff = Duration::from_millis(200);
     let v: serde_json::Value = loop {
         let mut req = agent
