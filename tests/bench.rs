@@ -343,36 +343,8 @@ fn resume_after_a_kill_gives_the_same_report() {
 
 #[test]
 fn remote_mode_against_our_server_matches_local_mode() {
-    let mut server = Command::new(env!("CARGO_BIN_EXE_gta1"))
-        .args([
-            "serve",
-            "--host",
-            "127.0.0.1",
-            "--port",
-            "0",
-            "--profile",
-            "gta1-7b",
-        ])
-        .arg("--model")
-        .arg(fixtures().join("tiny-scripted"))
-        .env("RUST_LOG", "warn")
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    use std::io::BufRead;
-    let mut lines = std::io::BufReader::new(server.stderr.take().unwrap()).lines();
-    let base = loop {
-        let l = lines.next().unwrap().unwrap();
-        if let Some(b) = l.strip_prefix("gta1 listening on ") {
-            break b.trim().to_string();
-        }
-    };
-    std::thread::spawn(move || for _ in lines {});
-    let t = Instant::now();
-    while ureq::get(&format!("{base}/health")).call().is_err() {
-        assert!(t.elapsed() < Duration::from_secs(60));
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let server = common::server::Server::start(&[]);
+    let base = server.base.clone();
     let local_out = out_dir("remote-local");
     let want = local(&bench_dir().join("pro"), &local_out, &[]);
     for api in ["chat", "ground"] {
@@ -398,7 +370,6 @@ fn remote_mode_against_our_server_matches_local_mode() {
         assert_eq!(got["slices"], want["slices"], "{api}");
         std::fs::remove_dir_all(&out).unwrap();
     }
-    let _ = server.kill();
-    let _ = server.wait();
+    drop(server);
     std::fs::remove_dir_all(&local_out).unwrap();
 }

@@ -88,3 +88,30 @@ impl Module for RmsNorm {
         normed.to_dtype(dtype)?.broadcast_mul(&self.weight)
     }
 }
+
+/// `down(silu(gate(x)) · up(x))`: the SwiGLU MLP of both the vision blocks (with biases) and the decoder
+/// layers (without), spec §3.5 and §4.2.
+#[derive(Debug, Clone)]
+pub struct GatedMlp {
+    gate: Linear,
+    up: Linear,
+    down: Linear,
+}
+
+impl GatedMlp {
+    /// Loads `{prefix}.gate_proj`, `up_proj` and `down_proj`.
+    pub fn load(vb: VarBuilder, hidden: usize, intermediate: usize, bias: bool) -> Result<Self> {
+        Ok(Self {
+            gate: Linear::load(vb.pp("gate_proj"), hidden, intermediate, bias)?,
+            up: Linear::load(vb.pp("up_proj"), hidden, intermediate, bias)?,
+            down: Linear::load(vb.pp("down_proj"), intermediate, hidden, bias)?,
+        })
+    }
+}
+
+impl Module for GatedMlp {
+    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let g = self.gate.forward(x)?.silu()?;
+        self.down.forward(&(g * self.up.forward(x)?)?)
+    }
+}

@@ -2,7 +2,7 @@
 
 use super::attention::{attention, Mask};
 use super::config::TextConfig;
-use super::layers::{Linear, RmsNorm};
+use super::layers::{GatedMlp, Linear, RmsNorm};
 use super::rope::{apply_rotary, MRope};
 use candle_core::{Module, Result, Tensor};
 use candle_nn::kv_cache::KvCache;
@@ -61,25 +61,12 @@ impl SelfAttention {
     }
 }
 
-struct Mlp {
-    gate: Linear,
-    up: Linear,
-    down: Linear,
-}
-
-impl Module for Mlp {
-    fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let g = self.gate.forward(x)?.silu()?;
-        self.down.forward(&(g * self.up.forward(x)?)?)
-    }
-}
-
 /// One decoder layer: pre-norm attention and SwiGLU MLP, no MLP biases (spec §4.2).
 pub struct DecoderLayer {
     input_norm: RmsNorm,
     attn: SelfAttention,
     post_norm: RmsNorm,
-    mlp: Mlp,
+    mlp: GatedMlp,
 }
 
 impl DecoderLayer {
@@ -89,11 +76,7 @@ impl DecoderLayer {
             input_norm: RmsNorm::load(vb.pp("input_layernorm"), h, cfg.rms_norm_eps)?,
             attn: SelfAttention::load(vb.pp("self_attn"), cfg)?,
             post_norm: RmsNorm::load(vb.pp("post_attention_layernorm"), h, cfg.rms_norm_eps)?,
-            mlp: Mlp {
-                gate: Linear::load(vb.pp("mlp.gate_proj"), h, i, false)?,
-                up: Linear::load(vb.pp("mlp.up_proj"), h, i, false)?,
-                down: Linear::load(vb.pp("mlp.down_proj"), i, h, false)?,
-            },
+            mlp: GatedMlp::load(vb.pp("mlp"), h, i, false)?,
         })
     }
 

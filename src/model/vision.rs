@@ -3,7 +3,7 @@
 
 use super::attention::{attention, Mask};
 use super::config::VisionConfig;
-use super::layers::{Linear, RmsNorm};
+use super::layers::{GatedMlp, Linear, RmsNorm};
 use super::rope::{apply_rotary, inv_freq};
 use candle_core::{DType, Device, Module, Result, Tensor};
 use candle_nn::VarBuilder;
@@ -127,25 +127,12 @@ impl VisionAttention {
     }
 }
 
-struct VisionMlp {
-    gate: Linear,
-    up: Linear,
-    down: Linear,
-}
-
-impl Module for VisionMlp {
-    fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let g = self.gate.forward(x)?.silu()?;
-        self.down.forward(&(g * self.up.forward(x)?)?)
-    }
-}
-
 /// One pre-norm transformer block (spec §3.5).
 pub struct VisionBlock {
     norm1: RmsNorm,
     attn: VisionAttention,
     norm2: RmsNorm,
-    mlp: VisionMlp,
+    mlp: GatedMlp,
 }
 
 impl VisionBlock {
@@ -161,11 +148,7 @@ impl VisionBlock {
                 heads: cfg.num_heads,
                 head_dim: cfg.head_dim(),
             },
-            mlp: VisionMlp {
-                gate: Linear::load(vb.pp("mlp.gate_proj"), hd, id, true)?,
-                up: Linear::load(vb.pp("mlp.up_proj"), hd, id, true)?,
-                down: Linear::load(vb.pp("mlp.down_proj"), id, hd, true)?,
-            },
+            mlp: GatedMlp::load(vb.pp("mlp"), hd, id, true)?,
         })
     }
 

@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests: fixture paths, reference tensors, comparisons.
 #![allow(dead_code)]
 
+pub mod server;
+
 use candle_core::{Device, Tensor};
 use sha2::{Digest, Sha256};
 use std::collections::HashMap;
