@@ -8,7 +8,7 @@ pub mod report;
 pub mod score;
 
 use crate::error::{Error, Result};
-use crate::grounding::coords::{to_native_unclamped, Size};
+use crate::grounding::coords::{map_point_unclamped, MappedPoint, Size};
 use crate::grounding::parse::parse_point;
 use crate::grounding::profile::{ContentOrder, Profile};
 use crate::grounding::{GroundOptions, Grounder};
@@ -39,8 +39,8 @@ pub struct Remote {
     pub api: RemoteApi,
 }
 
-/// The answer's point in native and in resized pixels, when it has one.
-type Prediction = Option<((f64, f64), (f64, f64))>;
+/// The answer's point in native and in resized pixels (unclamped), when it has one.
+type Prediction = Option<MappedPoint>;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum RemoteApi {
@@ -118,7 +118,7 @@ fn record(
     latency_ms: f64,
     error: Option<String>,
 ) -> SampleResult {
-    let native = point.map(|p| p.0);
+    let native = point.map(|p| (p.native.x, p.native.y));
     let verdict = if error.is_some() {
         Verdict::WrongFormat
     } else {
@@ -129,7 +129,7 @@ fn record(
         image: sample.image.display().to_string(),
         instruction: sample.instruction.clone(),
         prediction: native.map(|(x, y)| [x, y]),
-        prediction_resized: point.map(|p| [p.1 .0, p.1 .1]),
+        prediction_resized: point.map(|p| [p.resized.x, p.resized.y]),
         raw,
         correct: verdict == Verdict::Correct,
         verdict,
@@ -314,7 +314,7 @@ fn run_local(
             let r = match res {
                 Ok(r) => {
                     let point = r.parsed.map(|p| {
-                        let native = to_native_unclamped(
+                        map_point_unclamped(
                             p.x,
                             p.y,
                             g.profile.coordinates,
@@ -326,21 +326,7 @@ fn run_local(
                                 width: nw,
                                 height: nh,
                             },
-                        );
-                        let resized = to_native_unclamped(
-                            p.x,
-                            p.y,
-                            g.profile.coordinates,
-                            Size {
-                                width: rw,
-                                height: rh,
-                            },
-                            Size {
-                                width: rw,
-                                height: rh,
-                            },
-                        );
-                        (native, resized)
+                        )
                     });
                     record(s, r.raw, point, latency, None)
                 }
@@ -462,22 +448,18 @@ fn remote_sample(
             .to_string(),
     };
     let point = parse_point(&raw).map(|p| {
-        let r = Size {
-            width: rw,
-            height: rh,
-        };
-        (
-            to_native_unclamped(
-                p.x,
-                p.y,
-                profile.coordinates,
-                r,
-                Size {
-                    width: nw,
-                    height: nh,
-                },
-            ),
-            to_native_unclamped(p.x, p.y, profile.coordinates, r, r),
+        map_point_unclamped(
+            p.x,
+            p.y,
+            profile.coordinates,
+            Size {
+                width: rw,
+                height: rh,
+            },
+            Size {
+                width: nw,
+                height: nh,
+            },
         )
     });
     Ok((raw, point))

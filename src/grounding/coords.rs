@@ -33,8 +33,9 @@ pub struct MappedPoint {
     pub resized: Point,
 }
 
-/// Maps `(x, y)` written in `space` to resized and native pixels: resized → native by W/W′ and H/H′.
-pub fn map_point(
+/// Maps `(x, y)` written in `space` to resized and native pixels (resized → native by W/W′ and H/H′), without
+/// clamping: benchmarks judge refusals by the sign of the raw point.
+pub fn map_point_unclamped(
     x: f64,
     y: f64,
     space: CoordinateSpace,
@@ -47,39 +48,35 @@ pub fn map_point(
         CoordinateSpace::Relative1000 => (x / 1000.0 * rw, y / 1000.0 * rh),
         CoordinateSpace::Relative1 => (x * rw, y * rh),
     };
-    let clamp = |v: f64, max: usize| v.clamp(0.0, (max.max(1) - 1) as f64);
-    let nx = rx * native.width as f64 / rw;
-    let ny = ry * native.height as f64 / rh;
     MappedPoint {
-        resized: Point {
-            x: clamp(rx, resized.width),
-            y: clamp(ry, resized.height),
-        },
+        resized: Point { x: rx, y: ry },
         native: Point {
-            x: clamp(nx, native.width),
-            y: clamp(ny, native.height),
+            x: rx * native.width as f64 / rw,
+            y: ry * native.height as f64 / rh,
         },
     }
 }
 
-/// The answer's point in native pixels without clamping (benchmarks judge refusals by the sign of the raw point).
-pub fn to_native_unclamped(
+/// [`map_point_unclamped`], then clamped to each image.
+pub fn map_point(
     x: f64,
     y: f64,
     space: CoordinateSpace,
     resized: Size,
     native: Size,
-) -> (f64, f64) {
-    let (rw, rh) = (resized.width as f64, resized.height as f64);
-    let (rx, ry) = match space {
-        CoordinateSpace::Resized => (x, y),
-        CoordinateSpace::Relative1000 => (x / 1000.0 * rw, y / 1000.0 * rh),
-        CoordinateSpace::Relative1 => (x * rw, y * rh),
-    };
-    (
-        rx * native.width as f64 / rw,
-        ry * native.height as f64 / rh,
-    )
+) -> MappedPoint {
+    let m = map_point_unclamped(x, y, space, resized, native);
+    let clamp = |v: f64, max: usize| v.clamp(0.0, (max.max(1) - 1) as f64);
+    MappedPoint {
+        resized: Point {
+            x: clamp(m.resized.x, resized.width),
+            y: clamp(m.resized.y, resized.height),
+        },
+        native: Point {
+            x: clamp(m.native.x, native.width),
+            y: clamp(m.native.y, native.height),
+        },
+    }
 }
 
 #[cfg(test)]
