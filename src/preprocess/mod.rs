@@ -50,26 +50,21 @@ pub fn decode_image(bytes: &[u8], max_pixels: u64) -> Result<DynamicImage> {
         ));
     }
     let mut limits = image::Limits::default();
-    limits.max_alloc = Some(max_pixels.saturating_mul(8).max(1 << 20));
+    limits.max_alloc = Some(max_pixels.saturating_mul(16).max(1 << 20));
     let mut reader = reader;
     reader.limits(limits);
-    let (w, h) = reader
-        .into_dimensions()
+    // One decoder: its header gives the size, checked before any pixel data is decoded.
+    let decoder = reader
+        .into_decoder()
         .map_err(|e| Error::Image(format!("cannot read image header: {e}")))?;
+    let (w, h) = image::ImageDecoder::dimensions(&decoder);
     if (w as u64) * (h as u64) > max_pixels {
         return Err(Error::Image(format!(
             "image is {w}x{h} = {} pixels, above the limit of {max_pixels}; downscale it first",
             w as u64 * h as u64
         )));
     }
-    let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
-        .with_guessed_format()
-        .map_err(|e| Error::Image(format!("cannot read image bytes: {e}")))?;
-    let mut limits = image::Limits::default();
-    limits.max_alloc = Some(max_pixels.saturating_mul(16).max(1 << 20));
-    reader.limits(limits);
-    reader
-        .decode()
+    DynamicImage::from_decoder(decoder)
         .map_err(|e| Error::Image(format!("cannot decode image: {e}")))
 }
 
