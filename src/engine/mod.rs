@@ -430,7 +430,9 @@ fn run_chat(
         let mut params = c.params.clone();
         params.seed = c.params.seed.wrapping_add(index as u64);
         let t = Instant::now();
-        let mut tokens = Vec::new();
+        // Incremental detokenisation: each token adds its piece of text (partial UTF-8 is held back by the
+        // stream), instead of decoding every token so far at every step.
+        let mut pieces = g.prompts.tokenizer().decode_stream(true);
         let mut sent = 0usize;
         let mut text = String::new();
         let mut stopped_by_string = false;
@@ -442,8 +444,9 @@ fn run_chat(
             &prompt.input_ids,
             &params,
             |tok| {
-                tokens.push(tok);
-                text = g.prompts.decode(&tokens).unwrap_or_default();
+                if let Ok(Some(piece)) = pieces.step(tok) {
+                    text.push_str(&piece);
+                }
                 if let Some(pos) = c.stop.iter().filter_map(|s| text.find(s.as_str())).min() {
                     text.truncate(pos);
                     stopped_by_string = true;
