@@ -26,16 +26,22 @@ fn out_dir(name: &str) -> PathBuf {
     d
 }
 
-fn gta1_bench(dataset: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_gta1"))
-        .arg("bench")
+/// `gta1 bench` on `dataset` with the settings every test here uses.
+fn bench_command(dataset: &Path, images: &Path, out: &Path) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_gta1"));
+    c.arg("bench")
         .arg("--dataset")
         .arg(dataset)
         .arg("--images")
-        .arg(images())
+        .arg(images)
         .arg("--out")
         .arg(out)
-        .args(["--max-pixels", "1003520", "--profile", "gta1-7b"])
+        .args(["--max-pixels", "1003520", "--profile", "gta1-7b"]);
+    c
+}
+
+fn gta1_bench(dataset: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    bench_command(dataset, &images(), out)
         .args(extra)
         .output()
         .unwrap()
@@ -242,42 +248,22 @@ fn many_images(n: usize) -> PathBuf {
     dir
 }
 
-fn without_timings(mut rep: Value) -> Value {
-    rep.as_object_mut().unwrap().remove("timings");
-    rep
-}
-
 #[test]
 fn resume_after_a_kill_gives_the_same_report() {
     let data = many_images(8);
     let file = data.join("screenspot_web_v2.json");
     let model = fixtures().join("tiny-scripted");
     let full = out_dir("full");
-    let o = Command::new(env!("CARGO_BIN_EXE_gta1"))
-        .args(["bench", "--max-pixels", "1003520", "--profile", "gta1-7b"])
-        .arg("--dataset")
-        .arg(&file)
-        .arg("--images")
-        .arg(data.join("img"))
-        .arg("--model")
-        .arg(&model)
-        .arg("--out")
-        .arg(&full)
-        .output()
-        .unwrap();
+    let run = |out: &Path| {
+        let mut c = bench_command(&file, &data.join("img"), out);
+        c.arg("--model").arg(&model);
+        c
+    };
+    let o = run(&full).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     // Start again, kill it once a few results are on disk, then resume.
     let part = out_dir("part");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_gta1"))
-        .args(["bench", "--max-pixels", "1003520", "--profile", "gta1-7b"])
-        .arg("--dataset")
-        .arg(&file)
-        .arg("--images")
-        .arg(data.join("img"))
-        .arg("--model")
-        .arg(&model)
-        .arg("--out")
-        .arg(&part)
+    let mut child = run(&part)
         .stderr(Stdio::null())
         .stdout(Stdio::null())
         .spawn()
@@ -303,29 +289,11 @@ fn resume_after_a_kill_gives_the_same_report() {
         before < 8,
         "the run finished before it could be killed ({before} results)"
     );
-    let o = Command::new(env!("CARGO_BIN_EXE_gta1"))
-        .args([
-            "bench",
-            "--max-pixels",
-            "1003520",
-            "--profile",
-            "gta1-7b",
-            "--resume",
-        ])
-        .arg("--dataset")
-        .arg(&file)
-        .arg("--images")
-        .arg(data.join("img"))
-        .arg("--model")
-        .arg(&model)
-        .arg("--out")
-        .arg(&part)
-        .output()
-        .unwrap();
+    let o = run(&part).arg("--resume").output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(
-        without_timings(read_json(&part.join("report.json"))),
-        without_timings(read_json(&full.join("report.json")))
+        read_json(&part.join("report.json")),
+        read_json(&full.join("report.json"))
     );
     assert_eq!(
         std::fs::read_to_string(part.join("report.md")).unwrap(),
