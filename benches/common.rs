@@ -3,23 +3,41 @@
 
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
+use gta1::backend::Backend;
 use gta1::model::config::ModelConfig;
 use gta1::preprocess::RgbImage;
 
 pub fn config_7b() -> ModelConfig {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../shared/data/configs/qwen2.5-vl-7b/config.json"
+        "/benches/configs/qwen2.5-vl-7b/config.json"
     );
-    ModelConfig::from_file(path).expect("the real 7B config in ../shared/data")
+    ModelConfig::from_file(path).expect("the real Qwen2.5-VL-7B config in benches/configs")
 }
 
 /// Builds a module with N(0, 0.02) random weights. The names and shapes are discovered with a first load on a
 /// `VarMap`; the real load then uses plain tensors, because `Var`s would make candle record a backprop graph
 /// that keeps every intermediate alive.
-pub fn with_random_weights<T>(load: impl Fn(VarBuilder<'static>) -> candle_core::Result<T>) -> T {
+pub fn with_random_weights<T>(
+    load: impl Fn(VarBuilder<'static>, Backend) -> candle_core::Result<T>,
+) -> T {
+    with_random_weights_on(Backend::Candle, DType::F32, load)
+}
+
+/// [`with_random_weights`] computing on `backend` in `dtype` (the discovery load always runs on candle).
+pub fn with_random_weights_on<T>(
+    backend: Backend,
+    dtype: DType,
+    load: impl Fn(VarBuilder<'static>, Backend) -> candle_core::Result<T>,
+) -> T {
     let map = VarMap::new();
-    drop(load(VarBuilder::from_varmap(&map, DType::F32, &Device::Cpu)).unwrap());
+    drop(
+        load(
+            VarBuilder::from_varmap(&map, DType::F32, &Device::Cpu),
+            Backend::Candle,
+        )
+        .unwrap(),
+    );
     let tensors = map
         .data()
         .lock()
@@ -32,7 +50,11 @@ pub fn with_random_weights<T>(load: impl Fn(VarBuilder<'static>) -> candle_core:
             )
         })
         .collect();
-    load(VarBuilder::from_tensors(tensors, DType::F32, &Device::Cpu)).unwrap()
+    load(
+        VarBuilder::from_tensors(tensors, dtype, &Device::Cpu),
+        backend,
+    )
+    .unwrap()
 }
 
 /// A screenshot-like image: flat panels, text-like stripes and noise.

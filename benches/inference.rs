@@ -38,7 +38,7 @@ fn preprocess(c: &mut Criterion) {
 
 fn vision_block(c: &mut Criterion) {
     let cfg = config_7b();
-    let block = with_random_weights(|vb| VisionBlock::load(vb.pp("blocks.0"), &cfg.vision));
+    let block = with_random_weights(|vb, be| VisionBlock::load(vb.pp("blocks.0"), &cfg.vision, be));
     let grids = [[1, 78, 138]]; // 1920×1080 → 1932×1092 → 78×138 patches
     let n = 78 * 138;
     let layout = WindowLayout::new(&grids, 2, cfg.vision.window_merged());
@@ -65,7 +65,7 @@ fn decode_step(c: &mut Criterion) {
     let mut cfg = config_7b().text;
     cfg.num_hidden_layers = 1;
     cfg.vocab_size = 1024; // the LM head is timed separately in model_shapes.rs
-    let model = with_random_weights(|vb| TextModel::load(vb, &cfg));
+    let model = with_random_weights(|vb, be| TextModel::load(vb, &cfg, be));
     let ctx = 2800;
     let prompt = randn(&[ctx, cfg.hidden_size]);
     let pos: Vec<i64> = (0..ctx as i64).collect();

@@ -43,7 +43,7 @@ fn main() {
     println!("gta1 model_shapes: f32, {threads} threads, best of {runs}");
 
     // Vision tower.
-    let tower = with_random_weights(|vb| VisionTower::load(vb, &cfg.vision));
+    let tower = with_random_weights(|vb, be| VisionTower::load(vb, &cfg.vision, be));
     let grids = [[1usize, 78, 138]];
     {
         // Full attention alone (16 heads × 10,764 × 80) at several score-block budgets.
@@ -56,7 +56,15 @@ fn main() {
         for budget in [1usize << 18, 1 << 20, 4 << 20, 32 << 20] {
             set_score_budget(budget);
             let t = Instant::now();
-            attention(&q, &k, &v, Mask::Segments(&[0, 10764]), 0.1).unwrap();
+            attention(
+                &q,
+                &k,
+                &v,
+                Mask::Segments(&[0, 10764]),
+                0.1,
+                gta1::backend::Backend::Candle,
+            )
+            .unwrap();
             println!(
                 "  full attention, score budget {budget}: {:.2} s",
                 t.elapsed().as_secs_f64()
@@ -100,7 +108,7 @@ fn main() {
     let mut text_cfg = cfg.text.clone();
     text_cfg.num_hidden_layers = 1;
     text_cfg.vocab_size = 1024;
-    let layer = with_random_weights(|vb| TextModel::load(vb, &text_cfg));
+    let layer = with_random_weights(|vb, be| TextModel::load(vb, &text_cfg, be));
     let x = randn(&[2800, text_cfg.hidden_size]);
     let pos: Vec<i64> = (0..2800).collect();
     let t = time(runs, || {
@@ -111,8 +119,13 @@ fn main() {
     drop(layer);
 
     // LM head for one token.
-    let head =
-        gta1::model::layers::Linear::new(randn(&[cfg.text.vocab_size, cfg.text.hidden_size]), None);
+    let head = gta1::model::layers::Linear::new(
+        randn(&[cfg.text.vocab_size, cfg.text.hidden_size]),
+        None,
+        gta1::model::layers::Epilogue::None,
+        gta1::backend::Backend::Candle,
+    )
+    .unwrap();
     let h = randn(&[1, cfg.text.hidden_size]);
     let t = time(runs.max(3), || {
         candle_core::Module::forward(&head, &h).unwrap()

@@ -4,6 +4,7 @@
 //! screenshot → [`preprocess`] → pixel values; messages → [`prompt`] → token ids; both → [`model`] →
 //! [`generate`] → text.
 
+pub mod backend;
 pub mod bench;
 pub mod engine;
 pub mod error;

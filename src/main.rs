@@ -1,9 +1,11 @@
 //! The `gta1` command line: argument parsing and wiring only.
 
 use clap::{Args, Parser, Subcommand};
+use gta1::backend::{configure_threads, Backend, BackendKind, DTypeChoice};
 use gta1::grounding::hub::{resolve_model, DEFAULT_MODEL};
 use gta1::grounding::profile::{Profile, DEFAULT_PROFILE};
 use gta1::grounding::{GroundOptions, GroundResult, Grounder};
+use gta1::model::Compute;
 use std::io::Read;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -68,8 +70,8 @@ struct BenchArgs {
     filters: Vec<String>,
     #[arg(long)]
     max_pixels: Option<usize>,
-    #[arg(long, default_value = "f32")]
-    dtype: String,
+    #[command(flatten)]
+    compute: ComputeArgs,
     #[arg(long)]
     out: PathBuf,
     /// Skip samples already in OUT/results.jsonl.
@@ -93,8 +95,8 @@ struct ServeArgs {
     /// Name reported by /v1/models (any name is accepted in requests).
     #[arg(long, env = "GTA1_SERVED_MODEL_NAME")]
     served_model_name: Option<String>,
-    #[arg(long, env = "GTA1_DTYPE", default_value = "f32")]
-    dtype: String,
+    #[command(flatten)]
+    compute: ComputeArgs,
     #[arg(long, env = "GTA1_HOST", default_value = "0.0.0.0")]
     host: String,
     #[arg(long, env = "GTA1_PORT", default_value_t = 8000)]
@@ -153,9 +155,8 @@ struct GroundArgs {
     min_pixels: Option<usize>,
     #[arg(long)]
     max_new_tokens: Option<usize>,
-    /// Compute dtype: f32 (default on CPU), bf16 or f16.
-    #[arg(long, default_value = "f32")]
-    dtype: String,
+    #[command(flatten)]
+    compute: ComputeArgs,
     /// Write the screenshot with the point marked.
     #[arg(long)]
     draw: Option<PathBuf>,
@@ -173,6 +174,52 @@ struct GroundArgs {
     instructions_file: Option<PathBuf>,
     /// The instruction, e.g. "click the blue Save button".
     instruction: Option<String>,
+}
+
+/// How the model computes; shared by `ground`, `serve` and `bench`.
+#[derive(Args)]
+struct ComputeArgs {
+    /// Matrix-product backend: auto (oneDNN when its library loads, else candle), onednn or candle.
+    #[arg(long, env = "GTA1_BACKEND", value_enum, default_value_t = BackendKind::Auto)]
+    backend: BackendKind,
+    /// Compute dtype: auto (bf16 on oneDNN with native bf16, i.e. AMX or AVX-512 BF16; else f32), bf16, f32, f16.
+    #[arg(long, env = "GTA1_DTYPE", value_enum, default_value_t = DTypeChoice::Auto)]
+    dtype: DTypeChoice,
+    /// Worker threads for the products and element-wise ops (default: the cores available).
+    #[arg(long, env = "GTA1_THREADS")]
+    threads: Option<usize>,
+    /// Device: cpu (the only one this build supports).
+    #[arg(long, env = "GTA1_DEVICE", default_value = "cpu")]
+    device: String,
+}
+
+impl ComputeArgs {
+    /// Sets the thread pools, loads the backend and picks the dtype; logs what was chosen.
+    fn resolve(&self) -> CliResult<Compute> {
+        let device = match self.device.as_str() {
+            "cpu" => candle_core::Device::Cpu,
+            other if other.starts_with("cuda") || other.starts_with("metal") => {
+                return Err(usage(format!(
+                    "--device {other}: this build has no GPU support; use --device cpu"
+                )))
+            }
+            other => return Err(usage(format!("--device {other}: use cpu"))),
+        };
+        let threads = configure_threads(self.threads);
+        let backend = Backend::select(self.backend).map_err(usage)?;
+        let dtype = backend.dtype(self.dtype);
+        tracing::info!(
+            backend = %backend.describe(),
+            dtype = ?dtype,
+            threads,
+            "compute"
+        );
+        Ok(Compute {
+            device,
+            dtype,
+            backend,
+        })
+    }
 }
 
 /// Exit statuses documented in the README.
@@ -251,15 +298,6 @@ fn classify(e: gta1::Error) -> (u8, String) {
     (code, e.to_string())
 }
 
-fn parse_dtype(s: &str) -> CliResult<candle_core::DType> {
-    match s {
-        "f32" => Ok(candle_core::DType::F32),
-        "bf16" => Ok(candle_core::DType::BF16),
-        "f16" => Ok(candle_core::DType::F16),
-        other => Err(usage(format!("--dtype {other}: use f32, bf16 or f16"))),
-    }
-}
-
 fn pick_profile(profile: Option<&str>, model: &str) -> CliResult<Profile> {
     match profile {
         Some(p) => Profile::load(p).map_err(classify),
@@ -304,7 +342,7 @@ fn bench(a: BenchArgs) -> CliResult<()> {
     let report = if let Some(model) = &a.model {
         let profile = pick_profile(a.profile.as_deref(), model)?;
         let dir = resolve_model(model, a.revision.as_deref()).map_err(classify)?;
-        let g = Grounder::load(&dir, profile, parse_dtype(&a.dtype)?).map_err(classify)?;
+        let g = Grounder::load(&dir, profile, &a.compute.resolve()?).map_err(classify)?;
         run(&ds, Backend::Local(&g), &opts).map_err(classify)?
     } else if !a.endpoint.is_empty() {
         let profile =
@@ -345,7 +383,7 @@ fn bench(a: BenchArgs) -> CliResult<()> {
 fn serve(args: ServeArgs) -> CliResult<()> {
     use gta1::engine::Engine;
     use gta1::server::{media::MediaPolicy, router, AppState, ServerConfig};
-    let dtype = parse_dtype(&args.dtype)?;
+    let compute = args.compute.resolve()?;
     let profile = pick_profile(args.profile.as_deref(), &args.model)?;
     if args.max_concurrent_requests == 0 {
         return Err(usage("--max-concurrent-requests must be at least 1"));
@@ -364,7 +402,7 @@ fn serve(args: ServeArgs) -> CliResult<()> {
         .map_err(|e| (EXIT_FAILURE, e.to_string()))?;
     let dir = resolve_model(&args.model, args.revision.as_deref()).map_err(classify)?;
     tracing::info!(model = %dir.display(), profile = %profile.name, "loading");
-    let mut grounder = Grounder::load(&dir, profile, dtype).map_err(classify)?;
+    let mut grounder = Grounder::load(&dir, profile, &compute).map_err(classify)?;
     grounder.processor.max_decoded_pixels = args.max_image_pixels;
     let name = args
         .served_model_name
@@ -462,12 +500,7 @@ fn ground(args: GroundArgs) -> CliResult<u8> {
         std::fs::read(&args.image)
             .map_err(|e| usage(format!("cannot read image {}: {e}", args.image)))?
     };
-    let dtype = match args.dtype.as_str() {
-        "f32" => candle_core::DType::F32,
-        "bf16" => candle_core::DType::BF16,
-        "f16" => candle_core::DType::F16,
-        other => return Err(usage(format!("--dtype {other}: use f32, bf16 or f16"))),
-    };
+    let compute = args.compute.resolve()?;
     let profile = match &args.profile {
         Some(p) => Profile::load(p).map_err(classify)?,
         None => match Profile::detect(&args.model) {
@@ -482,7 +515,7 @@ fn ground(args: GroundArgs) -> CliResult<u8> {
         },
     };
     let dir = resolve_model(&args.model, args.revision.as_deref()).map_err(classify)?;
-    let grounder = Grounder::load(&dir, profile, dtype).map_err(classify)?;
+    let grounder = Grounder::load(&dir, profile, &compute).map_err(classify)?;
     let opts = GroundOptions {
         min_pixels: args.min_pixels,
         max_pixels: args.max_pixels,

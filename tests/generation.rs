@@ -18,7 +18,8 @@ struct Fixture {
 fn fixture() -> Fixture {
     let dir = fixtures().join("tiny-f32");
     let files = CheckpointFiles::open(&dir).unwrap();
-    let model = Qwen25VL::load(&dir, &files.config, DType::F32, &Device::Cpu).unwrap();
+    let model =
+        Qwen25VL::load(&dir, &files.config, &gta1::model::Compute::cpu(DType::F32)).unwrap();
     let refs = load_refs(&dir.join("reference.safetensors"));
     let ids: Vec<u32> = to_i64(&refs["single.input_ids"])
         .into_iter()
@@ -175,7 +176,7 @@ fn scripted_checkpoint_says_its_answer() {
     let g = gta1::grounding::Grounder::load(
         &dir,
         gta1::grounding::profile::Profile::load("gta1-7b").unwrap(),
-        DType::F32,
+        &gta1::model::Compute::cpu(DType::F32),
     )
     .unwrap();
     let bytes = std::fs::read(fixtures().join("image_a.png")).unwrap();

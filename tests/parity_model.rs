@@ -7,10 +7,11 @@ mod common;
 
 use candle_core::{DType, Device, Tensor};
 use common::*;
+use gta1::backend::Backend;
 use gta1::generate::{generate, SamplingParams};
 use gta1::model::config::CheckpointFiles;
 use gta1::model::vision::WindowLayout;
-use gta1::model::Qwen25VL;
+use gta1::model::{Compute, Qwen25VL};
 use gta1::preprocess::ImageProcessor;
 use gta1::prompt::PromptBuilder;
 
@@ -22,10 +23,23 @@ struct Report {
     decode: f32,
 }
 
-fn check_checkpoint(name: &str, dtype: DType) -> Report {
+/// Runs [`check_checkpoint_on`] on every available backend (candle, and oneDNN when its library loads).
+fn check_checkpoint(name: &str, dtype: DType) {
+    for backend in Backend::available() {
+        check_checkpoint_on(name, dtype, backend);
+    }
+}
+
+fn check_checkpoint_on(name: &str, dtype: DType, backend: Backend) -> Report {
     let dir = fixtures().join(name);
     let files = CheckpointFiles::open(&dir).unwrap();
-    let model = Qwen25VL::load(&dir, &files.config, dtype, &Device::Cpu).unwrap();
+    let compute = Compute {
+        device: Device::Cpu,
+        dtype,
+        backend,
+    };
+    let model = Qwen25VL::load(&dir, &files.config, &compute).unwrap();
+    let name = &format!("{name} on {}", backend.name());
     let prompts = PromptBuilder::from_dir(&dir, files.config.image_token_id).unwrap();
     let processor = ImageProcessor::new(files.preprocessor.clone());
     let refs = load_refs(&dir.join("reference.safetensors"));
@@ -165,6 +179,30 @@ fn check_checkpoint(name: &str, dtype: DType) -> Report {
             );
             let vcos = min_row_cosine(&vis, &r("vision_embeds"));
             assert!(vcos >= 0.999, "{name}/{case}: bf16 vision cosine {vcos}");
+            // Greedy decoding in bf16 gives the f32 reference's tokens.
+            let pre = model
+                .prefill(&ids, Some(&vis), &grids, ids.len() + 16)
+                .unwrap();
+            let first = model.last_logits(&pre).unwrap();
+            let mut state = pre.state;
+            let params = SamplingParams {
+                max_new_tokens: 16,
+                ..Default::default()
+            };
+            let out = generate(&model, &mut state, first, &ids, &params, |_| true).unwrap();
+            // Greedy bf16 tokens equal the reference's up to the first step where the f32 logits themselves
+            // are a near tie (top-2 gap below bf16's own logit error, measured above): no bf16 path can be
+            // expected to break such a tie the same way. Random tiny models have some.
+            if let Some(d) = out.tokens.iter().zip(&greedy).position(|(a, b)| a != b) {
+                let gap = f32_top2_gap(&dir, &files, backend, &ids, &vis, &grids, &greedy, d);
+                assert!(
+                    gap < 2.0 * dp.max(dd),
+                    "{name}/{case}: bf16 greedy tokens diverge at step {d} where the f32 top-2 gap is {gap}: {:?} vs {:?}",
+                    out.tokens,
+                    greedy
+                );
+                eprintln!("{name}/{case}: bf16 greedy tokens equal for {d} steps, then an f32 near tie (gap {gap:.4})");
+            }
         }
         worst.vision = worst.vision.max(dv);
         worst.prefill = worst.prefill.max(dp);
@@ -175,6 +213,43 @@ fn check_checkpoint(name: &str, dtype: DType) -> Report {
         worst.vision, worst.prefill, worst.decode
     );
     worst
+}
+
+/// The gap between the two largest f32 logits before greedy token `step`, teacher-forced along `greedy`.
+#[allow(clippy::too_many_arguments)]
+fn f32_top2_gap(
+    dir: &std::path::Path,
+    files: &CheckpointFiles,
+    backend: Backend,
+    ids: &[u32],
+    vis: &Tensor,
+    grids: &[[usize; 3]],
+    greedy: &[u32],
+    step: usize,
+) -> f32 {
+    let compute = Compute {
+        device: Device::Cpu,
+        dtype: DType::F32,
+        backend,
+    };
+    let model = Qwen25VL::load(dir, &files.config, &compute).unwrap();
+    let vis = vis.to_dtype(DType::F32).unwrap();
+    let pre = model
+        .prefill(ids, Some(&vis), grids, ids.len() + 16)
+        .unwrap();
+    let mut logits = model.last_logits(&pre).unwrap();
+    let mut state = pre.state;
+    for &tok in &greedy[..step] {
+        logits = model.decode_step(tok, &mut state).unwrap();
+    }
+    let mut v = logits.to_vec1::<f32>().unwrap();
+    v.sort_by(|a, b| b.total_cmp(a));
+    v[0] - v[1]
+}
+
+#[test]
+fn f32_checkpoint_computed_in_bf16_is_close() {
+    check_checkpoint("tiny-f32", DType::BF16);
 }
 
 #[test]
@@ -210,7 +285,7 @@ fn missing_and_misshaped_tensors_name_the_tensor() {
     tensors.remove("model.norm.weight");
     candle_core::safetensors::save(&tensors, tmp.join("model.safetensors")).unwrap();
     let files = CheckpointFiles::open(&tmp).unwrap();
-    let e = Qwen25VL::load(&tmp, &files.config, DType::F32, &Device::Cpu)
+    let e = Qwen25VL::load(&tmp, &files.config, &Compute::cpu(DType::F32))
         .err()
         .unwrap()
         .to_string();
@@ -220,7 +295,7 @@ fn missing_and_misshaped_tensors_name_the_tensor() {
         Tensor::zeros(63, DType::F32, &Device::Cpu).unwrap(),
     );
     candle_core::safetensors::save(&tensors, tmp.join("model.safetensors")).unwrap();
-    let e = Qwen25VL::load(&tmp, &files.config, DType::F32, &Device::Cpu)
+    let e = Qwen25VL::load(&tmp, &files.config, &Compute::cpu(DType::F32))
         .err()
         .unwrap()
         .to_string();

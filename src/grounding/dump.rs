@@ -26,6 +26,7 @@ pub fn write(dir: &Path, enc: &EncodedImage, r: &GroundResult) -> Result<()> {
     let p = dir.join("prompt.txt");
     std::fs::write(&p, &r.prompt_text).map_err(|e| Error::io(&p, e))?;
     let rows = img.grid_thw.iter().product::<usize>();
+    // Inputs are written from host memory whatever device the model runs on.
     let dev = Device::Cpu;
     let l = r.input_ids.len();
     let pos: Vec<i64> = [&r.positions.t, &r.positions.h, &r.positions.w]

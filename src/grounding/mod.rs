@@ -11,10 +11,10 @@ use crate::error::{Error, Result};
 use crate::generate::{generate, SamplingParams};
 use crate::model::config::CheckpointFiles;
 use crate::model::rope::PositionIds;
-use crate::model::Qwen25VL;
+use crate::model::{Compute, Qwen25VL};
 use crate::preprocess::{ImageInput, ImageProcessor, PixelBudget};
 use crate::prompt::{ContentPart, Message, PromptBuilder};
-use candle_core::{DType, Device, Tensor};
+use candle_core::Tensor;
 use coords::{map_point, MappedPoint, Size};
 use parse::{parse_point, ParsedPoint};
 use profile::{ContentOrder, Profile};
@@ -77,9 +77,9 @@ pub struct Grounder {
 
 impl Grounder {
     /// Loads a checkpoint directory with a profile.
-    pub fn load(dir: &Path, profile: Profile, dtype: DType) -> Result<Self> {
+    pub fn load(dir: &Path, profile: Profile, compute: &Compute) -> Result<Self> {
         let files = CheckpointFiles::open(dir)?;
-        let model = Qwen25VL::load(dir, &files.config, dtype, &Device::Cpu)?;
+        let model = Qwen25VL::load(dir, &files.config, compute)?;
         let prompts = PromptBuilder::from_dir(dir, files.config.image_token_id)?;
         Ok(Self {
             stop_ids: files.stop_ids(),
@@ -107,7 +107,7 @@ impl Grounder {
         let pv = Tensor::from_slice(
             &image.pixel_values,
             (rows, image.pixel_values.len() / rows),
-            &Device::Cpu,
+            self.model.device(),
         )?;
         let embeds = self.model.encode_images(&pv, &[image.grid_thw])?;
         Ok(EncodedImage {

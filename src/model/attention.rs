@@ -5,6 +5,7 @@
 //! score block stays under [`SCORE_BUDGET`] elements. Peak memory is therefore O(N·window) for the vision
 //! tower and O(N) per chunk for prefill.
 
+use crate::backend::Backend;
 use candle_core::{DType, Result, Tensor};
 
 /// Upper bound on the elements of one score block (`heads × query rows × keys`): 4 Mi f32 = 16 MiB, small enough for the allocator to reuse between chunks.
@@ -40,7 +41,14 @@ pub enum Mask<'a> {
 ///
 /// Grouped-query attention is done by viewing the H query heads as KVH groups of H/KVH, so the KV heads are
 /// never copied. Softmax runs in f32 (the reference's eager path), products in the input dtype.
-pub fn attention(q: &Tensor, k: &Tensor, v: &Tensor, mask: Mask, scale: f64) -> Result<Tensor> {
+pub fn attention(
+    q: &Tensor,
+    k: &Tensor,
+    v: &Tensor,
+    mask: Mask,
+    scale: f64,
+    backend: Backend,
+) -> Result<Tensor> {
     let (s, h, d) = q.dims3()?;
     let (_t, kvh, _) = k.dims3()?;
     let groups = h / kvh;
@@ -63,7 +71,9 @@ pub fn attention(q: &Tensor, k: &Tensor, v: &Tensor, mask: Mask, scale: f64) -> 
                 }
                 let runs = j - i;
                 if len > 0 {
-                    outs.push(segment_run(&qh, &kh, &vh, cu[i], len, runs, groups)?);
+                    outs.push(segment_run(
+                        &qh, &kh, &vh, cu[i], len, runs, groups, backend,
+                    )?);
                 }
                 i = j;
             }
@@ -86,13 +96,13 @@ pub fn attention(q: &Tensor, k: &Tensor, v: &Tensor, mask: Mask, scale: f64) -> 
                 let k_c = kh.narrow(1, 0, kv_len)?;
                 let v_c = vh.narrow(1, 0, kv_len)?;
                 let q_c = qh.narrow(1, a, c)?.reshape((kvh, groups * c, d))?; // query head j → kv head j / groups
-                let mut scores = q_c.matmul(&k_c.t()?)?.to_dtype(DType::F32)?;
+                let mut scores = backend.matmul(&q_c, &k_c.t()?, DType::F32)?;
                 if offset + a + 1 < kv_len || c > 1 {
                     let bias = causal_bias(c, kv_len, offset + a, groups, q.device())?;
                     scores = scores.broadcast_add(&bias)?;
                 }
                 let probs = super::softmax::softmax_last_dim(&scores, q.dtype())?;
-                let o = probs.matmul(&v_c)?; // [KVH, G·c, D]
+                let o = backend.matmul(&probs, &v_c, q.dtype())?; // [KVH, G·c, D]
                 outs.push(o.reshape((h, c, d))?);
                 a += c;
             }
@@ -113,6 +123,7 @@ fn segment_run(
     len: usize,
     runs: usize,
     groups: usize,
+    backend: Backend,
 ) -> Result<Tensor> {
     let (h, _, d) = qh.dims3()?;
     let kvh = kh.dim(0)?;
@@ -135,9 +146,13 @@ fn segment_run(
             };
             let k = k.reshape((h * r, len, d))?;
             let v = v.reshape((h * r, len, d))?;
-            let scores = q.matmul(&k.t()?)?.to_dtype(DType::F32)?;
+            let scores = backend.matmul(&q, &k.t()?, DType::F32)?;
             let probs = super::softmax::softmax_last_dim(&scores, qh.dtype())?;
-            outs.push(probs.matmul(&v)?.reshape((h, r * len, d))?);
+            outs.push(
+                backend
+                    .matmul(&probs, &v, qh.dtype())?
+                    .reshape((h, r * len, d))?,
+            );
             r0 += r;
         }
         return Tensor::cat(&outs, 1);
@@ -160,9 +175,9 @@ fn segment_run(
             while q0 < len {
                 let c = chunk.min(len - q0);
                 let q = q_head.narrow(0, a + q0, c)?;
-                let scores = q.matmul(&kt)?.to_dtype(DType::F32)?;
+                let scores = backend.matmul(&q, &kt, DType::F32)?;
                 let probs = super::softmax::softmax_last_dim(&scores, qh.dtype())?;
-                rows.push(probs.matmul(&v)?);
+                rows.push(backend.matmul(&probs, &v, qh.dtype())?);
                 q0 += c;
             }
             heads.push(Tensor::cat(&rows, 0)?);
@@ -274,7 +289,7 @@ mod tests {
         let cu = [0usize, 4, 8, 8, 12, 20, 23];
         let seg = |i: usize| cu.windows(2).position(|w| w[0] <= i && i < w[1]).unwrap();
         let want = dense_reference(&q, &k, &v, &|i, j| seg(i) == seg(j), 0.3).unwrap();
-        let got = attention(&q, &k, &v, Mask::Segments(&cu), 0.3).unwrap();
+        let got = attention(&q, &k, &v, Mask::Segments(&cu), 0.3, Backend::Candle).unwrap();
         assert!(max_diff(&want, &got) < 1e-6);
     }
 
@@ -287,9 +302,10 @@ mod tests {
         let cu = [0usize, 10, 23];
         let seg = |i: usize| usize::from(i >= 10);
         let want = dense_reference(&q, &k, &v, &|i, j| seg(i) == seg(j), 0.3).unwrap();
-        let got = attention(&q, &k, &v, Mask::Segments(&cu), 0.3).unwrap();
+        let got = attention(&q, &k, &v, Mask::Segments(&cu), 0.3, Backend::Candle).unwrap();
         let causal_want = dense_reference(&q, &k, &v, &|i, j| j <= i, 0.3).unwrap();
-        let causal_got = attention(&q, &k, &v, Mask::Causal { offset: 0 }, 0.3).unwrap();
+        let causal_got =
+            attention(&q, &k, &v, Mask::Causal { offset: 0 }, 0.3, Backend::Candle).unwrap();
         set_score_budget(0);
         assert!(max_diff(&want, &got) < 1e-6);
         assert!(max_diff(&causal_want, &causal_got) < 1e-6);
@@ -300,12 +316,20 @@ mod tests {
         let q = rand((5, 4, 8), 4);
         let (k, v) = (rand((9, 2, 8), 5), rand((9, 2, 8), 6));
         let want = dense_reference(&q, &k, &v, &|i, j| j <= 4 + i, 0.5).unwrap();
-        let got = attention(&q, &k, &v, Mask::Causal { offset: 4 }, 0.5).unwrap();
+        let got = attention(&q, &k, &v, Mask::Causal { offset: 4 }, 0.5, Backend::Candle).unwrap();
         assert!(max_diff(&want, &got) < 1e-6);
         // Single decode step.
         let q1 = rand((1, 4, 8), 7);
         let want = dense_reference(&q1, &k, &v, &|_, _| true, 0.5).unwrap();
-        let got = attention(&q1, &k, &v, Mask::Causal { offset: 8 }, 0.5).unwrap();
+        let got = attention(
+            &q1,
+            &k,
+            &v,
+            Mask::Causal { offset: 8 },
+            0.5,
+            Backend::Candle,
+        )
+        .unwrap();
         assert!(max_diff(&want, &got) < 1e-6);
     }
 }

@@ -12,6 +12,7 @@ pub mod text;
 pub mod vision;
 pub mod weights;
 
+use crate::backend::Backend;
 use crate::error::{Error, Result};
 use candle_core::{DType, Device, Tensor};
 use config::ModelConfig;
@@ -51,23 +52,45 @@ pub struct Qwen25VL {
     pub config: ModelConfig,
     dtype: DType,
     device: Device,
+    backend: Backend,
+}
+
+/// Where and how the model computes: device, dtype and the backend of its matrix products.
+#[derive(Debug, Clone)]
+pub struct Compute {
+    pub device: Device,
+    pub dtype: DType,
+    pub backend: Backend,
+}
+
+impl Compute {
+    /// candle on the CPU in `dtype`: what tests use unless they ask for a backend.
+    pub fn cpu(dtype: DType) -> Self {
+        Self {
+            device: Device::Cpu,
+            dtype,
+            backend: Backend::Candle,
+        }
+    }
 }
 
 impl Qwen25VL {
     /// Loads the weights of checkpoint directory `dir` (single file or sharded) computing in `dtype`.
-    pub fn load(dir: &Path, config: &ModelConfig, dtype: DType, device: &Device) -> Result<Self> {
+    pub fn load(dir: &Path, config: &ModelConfig, compute: &Compute) -> Result<Self> {
         let files = weights::weight_files(dir)?;
-        let vb = weights::var_builder(&files, dtype, device)?;
+        let vb = weights::var_builder(&files, compute.dtype, &compute.device)?;
         let werr =
             |e: candle_core::Error| Error::Weights(format!("{e} (checkpoint {})", dir.display()));
-        let vision = VisionTower::load(vb.pp("visual"), &config.vision).map_err(werr)?;
-        let text = TextModel::load(vb, &config.text).map_err(werr)?;
+        let vision =
+            VisionTower::load(vb.pp("visual"), &config.vision, compute.backend).map_err(werr)?;
+        let text = TextModel::load(vb, &config.text, compute.backend).map_err(werr)?;
         Ok(Self {
             vision,
             text,
             config: config.clone(),
-            dtype,
-            device: device.clone(),
+            dtype: compute.dtype,
+            device: compute.device.clone(),
+            backend: compute.backend,
         })
     }
 
@@ -76,6 +99,9 @@ impl Qwen25VL {
     }
     pub fn device(&self) -> &Device {
         &self.device
+    }
+    pub fn backend(&self) -> Backend {
+        self.backend
     }
 
     fn vision_tokens(&self) -> VisionTokens {

@@ -2,32 +2,40 @@
 
 use super::attention::{attention, Mask};
 use super::config::TextConfig;
-use super::layers::{GatedMlp, Linear, RmsNorm};
+use super::layers::{Epilogue, GatedMlp, Linear, RmsNorm};
 use super::rope::{apply_rotary, MRope};
+use crate::backend::Backend;
 use candle_core::{Module, Result, Tensor};
 use candle_nn::kv_cache::KvCache;
 use candle_nn::VarBuilder;
 
 struct SelfAttention {
-    q: Linear,
-    k: Linear,
-    v: Linear,
+    /// q, k and v projections as one product: columns `[q | k | v]`.
+    qkv: Linear,
     o: Linear,
+    backend: Backend,
     heads: usize,
     kv_heads: usize,
     head_dim: usize,
 }
 
 impl SelfAttention {
-    fn load(vb: VarBuilder, cfg: &TextConfig) -> Result<Self> {
+    fn load(vb: VarBuilder, cfg: &TextConfig, backend: Backend) -> Result<Self> {
         let hd = cfg.head_dim();
         let h = cfg.hidden_size;
         let kv = cfg.num_key_value_heads * hd;
+        let qd = cfg.num_attention_heads * hd;
         Ok(Self {
-            q: Linear::load(vb.pp("q_proj"), h, cfg.num_attention_heads * hd, true)?,
-            k: Linear::load(vb.pp("k_proj"), h, kv, true)?,
-            v: Linear::load(vb.pp("v_proj"), h, kv, true)?,
-            o: Linear::load(vb.pp("o_proj"), cfg.num_attention_heads * hd, h, false)?,
+            qkv: Linear::load_fused(
+                vb.clone(),
+                &["q_proj", "k_proj", "v_proj"],
+                h,
+                &[qd, kv, kv],
+                true,
+                backend,
+            )?,
+            o: Linear::load(vb.pp("o_proj"), qd, h, false, backend)?,
+            backend,
             heads: cfg.num_attention_heads,
             kv_heads: cfg.num_key_value_heads,
             head_dim: hd,
@@ -42,21 +50,23 @@ impl SelfAttention {
         cache: &mut KvCache,
     ) -> Result<Tensor> {
         let s = x.dim(0)?;
-        let q = self.q.forward(x)?.reshape((s, self.heads, self.head_dim))?;
-        let k = self
-            .k
-            .forward(x)?
+        let (qd, kd) = (self.heads * self.head_dim, self.kv_heads * self.head_dim);
+        let qkv = self.qkv.forward(x)?;
+        let q = qkv
+            .narrow(1, 0, qd)?
+            .reshape((s, self.heads, self.head_dim))?;
+        let k = qkv
+            .narrow(1, qd, kd)?
             .reshape((s, self.kv_heads, self.head_dim))?;
-        let v = self
-            .v
-            .forward(x)?
+        let v = qkv
+            .narrow(1, qd + kd, kd)?
             .reshape((s, self.kv_heads, self.head_dim))?;
         let q = apply_rotary(&q, cos, sin)?;
         let k = apply_rotary(&k, cos, sin)?;
         let offset = cache.current_seq_len();
         let (k, v) = cache.append(&k, &v.contiguous()?)?;
         let scale = 1.0 / (self.head_dim as f64).sqrt();
-        let o = attention(&q, &k, &v, Mask::Causal { offset }, scale)?;
+        let o = attention(&q, &k, &v, Mask::Causal { offset }, scale, self.backend)?;
         self.o.forward(&o)
     }
 }
@@ -70,13 +80,13 @@ pub struct DecoderLayer {
 }
 
 impl DecoderLayer {
-    pub fn load(vb: VarBuilder, cfg: &TextConfig) -> Result<Self> {
+    pub fn load(vb: VarBuilder, cfg: &TextConfig, backend: Backend) -> Result<Self> {
         let (h, i) = (cfg.hidden_size, cfg.intermediate_size);
         Ok(Self {
             input_norm: RmsNorm::load(vb.pp("input_layernorm"), h, cfg.rms_norm_eps)?,
-            attn: SelfAttention::load(vb.pp("self_attn"), cfg)?,
+            attn: SelfAttention::load(vb.pp("self_attn"), cfg, backend)?,
             post_norm: RmsNorm::load(vb.pp("post_attention_layernorm"), h, cfg.rms_norm_eps)?,
-            mlp: GatedMlp::load(vb.pp("mlp"), h, i, false)?,
+            mlp: GatedMlp::load(vb.pp("mlp"), h, i, false, backend)?,
         })
     }
 
@@ -135,19 +145,25 @@ pub struct TextModel {
 impl TextModel {
     /// `vb` is rooted at the checkpoint root (`model.*`, `lm_head.*`). The head is tied exactly when
     /// `lm_head.weight` is absent (spec §4.6).
-    pub fn load(vb: VarBuilder, cfg: &TextConfig) -> Result<Self> {
+    pub fn load(vb: VarBuilder, cfg: &TextConfig, backend: Backend) -> Result<Self> {
         let m = vb.pp("model");
         let embed_tokens = m
             .pp("embed_tokens")
             .get((cfg.vocab_size, cfg.hidden_size), "weight")?;
         let layers = (0..cfg.num_hidden_layers)
-            .map(|i| DecoderLayer::load(m.pp(format!("layers.{i}")), cfg))
+            .map(|i| DecoderLayer::load(m.pp(format!("layers.{i}")), cfg, backend))
             .collect::<Result<Vec<_>>>()?;
         let norm = RmsNorm::load(m.pp("norm"), cfg.hidden_size, cfg.rms_norm_eps)?;
         let lm_head = if vb.contains_tensor("lm_head.weight") {
-            Linear::load(vb.pp("lm_head"), cfg.hidden_size, cfg.vocab_size, false)?
+            Linear::load(
+                vb.pp("lm_head"),
+                cfg.hidden_size,
+                cfg.vocab_size,
+                false,
+                backend,
+            )?
         } else {
-            Linear::new(embed_tokens.clone(), None)
+            Linear::new(embed_tokens.clone(), None, Epilogue::None, backend)?
         };
         let rope = MRope::new(
             cfg.head_dim(),

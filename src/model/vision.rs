@@ -3,8 +3,9 @@
 
 use super::attention::{attention, Mask};
 use super::config::VisionConfig;
-use super::layers::{GatedMlp, Linear, RmsNorm};
+use super::layers::{Epilogue, GatedMlp, Linear, RmsNorm};
 use super::rope::{apply_rotary, inv_freq};
+use crate::backend::Backend;
 use candle_core::{DType, Device, Module, Result, Tensor};
 use candle_nn::VarBuilder;
 
@@ -101,6 +102,7 @@ fn rotary_angles(grids: &[[usize; 3]], merge: usize, head_dim: usize) -> Vec<f32
 struct VisionAttention {
     qkv: Linear,
     proj: Linear,
+    backend: Backend,
     heads: usize,
     head_dim: usize,
 }
@@ -122,7 +124,7 @@ impl VisionAttention {
         let k = rot(1)?;
         let v = qkv.narrow(1, 2, 1)?.squeeze(1)?;
         let scale = 1.0 / (self.head_dim as f64).sqrt();
-        let o = attention(&q, &k, &v, Mask::Segments(cu), scale)?;
+        let o = attention(&q, &k, &v, Mask::Segments(cu), scale, self.backend)?;
         self.proj.forward(&o)
     }
 }
@@ -136,19 +138,20 @@ pub struct VisionBlock {
 }
 
 impl VisionBlock {
-    pub fn load(vb: VarBuilder, cfg: &VisionConfig) -> Result<Self> {
+    pub fn load(vb: VarBuilder, cfg: &VisionConfig, backend: Backend) -> Result<Self> {
         let hd = cfg.hidden_size;
         let id = cfg.intermediate_size;
         Ok(Self {
             norm1: RmsNorm::load(vb.pp("norm1"), hd, VISION_EPS)?,
             norm2: RmsNorm::load(vb.pp("norm2"), hd, VISION_EPS)?,
             attn: VisionAttention {
-                qkv: Linear::load(vb.pp("attn.qkv"), hd, 3 * hd, true)?,
-                proj: Linear::load(vb.pp("attn.proj"), hd, hd, true)?,
+                qkv: Linear::load(vb.pp("attn.qkv"), hd, 3 * hd, true, backend)?,
+                proj: Linear::load(vb.pp("attn.proj"), hd, hd, true, backend)?,
+                backend,
                 heads: cfg.num_heads,
                 head_dim: cfg.head_dim(),
             },
-            mlp: GatedMlp::load(vb.pp("mlp"), hd, id, true)?,
+            mlp: GatedMlp::load(vb.pp("mlp"), hd, id, true, backend)?,
         })
     }
 
@@ -172,7 +175,8 @@ impl Module for PatchMerger {
         let x = self.ln_q.forward(x)?;
         let n = x.dim(0)? * x.dim(1)? / self.merged_dim;
         let x = x.reshape((n, self.merged_dim))?;
-        self.fc2.forward(&self.fc1.forward(&x)?.gelu_erf()?)
+        // fc1 carries the exact GELU as its epilogue.
+        self.fc2.forward(&self.fc1.forward(&x)?)
     }
 }
 
@@ -187,7 +191,7 @@ pub struct VisionTower {
 }
 
 impl VisionTower {
-    pub fn load(vb: VarBuilder, cfg: &VisionConfig) -> Result<Self> {
+    pub fn load(vb: VarBuilder, cfg: &VisionConfig, backend: Backend) -> Result<Self> {
         let (c, t, p) = (cfg.in_channels, cfg.temporal_patch_size, cfg.patch_size);
         // Conv3d with stride == kernel is a matmul over the flattened (c, t, py, px) patch (spec §3.1).
         let w = vb
@@ -196,17 +200,29 @@ impl VisionTower {
             .reshape((cfg.hidden_size, cfg.patch_dim()))?;
         let merged_dim = cfg.hidden_size * cfg.spatial_merge_size * cfg.spatial_merge_size;
         let blocks = (0..cfg.depth)
-            .map(|i| VisionBlock::load(vb.pp(format!("blocks.{i}")), cfg))
+            .map(|i| VisionBlock::load(vb.pp(format!("blocks.{i}")), cfg, backend))
             .collect::<Result<Vec<_>>>()?;
         let m = vb.pp("merger");
         let merger = PatchMerger {
             ln_q: RmsNorm::load(m.pp("ln_q"), cfg.hidden_size, VISION_EPS)?,
-            fc1: Linear::load(m.pp("mlp.0"), merged_dim, merged_dim, true)?,
-            fc2: Linear::load(m.pp("mlp.2"), merged_dim, cfg.out_hidden_size, true)?,
+            fc1: Linear::with_epilogue(
+                m.pp("mlp.0"),
+                merged_dim,
+                merged_dim,
+                Epilogue::GeluErf,
+                backend,
+            )?,
+            fc2: Linear::load(
+                m.pp("mlp.2"),
+                merged_dim,
+                cfg.out_hidden_size,
+                true,
+                backend,
+            )?,
             merged_dim,
         };
         Ok(Self {
-            patch_embed: Linear::new(w, None),
+            patch_embed: Linear::new(w, None, Epilogue::None, backend)?,
             blocks,
             merger,
             cfg: cfg.clone(),

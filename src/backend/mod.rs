@@ -1,0 +1,162 @@
+//! Where the matrix products run: candle's own gemm, or oneDNN loaded at run time (docs/performance.md).
+//!
+//! The model reaches the backend only through [`crate::model::layers::Linear`] and
+//! [`crate::model::attention::attention`]; everything else stays plain candle, so the model code has one shape
+//! whatever computes its products.
+
+pub mod onednn;
+
+use candle_core::{DType, Result, Tensor};
+use onednn::OneDnn;
+
+/// `--backend`: which library computes the matrix products.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Default)]
+pub enum BackendKind {
+    /// oneDNN when its library can be loaded, else candle (with a warning).
+    #[default]
+    Auto,
+    /// oneDNN, or an error saying how to install it.
+    Onednn,
+    /// candle's gemm (any device candle supports).
+    Candle,
+}
+
+/// `--dtype`: the compute dtype.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Default)]
+pub enum DTypeChoice {
+    /// bf16 on the oneDNN backend when the CPU computes bf16 natively (AMX or AVX-512 BF16), else f32.
+    #[default]
+    Auto,
+    Bf16,
+    F32,
+    F16,
+}
+
+/// The chosen backend. Cheap to copy; the oneDNN variant points at the process-wide library.
+#[derive(Clone, Copy)]
+pub enum Backend {
+    Candle,
+    OneDnn(&'static OneDnn),
+}
+
+impl std::fmt::Debug for Backend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.describe())
+    }
+}
+
+impl Backend {
+    /// Resolves `--backend`. `Auto` without the library logs one warning (with the install hint) and runs on
+    /// candle; `Onednn` without it is an error carrying the same hint.
+    pub fn select(kind: BackendKind) -> std::result::Result<Backend, String> {
+        match kind {
+            BackendKind::Candle => Ok(Backend::Candle),
+            BackendKind::Onednn => OneDnn::get().map(Backend::OneDnn),
+            BackendKind::Auto => match OneDnn::get() {
+                Ok(lib) => Ok(Backend::OneDnn(lib)),
+                Err(e) => {
+                    static WARNED: std::sync::Once = std::sync::Once::new();
+                    WARNED.call_once(|| {
+                        tracing::warn!("{e}; running the matrix products on candle (slower)")
+                    });
+                    Ok(Backend::Candle)
+                }
+            },
+        }
+    }
+
+    /// The backend the environment asks for (`GTA1_BACKEND`, default auto), for tests and benches.
+    pub fn from_env() -> std::result::Result<Backend, String> {
+        let kind = match std::env::var("GTA1_BACKEND").as_deref() {
+            Ok("candle") => BackendKind::Candle,
+            Ok("onednn") => BackendKind::Onednn,
+            Ok("auto") | Ok("") | Err(_) => BackendKind::Auto,
+            Ok(other) => return Err(format!("GTA1_BACKEND={other}: use auto, onednn or candle")),
+        };
+        Self::select(kind)
+    }
+
+    /// Every backend this machine can run: candle, and oneDNN when its library loads. With
+    /// `GTA1_REQUIRE_ONEDNN=1` (CI) a missing oneDNN is an error instead of being skipped, so a test run cannot
+    /// silently cover only one backend.
+    pub fn available() -> Vec<Backend> {
+        let mut v = vec![Backend::Candle];
+        match OneDnn::get() {
+            Ok(lib) => v.push(Backend::OneDnn(lib)),
+            Err(e) if std::env::var("GTA1_REQUIRE_ONEDNN").is_ok_and(|v| v == "1") => {
+                panic!("GTA1_REQUIRE_ONEDNN=1 but {e}")
+            }
+            Err(_) => {}
+        }
+        v
+    }
+
+    /// `--dtype auto|…` on this backend.
+    pub fn dtype(&self, choice: DTypeChoice) -> DType {
+        match choice {
+            DTypeChoice::F32 => DType::F32,
+            DTypeChoice::Bf16 => DType::BF16,
+            DTypeChoice::F16 => DType::F16,
+            DTypeChoice::Auto => match self {
+                Backend::OneDnn(lib) if lib.native_bf16() => DType::BF16,
+                _ => DType::F32,
+            },
+        }
+    }
+
+    /// One line for the log: backend, library version and instruction set.
+    pub fn describe(&self) -> String {
+        match self {
+            Backend::Candle => "candle".into(),
+            Backend::OneDnn(lib) => format!(
+                "oneDNN {} ({}, isa {})",
+                lib.version,
+                lib.path,
+                lib.isa_name()
+            ),
+        }
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            Backend::Candle => "candle",
+            Backend::OneDnn(_) => "onednn",
+        }
+    }
+
+    /// `a · b` (rank 2 or 3, equal batch) with the result in `out`: the products of attention.
+    pub fn matmul(&self, a: &Tensor, b: &Tensor, out: DType) -> Result<Tensor> {
+        match self {
+            Backend::OneDnn(lib) if a.device().is_cpu() => lib.matmul(a, b, out),
+            _ => a.matmul(b)?.to_dtype(out),
+        }
+    }
+}
+
+/// Sets the worker threads of both pools, once, before any product runs: candle's rayon pool and oneDNN's
+/// OpenMP team (through `OMP_NUM_THREADS`, read when the library loads). Idle OpenMP threads sleep at once
+/// (`OMP_WAIT_POLICY=PASSIVE`) instead of spinning against the rayon threads that run the element-wise ops
+/// between products. Variables the user set are left alone.
+///
+/// Must run before [`Backend::select`] and before other threads read the environment (call it first in main).
+pub fn configure_threads(threads: Option<usize>) -> usize {
+    let n = threads
+        .filter(|&n| n > 0)
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    // SAFETY (set_var): called at start-up, before the program starts threads that read the environment.
+    if threads.is_some() || std::env::var_os("OMP_NUM_THREADS").is_none() {
+        std::env::set_var("OMP_NUM_THREADS", n.to_string());
+    }
+    if threads.is_some() || std::env::var_os("RAYON_NUM_THREADS").is_none() {
+        // candle sizes its gemm's parallelism from this variable, not from the rayon pool.
+        std::env::set_var("RAYON_NUM_THREADS", n.to_string());
+    }
+    if std::env::var_os("OMP_WAIT_POLICY").is_none() {
+        std::env::set_var("OMP_WAIT_POLICY", "PASSIVE");
+    }
+    // Fails only when the global pool already exists (a second call); its size then stays.
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build_global();
+    n
+}

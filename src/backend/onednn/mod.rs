@@ -1,0 +1,788 @@
+//! oneDNN matrix products, loaded at run time (docs/performance.md).
+//!
+//! Two kinds of product:
+//! - [`PackedLinear`]: a checkpoint weight converted once, at load, into the blocked layout oneDNN's matmul
+//!   prefers on this CPU (`format_tag any`, queried from a primitive built for a prefill-sized M), with the
+//!   checkpoint tensor then dropped. Primitives are built lazily per row count M and cached, all reading the
+//!   same packed weight, so prefill, decode and the vision tower share one copy.
+//! - [`OneDnn::matmul`]: a batched product of two candle tensors in whatever strides they have (attention's
+//!   `Q·Kᵀ` and `P·V`), primitives cached by shape and strides.
+//!
+//! oneDNN picks its kernel (AMX, AVX-512 BF16, AVX-512, AVX2) on the CPU it runs on.
+
+pub mod ffi;
+
+use candle_core::backend::BackendStorage;
+use candle_core::{CpuStorage, DType, Device, Layout, Result, Storage, Tensor, WithDType};
+use ffi::*;
+use std::collections::HashMap;
+use std::ffi::{c_int, c_void, CStr};
+use std::sync::{Arc, Mutex, OnceLock};
+
+/// Row count the weights' layout is chosen for: prefill and the vision tower (hundreds to thousands of rows)
+/// dominate a grounding call, and decode (M = 1) runs on the same layout at memory speed.
+const PACK_FOR_ROWS: i64 = 1024;
+
+/// Cached primitives for [`OneDnn::matmul`] beyond which the cache is emptied (each is a few KB).
+const MATMUL_CACHE_LIMIT: usize = 4096;
+
+fn err(msg: impl Into<String>) -> candle_core::Error {
+    candle_core::Error::Msg(msg.into())
+}
+
+/// The loaded library, one CPU engine and the shape-keyed primitive cache.
+pub struct OneDnn {
+    api: Api,
+    engine: dnnl_engine_t,
+    /// "3.2.0 (hash …)".
+    pub version: String,
+    /// Where the library was found.
+    pub path: String,
+    isa: c_int,
+    matmuls: Mutex<HashMap<MatmulKey, Arc<Primitive>>>,
+}
+
+// SAFETY: a oneDNN CPU engine may be shared between threads (primitive creation and execution are thread-safe
+// in oneDNN v3); streams, which are not, are per thread (see `STREAMS`).
+unsafe impl Send for OneDnn {}
+unsafe impl Sync for OneDnn {}
+
+static LIBRARY: OnceLock<std::result::Result<OneDnn, String>> = OnceLock::new();
+
+/// How a user gets the library; appended to every "not found" message.
+pub const INSTALL_HINT: &str = "install oneDNN v3 (Debian trixie: `apt install libdnnl3.6`; elsewhere \
+`pip install onednn-cpu-gomp` and set GTA1_ONEDNN_LIBRARY=<prefix>/lib/libdnnl.so.3) or pass --backend candle";
+
+impl OneDnn {
+    /// The process-wide instance, loaded on first use from `GTA1_ONEDNN_LIBRARY` or the library search path.
+    pub fn get() -> std::result::Result<&'static OneDnn, String> {
+        LIBRARY
+            .get_or_init(Self::load)
+            .as_ref()
+            .map_err(Clone::clone)
+    }
+
+    fn load() -> std::result::Result<OneDnn, String> {
+        let candidates: Vec<String> = match std::env::var("GTA1_ONEDNN_LIBRARY") {
+            Ok(p) if !p.is_empty() => vec![p],
+            _ => vec!["libdnnl.so.3".into(), "libdnnl.so".into()],
+        };
+        let mut tried = Vec::new();
+        let (lib, path) = candidates
+            .iter()
+            .find_map(|c| {
+                // SAFETY: loading a shared library runs its initialisers; oneDNN's are benign.
+                match unsafe { libloading::Library::new(c) } {
+                    Ok(l) => Some((l, c.clone())),
+                    Err(e) => {
+                        tried.push(format!("{c}: {e}"));
+                        None
+                    }
+                }
+            })
+            .ok_or_else(|| {
+                format!(
+                    "oneDNN library not found ({}); {INSTALL_HINT}",
+                    tried.join("; ")
+                )
+            })?;
+        // SAFETY: the library exports the oneDNN v3 C API, whose signatures `ffi` declares.
+        let api = unsafe { Api::new(lib) }
+            .map_err(|e| format!("{path} is not a oneDNN v3 library ({e}); {INSTALL_HINT}"))?;
+        let v = unsafe { &*(api.dnnl_version)() };
+        if v.major != 3 {
+            return Err(format!(
+                "{path} is oneDNN {}.{}; gta1 needs v3; {INSTALL_HINT}",
+                v.major, v.minor
+            ));
+        }
+        let hash = if v.hash.is_null() {
+            String::new()
+        } else {
+            unsafe { CStr::from_ptr(v.hash) }
+                .to_string_lossy()
+                .into_owned()
+        };
+        let mut engine = std::ptr::null_mut();
+        check(
+            unsafe { (api.dnnl_engine_create)(&mut engine, DNNL_CPU, 0) },
+            "engine_create",
+        )
+        .map_err(|e| e.to_string())?;
+        let isa = unsafe { (api.dnnl_get_effective_cpu_isa)() };
+        Ok(OneDnn {
+            version: format!("{}.{}.{} ({hash})", v.major, v.minor, v.patch),
+            path,
+            isa,
+            api,
+            engine,
+            matmuls: Mutex::new(HashMap::new()),
+        })
+    }
+
+    /// The instruction set oneDNN's kernels use on this CPU.
+    pub fn isa_name(&self) -> &'static str {
+        let has = |bits: c_int| self.isa & bits == bits;
+        if has(DNNL_CPU_ISA_AVX512_CORE_AMX) {
+            "avx512_core_amx"
+        } else if has(DNNL_CPU_ISA_AVX512_CORE_BF16) {
+            "avx512_core_bf16"
+        } else if has(DNNL_CPU_ISA_AVX512_CORE) {
+            "avx512_core"
+        } else if has(DNNL_CPU_ISA_AVX2) {
+            "avx2"
+        } else {
+            "sse4.1"
+        }
+    }
+
+    /// Whether the CPU computes bf16 products natively (AMX or AVX-512 BF16), i.e. bf16 is the fast dtype.
+    pub fn native_bf16(&self) -> bool {
+        self.isa & DNNL_CPU_ISA_AVX512_CORE_BF16 == DNNL_CPU_ISA_AVX512_CORE_BF16
+    }
+
+    fn md_tag(&self, dims: &[i64], dt: c_int, tag: c_int) -> Result<Md<'_>> {
+        let mut md = std::ptr::null_mut();
+        check(
+            unsafe {
+                (self.api.dnnl_memory_desc_create_with_tag)(
+                    &mut md,
+                    dims.len() as c_int,
+                    dims.as_ptr(),
+                    dt,
+                    tag,
+                )
+            },
+            "memory_desc_create_with_tag",
+        )?;
+        Ok(Md { api: &self.api, md })
+    }
+
+    fn md_strides(&self, dims: &[i64], dt: c_int, strides: &[i64]) -> Result<Md<'_>> {
+        let mut md = std::ptr::null_mut();
+        check(
+            unsafe {
+                (self.api.dnnl_memory_desc_create_with_strides)(
+                    &mut md,
+                    dims.len() as c_int,
+                    dims.as_ptr(),
+                    dt,
+                    strides.as_ptr(),
+                )
+            },
+            "memory_desc_create_with_strides",
+        )?;
+        Ok(Md { api: &self.api, md })
+    }
+
+    fn matmul_primitive(
+        &self,
+        src: &Md,
+        wei: const_dnnl_memory_desc_t,
+        bias: Option<&Md>,
+        dst: &Md,
+        gelu: bool,
+    ) -> Result<Primitive> {
+        let mut attr = std::ptr::null_mut();
+        let mut post_ops = std::ptr::null_mut();
+        if gelu {
+            check(
+                unsafe { (self.api.dnnl_primitive_attr_create)(&mut attr) },
+                "attr_create",
+            )?;
+            check(
+                unsafe { (self.api.dnnl_post_ops_create)(&mut post_ops) },
+                "post_ops_create",
+            )?;
+            check(
+                unsafe {
+                    (self.api.dnnl_post_ops_append_eltwise)(
+                        post_ops,
+                        DNNL_ELTWISE_GELU_ERF,
+                        0.0,
+                        0.0,
+                    )
+                },
+                "append_eltwise",
+            )?;
+            check(
+                unsafe { (self.api.dnnl_primitive_attr_set_post_ops)(attr, post_ops) },
+                "set_post_ops",
+            )?;
+        }
+        let mut pd = std::ptr::null_mut();
+        let status = unsafe {
+            (self.api.dnnl_matmul_primitive_desc_create)(
+                &mut pd,
+                self.engine,
+                src.md,
+                wei,
+                bias.map_or(std::ptr::null(), |b| b.md as *const c_void),
+                dst.md,
+                attr,
+            )
+        };
+        if gelu {
+            unsafe {
+                (self.api.dnnl_post_ops_destroy)(post_ops);
+                (self.api.dnnl_primitive_attr_destroy)(attr);
+            }
+        }
+        check(status, "matmul_primitive_desc_create")?;
+        let prim = Primitive::from_pd(&self.api, pd);
+        unsafe { (self.api.dnnl_primitive_desc_destroy)(pd) };
+        prim
+    }
+
+    /// Runs `prim` on this thread's stream with `args` (argument id, descriptor, buffer) and waits.
+    fn execute(
+        &self,
+        prim: &Primitive,
+        args: &[(c_int, const_dnnl_memory_desc_t, *mut c_void)],
+        persistent: &[(c_int, dnnl_memory_t)],
+    ) -> Result<()> {
+        let mut mems = Vec::with_capacity(args.len());
+        let mut exec = Vec::with_capacity(args.len() + persistent.len());
+        let mut result = Ok(());
+        for &(arg, md, ptr) in args {
+            let mut m = std::ptr::null_mut();
+            let s = unsafe { (self.api.dnnl_memory_create)(&mut m, md, self.engine, ptr) };
+            if let Err(e) = check(s, "memory_create") {
+                result = Err(e);
+                break;
+            }
+            mems.push(m);
+            exec.push(dnnl_exec_arg_t { arg, memory: m });
+        }
+        if result.is_ok() {
+            exec.extend(
+                persistent
+                    .iter()
+                    .map(|&(arg, memory)| dnnl_exec_arg_t { arg, memory }),
+            );
+            result = self.with_stream(|stream| {
+                check(
+                    unsafe {
+                        (self.api.dnnl_primitive_execute)(
+                            prim.0,
+                            stream,
+                            exec.len() as c_int,
+                            exec.as_ptr(),
+                        )
+                    },
+                    "primitive_execute",
+                )?;
+                check(
+                    unsafe { (self.api.dnnl_stream_wait)(stream) },
+                    "stream_wait",
+                )
+            });
+        }
+        for m in mems {
+            unsafe { (self.api.dnnl_memory_destroy)(m) };
+        }
+        result
+    }
+
+    fn with_stream<T>(&self, f: impl FnOnce(dnnl_stream_t) -> Result<T>) -> Result<T> {
+        STREAM.with(|cell| {
+            let mut slot = cell.borrow_mut();
+            if slot.is_none() {
+                let mut s = std::ptr::null_mut();
+                check(
+                    unsafe {
+                        (self.api.dnnl_stream_create)(
+                            &mut s,
+                            self.engine,
+                            DNNL_STREAM_DEFAULT_FLAGS,
+                        )
+                    },
+                    "stream_create",
+                )?;
+                *slot = Some(ThreadStream {
+                    stream: s,
+                    destroy: self.api.dnnl_stream_destroy,
+                });
+            }
+            f(slot.as_ref().expect("stream just created").stream)
+        })
+    }
+
+    /// `a · b` for `a: [.., M, K]`, `b: [.., K, N]` (rank 2 or 3, equal batch), any strides with a unit stride
+    /// in one of the two last dimensions (others are made contiguous first); the result is contiguous in
+    /// `out` dtype, accumulated in f32.
+    pub fn matmul(&self, a: &Tensor, b: &Tensor, out: DType) -> Result<Tensor> {
+        let a = strided_operand(a)?;
+        let b = strided_operand(b)?;
+        if a.dtype() != b.dtype() {
+            return Err(err(format!(
+                "matmul operands differ in dtype: {:?} and {:?}",
+                a.dtype(),
+                b.dtype()
+            )));
+        }
+        let (ad, bd) = (a.dims(), b.dims());
+        let r = ad.len();
+        if r != bd.len()
+            || !(2..=3).contains(&r)
+            || ad[r - 1] != bd[r - 2]
+            || ad[..r - 2] != bd[..r - 2]
+        {
+            return Err(err(format!("matmul shapes do not match: {ad:?} · {bd:?}")));
+        }
+        let mut od = ad.to_vec();
+        od[r - 1] = bd[r - 1];
+        let key = MatmulKey {
+            dtypes: [dt(a.dtype())?, dt(b.dtype())?, dt(out)?],
+            a: dims_strides(&a),
+            b: dims_strides(&b),
+            out: od.iter().map(|&d| d as i64).collect(),
+        };
+        let n_out: usize = od.iter().product();
+        if n_out == 0 || ad[r - 1] == 0 {
+            return Tensor::zeros(od, out, &Device::Cpu);
+        }
+        let a_md = self.md_strides(&key.a.0, key.dtypes[0], &key.a.1)?;
+        let b_md = self.md_strides(&key.b.0, key.dtypes[1], &key.b.1)?;
+        let o_md = self.md_tag(&key.out, key.dtypes[2], contiguous_tag(r))?;
+        let prim = {
+            let cached = self
+                .matmuls
+                .lock()
+                .expect("matmul cache")
+                .get(&key)
+                .cloned();
+            match cached {
+                Some(p) => p,
+                None => {
+                    let p = Arc::new(self.matmul_primitive(&a_md, b_md.md, None, &o_md, false)?);
+                    let mut cache = self.matmuls.lock().expect("matmul cache");
+                    if cache.len() >= MATMUL_CACHE_LIMIT {
+                        cache.clear();
+                    }
+                    cache.insert(key, p.clone());
+                    p
+                }
+            }
+        };
+        let (sa, la) = a.storage_and_layout();
+        let (sb, lb) = b.storage_and_layout();
+        let pa = data_ptr(&sa, la)?;
+        let pb = data_ptr(&sb, lb)?;
+        with_output(out, n_out, od, |po| {
+            self.execute(
+                &prim,
+                &[
+                    (DNNL_ARG_SRC, a_md.md, pa),
+                    (DNNL_ARG_WEIGHTS, b_md.md, pb),
+                    (DNNL_ARG_DST, o_md.md, po),
+                ],
+                &[],
+            )
+        })
+    }
+}
+
+thread_local! {
+    /// oneDNN streams are not thread-safe: one per thread that runs products, destroyed with the thread.
+    static STREAM: std::cell::RefCell<Option<ThreadStream>> = const { std::cell::RefCell::new(None) };
+}
+
+struct ThreadStream {
+    stream: dnnl_stream_t,
+    destroy: unsafe extern "C" fn(dnnl_stream_t) -> dnnl_status_t,
+}
+
+impl Drop for ThreadStream {
+    fn drop(&mut self) {
+        unsafe { (self.destroy)(self.stream) };
+    }
+}
+
+fn check(status: dnnl_status_t, what: &str) -> Result<()> {
+    if status == DNNL_SUCCESS {
+        Ok(())
+    } else {
+        Err(err(format!(
+            "oneDNN {what} failed: {} ({status})",
+            status_name(status)
+        )))
+    }
+}
+
+/// An owned memory descriptor.
+struct Md<'a> {
+    api: &'a Api,
+    md: dnnl_memory_desc_t,
+}
+
+impl Drop for Md<'_> {
+    fn drop(&mut self) {
+        unsafe { (self.api.dnnl_memory_desc_destroy)(self.md) };
+    }
+}
+
+/// An owned primitive (with the implementation name oneDNN chose, for logs and tests).
+pub struct Primitive(
+    dnnl_primitive_t,
+    unsafe extern "C" fn(dnnl_primitive_t) -> dnnl_status_t,
+    String,
+);
+
+// SAFETY: oneDNN primitives are immutable after creation and may be executed from several threads at once.
+unsafe impl Send for Primitive {}
+unsafe impl Sync for Primitive {}
+
+impl Primitive {
+    fn from_pd(api: &Api, pd: dnnl_primitive_desc_t) -> Result<Self> {
+        let mut impl_name: *const std::ffi::c_char = std::ptr::null();
+        unsafe {
+            (api.dnnl_primitive_desc_query)(
+                pd,
+                DNNL_QUERY_IMPL_INFO_STR,
+                0,
+                &mut impl_name as *mut _ as *mut c_void,
+            )
+        };
+        let name = if impl_name.is_null() {
+            String::new()
+        } else {
+            unsafe { CStr::from_ptr(impl_name) }
+                .to_string_lossy()
+                .into_owned()
+        };
+        let mut p = std::ptr::null_mut();
+        check(
+            unsafe { (api.dnnl_primitive_create)(&mut p, pd) },
+            "primitive_create",
+        )?;
+        Ok(Self(p, api.dnnl_primitive_destroy, name))
+    }
+}
+
+impl Drop for Primitive {
+    fn drop(&mut self) {
+        unsafe { (self.1)(self.0) };
+    }
+}
+
+#[derive(Clone, PartialEq, Eq, Hash)]
+struct MatmulKey {
+    dtypes: [c_int; 3],
+    a: (Vec<i64>, Vec<i64>),
+    b: (Vec<i64>, Vec<i64>),
+    out: Vec<i64>,
+}
+
+fn dt(d: DType) -> Result<c_int> {
+    match d {
+        DType::F32 => Ok(DNNL_F32),
+        DType::BF16 => Ok(DNNL_BF16),
+        DType::F16 => Ok(DNNL_F16),
+        other => Err(err(format!(
+            "the oneDNN backend computes in f32, bf16 or f16, not {other:?}"
+        ))),
+    }
+}
+
+fn contiguous_tag(rank: usize) -> c_int {
+    // dnnl_ab (2-D) and dnnl_abc (3-D) are consecutive.
+    DNNL_AB + rank as c_int - 2
+}
+
+fn dims_strides(t: &Tensor) -> (Vec<i64>, Vec<i64>) {
+    let l = t.layout();
+    (
+        l.dims().iter().map(|&d| d as i64).collect(),
+        l.stride().iter().map(|&s| s as i64).collect(),
+    )
+}
+
+/// `t` itself when oneDNN can read its strides (a unit stride in one of the two inner dimensions, none zero),
+/// else a contiguous copy.
+fn strided_operand(t: &Tensor) -> Result<Tensor> {
+    let l = t.layout();
+    let r = l.dims().len();
+    let st = l.stride();
+    let ok = r >= 2
+        && (st[r - 1] == 1 || st[r - 2] == 1)
+        && st.iter().zip(l.dims()).all(|(&s, &d)| s > 0 || d == 1);
+    if ok {
+        Ok(t.clone())
+    } else {
+        t.contiguous()
+    }
+}
+
+/// Address of the first element of `layout` in a CPU storage.
+fn data_ptr(storage: &Storage, layout: &Layout) -> Result<*mut c_void> {
+    let Storage::Cpu(cpu) = storage else {
+        return Err(err(
+            "the oneDNN backend runs on the CPU only: use --backend candle for other devices",
+        ));
+    };
+    let off = layout.start_offset();
+    let p = match cpu {
+        CpuStorage::F32(v) => v[off..].as_ptr() as *const c_void,
+        CpuStorage::BF16(v) => v[off..].as_ptr() as *const c_void,
+        CpuStorage::F16(v) => v[off..].as_ptr() as *const c_void,
+        other => {
+            return Err(err(format!(
+                "oneDNN products take f32, bf16 or f16 tensors, not {:?}",
+                other.dtype()
+            )))
+        }
+    };
+    // oneDNN takes `void *` for every buffer; it only writes to destinations.
+    Ok(p as *mut c_void)
+}
+
+/// Allocates a `dtype` output of `n` elements, lets `fill` write all of it through the pointer, and wraps it.
+fn with_output(
+    dtype: DType,
+    n: usize,
+    shape: Vec<usize>,
+    fill: impl FnOnce(*mut c_void) -> Result<()>,
+) -> Result<Tensor> {
+    fn run<T: WithDType>(
+        n: usize,
+        shape: Vec<usize>,
+        fill: impl FnOnce(*mut c_void) -> Result<()>,
+    ) -> Result<Tensor> {
+        let mut v: Vec<T> = Vec::with_capacity(n);
+        fill(v.as_mut_ptr() as *mut c_void)?;
+        // SAFETY: the primitive wrote all n elements of the destination (a dense buffer of exactly n).
+        unsafe { v.set_len(n) };
+        Tensor::from_vec(v, shape, &Device::Cpu)
+    }
+    match dtype {
+        DType::F32 => run::<f32>(n, shape, fill),
+        DType::BF16 => run::<half::bf16>(n, shape, fill),
+        DType::F16 => run::<half::f16>(n, shape, fill),
+        other => Err(err(format!("no oneDNN output in {other:?}"))),
+    }
+}
+
+/// A weight `[out, in]` packed for `y = x Wᵀ + b` (optionally followed by exact GELU, fused as a post-op).
+pub struct PackedLinear {
+    lib: &'static OneDnn,
+    weights: dnnl_memory_t,
+    weights_md: dnnl_memory_desc_t,
+    bias: Option<Tensor>,
+    dtype: DType,
+    in_dim: usize,
+    out_dim: usize,
+    gelu: bool,
+    by_rows: Mutex<HashMap<usize, Arc<Primitive>>>,
+}
+
+// SAFETY: the packed weight memory is written once in `new` and only read afterwards.
+unsafe impl Send for PackedLinear {}
+unsafe impl Sync for PackedLinear {}
+
+impl std::fmt::Debug for PackedLinear {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PackedLinear")
+            .field("in", &self.in_dim)
+            .field("out", &self.out_dim)
+            .field("dtype", &self.dtype)
+            .field("gelu", &self.gelu)
+            .finish()
+    }
+}
+
+impl PackedLinear {
+    /// Reorders `weight` (`[out, in]`, row-major as in the checkpoint) into oneDNN's preferred layout; the
+    /// caller drops `weight` afterwards, so memory holds only the packed copy.
+    pub fn new(
+        lib: &'static OneDnn,
+        weight: &Tensor,
+        bias: Option<Tensor>,
+        gelu: bool,
+    ) -> Result<Self> {
+        let (out_dim, in_dim) = weight.dims2()?;
+        let dtype = weight.dtype();
+        let d = dt(dtype)?;
+        let weight = weight.contiguous()?;
+        let (k, n) = (in_dim as i64, out_dim as i64);
+        // Logical K×N; the checkpoint's [N, K] rows are the `ba` layout of it.
+        let plain = lib.md_tag(&[k, n], d, DNNL_BA)?;
+        let any = lib.md_tag(&[k, n], d, DNNL_FORMAT_TAG_ANY)?;
+        let src = lib.md_tag(&[PACK_FOR_ROWS, k], d, DNNL_AB)?;
+        let dst = lib.md_tag(&[PACK_FOR_ROWS, n], d, DNNL_AB)?;
+        let mut pd = std::ptr::null_mut();
+        check(
+            unsafe {
+                (lib.api.dnnl_matmul_primitive_desc_create)(
+                    &mut pd,
+                    lib.engine,
+                    src.md,
+                    any.md,
+                    std::ptr::null(),
+                    dst.md,
+                    std::ptr::null_mut(),
+                )
+            },
+            "matmul_primitive_desc_create (packing)",
+        )?;
+        let mut weights_md = std::ptr::null_mut();
+        let cloned = check(
+            unsafe {
+                (lib.api.dnnl_memory_desc_clone)(
+                    &mut weights_md,
+                    (lib.api.dnnl_primitive_desc_query_md)(pd, DNNL_QUERY_WEIGHTS_MD, 0),
+                )
+            },
+            "memory_desc_clone",
+        );
+        unsafe { (lib.api.dnnl_primitive_desc_destroy)(pd) };
+        cloned?;
+        let packed_md = Md {
+            api: &lib.api,
+            md: weights_md,
+        };
+        let mut weights = std::ptr::null_mut();
+        check(
+            unsafe {
+                (lib.api.dnnl_memory_create)(
+                    &mut weights,
+                    packed_md.md,
+                    lib.engine,
+                    DNNL_MEMORY_ALLOCATE,
+                )
+            },
+            "memory_create (packed weights)",
+        )?;
+        let this = Self {
+            lib,
+            weights,
+            weights_md: packed_md.md,
+            bias: match bias {
+                Some(b) => Some(b.to_dtype(dtype)?.reshape((1, out_dim))?.contiguous()?),
+                None => None,
+            },
+            dtype,
+            in_dim,
+            out_dim,
+            gelu,
+            by_rows: Mutex::new(HashMap::new()),
+        };
+        std::mem::forget(packed_md); // owned by `this` now, destroyed in its Drop
+        let mut rpd = std::ptr::null_mut();
+        check(
+            unsafe {
+                (lib.api.dnnl_reorder_primitive_desc_create)(
+                    &mut rpd,
+                    plain.md,
+                    lib.engine,
+                    this.weights_md,
+                    lib.engine,
+                    std::ptr::null_mut(),
+                )
+            },
+            "reorder_primitive_desc_create",
+        )?;
+        let reorder = Primitive::from_pd(&lib.api, rpd);
+        unsafe { (lib.api.dnnl_primitive_desc_destroy)(rpd) };
+        let reorder = reorder?;
+        let (s, l) = weight.storage_and_layout();
+        let p = data_ptr(&s, l)?;
+        lib.execute(
+            &reorder,
+            &[(DNNL_ARG_FROM, plain.md, p)],
+            &[(DNNL_ARG_TO, this.weights)],
+        )?;
+        Ok(this)
+    }
+
+    pub fn dtype(&self) -> DType {
+        self.dtype
+    }
+
+    /// The oneDNN implementation used for `rows` rows (e.g. "brg:avx512_core_amx"), for logs and tests.
+    pub fn implementation(&self, rows: usize) -> Result<String> {
+        Ok(self.primitive(rows)?.2.clone())
+    }
+
+    fn primitive(&self, rows: usize) -> Result<Arc<Primitive>> {
+        if let Some(p) = self.by_rows.lock().expect("primitive cache").get(&rows) {
+            return Ok(p.clone());
+        }
+        let d = dt(self.dtype)?;
+        let src = self
+            .lib
+            .md_tag(&[rows as i64, self.in_dim as i64], d, DNNL_AB)?;
+        let dst = self
+            .lib
+            .md_tag(&[rows as i64, self.out_dim as i64], d, DNNL_AB)?;
+        let bias = match self.bias {
+            Some(_) => Some(self.lib.md_tag(&[1, self.out_dim as i64], d, DNNL_AB)?),
+            None => None,
+        };
+        let p = Arc::new(self.lib.matmul_primitive(
+            &src,
+            self.weights_md,
+            bias.as_ref(),
+            &dst,
+            self.gelu,
+        )?);
+        let mut cache = self.by_rows.lock().expect("primitive cache");
+        if cache.len() >= 64 {
+            // Prefill lengths vary per request; keep the cache from growing without bound.
+            cache.retain(|&r, _| r == 1);
+        }
+        cache.insert(rows, p.clone());
+        Ok(p)
+    }
+
+    /// `x: [rows, in]` → `[rows, out]` in the weight's dtype (`x` is converted to it when it differs).
+    pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let (rows, k) = x.dims2()?;
+        if k != self.in_dim {
+            return Err(err(format!(
+                "linear expects {} input features, got {k}",
+                self.in_dim
+            )));
+        }
+        if rows == 0 {
+            return Tensor::zeros((0, self.out_dim), self.dtype, &Device::Cpu);
+        }
+        let x = x.to_dtype(self.dtype)?.contiguous()?;
+        let prim = self.primitive(rows)?;
+        let d = dt(self.dtype)?;
+        let src = self.lib.md_tag(&[rows as i64, k as i64], d, DNNL_AB)?;
+        let dst = self
+            .lib
+            .md_tag(&[rows as i64, self.out_dim as i64], d, DNNL_AB)?;
+        let bias_md = match self.bias {
+            Some(_) => Some(self.lib.md_tag(&[1, self.out_dim as i64], d, DNNL_AB)?),
+            None => None,
+        };
+        let (sx, lx) = x.storage_and_layout();
+        let px = data_ptr(&sx, lx)?;
+        let bias_guard = self.bias.as_ref().map(|b| b.storage_and_layout());
+        let mut args = vec![(DNNL_ARG_SRC, src.md as const_dnnl_memory_desc_t, px)];
+        if let (Some((sb, lb)), Some(md)) = (&bias_guard, &bias_md) {
+            args.push((DNNL_ARG_BIAS, md.md, data_ptr(sb, lb)?));
+        }
+        with_output(
+            self.dtype,
+            rows * self.out_dim,
+            vec![rows, self.out_dim],
+            |po| {
+                args.push((DNNL_ARG_DST, dst.md, po));
+                self.lib
+                    .execute(&prim, &args, &[(DNNL_ARG_WEIGHTS, self.weights)])
+            },
+        )
+    }
+}
+
+impl Drop for PackedLinear {
+    fn drop(&mut self) {
+        unsafe {
+            (self.lib.api.dnnl_memory_destroy)(self.weights);
+            (self.lib.api.dnnl_memory_desc_destroy)(self.weights_md);
+        }
+    }
+}
