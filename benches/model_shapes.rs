@@ -38,12 +38,24 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(2);
-    let threads = rayon::current_num_threads();
+    let threads = gta1::backend::configure_threads(None);
+    let backend = gta1::backend::Backend::from_env().unwrap();
+    let dtype = match std::env::var("GTA1_DTYPE").as_deref() {
+        Ok("f32") => candle_core::DType::F32,
+        Ok("bf16") => candle_core::DType::BF16,
+        _ => backend.dtype(gta1::backend::DTypeChoice::Auto),
+    };
     let cfg = config_7b();
-    println!("gta1 model_shapes: f32, {threads} threads, best of {runs}");
+    println!(
+        "gta1 model_shapes: {} {dtype:?}, {threads} threads, best of {runs}",
+        backend.describe()
+    );
+    let randn = |shape: &[usize]| randn(shape).to_dtype(dtype).unwrap();
 
     // Vision tower.
-    let tower = with_random_weights(|vb, be| VisionTower::load(vb, &cfg.vision, be));
+    let tower = with_random_weights_on(backend, dtype, |vb, be| {
+        VisionTower::load(vb, &cfg.vision, be)
+    });
     let grids = [[1usize, 78, 138]];
     {
         // Full attention alone (16 heads × 10,764 × 80) at several score-block budgets.
@@ -76,7 +88,7 @@ fn main() {
         use gta1::model::vision::WindowLayout;
         let layout = WindowLayout::new(&grids, 2, cfg.vision.window_merged());
         let x = randn(&[78 * 138, 1280]);
-        let ang = randn(&[78 * 138, 40]);
+        let ang = common::randn(&[78 * 138, 40]);
         let (c, s) = (ang.cos().unwrap(), ang.sin().unwrap());
         let b = &tower.blocks()[0];
         let t = Instant::now();
@@ -108,7 +120,7 @@ fn main() {
     let mut text_cfg = cfg.text.clone();
     text_cfg.num_hidden_layers = 1;
     text_cfg.vocab_size = 1024;
-    let layer = with_random_weights(|vb, be| TextModel::load(vb, &text_cfg, be));
+    let layer = with_random_weights_on(backend, dtype, |vb, be| TextModel::load(vb, &text_cfg, be));
     let x = randn(&[2800, text_cfg.hidden_size]);
     let pos: Vec<i64> = (0..2800).collect();
     let t = time(runs, || {

@@ -101,8 +101,7 @@ pub fn attention(
                     let bias = causal_bias(c, kv_len, offset + a, groups, q.device())?;
                     scores = scores.broadcast_add(&bias)?;
                 }
-                let probs = super::softmax::softmax_last_dim(&scores, q.dtype())?;
-                let o = backend.matmul(&probs, &v_c, q.dtype())?; // [KVH, G·c, D]
+                let o = weighted_values(&scores, &v_c, backend)?; // [KVH, G·c, D]
                 outs.push(o.reshape((h, c, d))?);
                 a += c;
             }
@@ -176,8 +175,7 @@ fn segment_run(
                 let c = chunk.min(len - q0);
                 let q = q_head.narrow(0, a + q0, c)?;
                 let scores = backend.matmul(&q, &kt, DType::F32)?;
-                let probs = super::softmax::softmax_last_dim(&scores, qh.dtype())?;
-                rows.push(backend.matmul(&probs, &v, qh.dtype())?);
+                rows.push(weighted_values(&scores, &v, backend)?);
                 q0 += c;
             }
             heads.push(Tensor::cat(&rows, 0)?);
@@ -185,6 +183,16 @@ fn segment_run(
         outs.push(Tensor::stack(&heads, 0)?);
     }
     Tensor::cat(&outs, 1)
+}
+
+/// `softmax(scores) · v` in `v`'s dtype: the exponentials (in `v`'s dtype, as the reference casts the
+/// weights before the product) times `v`, accumulated in f32, then divided by the row sums.
+fn weighted_values(scores: &Tensor, v: &Tensor, backend: Backend) -> Result<Tensor> {
+    let (e, inv_sum) = super::softmax::exp_rows(scores, v.dtype())?;
+    backend
+        .matmul(&e, v, DType::F32)?
+        .broadcast_mul(&inv_sum)?
+        .to_dtype(v.dtype())
 }
 
 /// `[KVH, …]` → `[KVH·groups, …]`, each KV head repeated for its block of query heads (only used for the

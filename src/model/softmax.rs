@@ -64,6 +64,13 @@ fn softmax_row_impl(row: &mut [f32]) {
     }
 }
 
+/// The same code compiled for AVX-512, where the exponential vectorises 16-wide; chosen at run time.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn softmax_row_avx512(row: &mut [f32]) {
+    softmax_row_impl(row)
+}
+
 /// The same code compiled for AVX2+FMA, where the exponential vectorises 8-wide; chosen at run time.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
@@ -74,6 +81,10 @@ unsafe fn softmax_row_avx2(row: &mut [f32]) {
 fn softmax_row(row: &mut [f32]) {
     #[cfg(target_arch = "x86_64")]
     {
+        if std::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports the features the function was compiled for.
+            return unsafe { softmax_row_avx512(row) };
+        }
         if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
             // SAFETY: the CPU supports the features the function was compiled for.
             return unsafe { softmax_row_avx2(row) };
@@ -114,6 +125,154 @@ pub fn softmax_last_dim(scores: &Tensor, out_dtype: DType) -> Result<Tensor> {
     };
     s.inplace_op1(&SoftmaxInPlace)?;
     s.to_dtype(out_dtype)
+}
+
+/// Row max, then `exp(x − max)` written to `out` (as `T`) while summing; returns the row sum.
+#[inline(always)]
+fn exp_row_impl<T: ExpOut>(row: &[f32], out: &mut [T]) -> f32 {
+    let mut max = f32::NEG_INFINITY;
+    for &v in row.iter() {
+        max = if v > max { v } else { max };
+    }
+    if max == f32::NEG_INFINITY {
+        out.iter_mut().for_each(|o| *o = T::from_exp(0.0));
+        return 0.0;
+    }
+    let mut lanes = [0f32; 16];
+    let mut rc = row.chunks_exact(16);
+    let mut oc = out.chunks_exact_mut(16);
+    for (r, o) in (&mut rc).zip(&mut oc) {
+        for i in 0..16 {
+            let e = T::round(exp_f32(r[i] - max));
+            o[i] = T::from_exp(e);
+            lanes[i] += e;
+        }
+    }
+    let mut sum: f32 = lanes.iter().sum();
+    for (r, o) in rc.remainder().iter().zip(oc.into_remainder()) {
+        let e = T::round(exp_f32(*r - max));
+        *o = T::from_exp(e);
+        sum += e;
+    }
+    sum
+}
+
+/// Element types the unnormalised exponentials are written in.
+trait ExpOut: Copy + Send + Sync + candle_core::WithDType {
+    /// The value as it will be stored (so the sum is of exactly the stored values).
+    fn round(e: f32) -> f32;
+    fn from_exp(e: f32) -> Self;
+}
+
+impl ExpOut for f32 {
+    #[inline(always)]
+    fn round(e: f32) -> f32 {
+        e
+    }
+    #[inline(always)]
+    fn from_exp(e: f32) -> Self {
+        e
+    }
+}
+
+impl ExpOut for half::bf16 {
+    /// Round to nearest even on the bit pattern: exponentials are finite and ≥ 0, so no NaN case, and the
+    /// integer arithmetic vectorises (half's own conversion does not).
+    #[inline(always)]
+    fn round(e: f32) -> f32 {
+        let b = e.to_bits();
+        f32::from_bits((b + 0x7FFF + ((b >> 16) & 1)) & 0xFFFF_0000)
+    }
+    #[inline(always)]
+    fn from_exp(e: f32) -> Self {
+        half::bf16::from_bits((e.to_bits() >> 16) as u16)
+    }
+}
+
+impl ExpOut for half::f16 {
+    #[inline(always)]
+    fn round(e: f32) -> f32 {
+        half::f16::from_f32(e).to_f32()
+    }
+    #[inline(always)]
+    fn from_exp(e: f32) -> Self {
+        half::f16::from_f32(e)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn exp_row_avx512<T: ExpOut>(row: &[f32], out: &mut [T]) -> f32 {
+    exp_row_impl(row, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn exp_row_avx2<T: ExpOut>(row: &[f32], out: &mut [T]) -> f32 {
+    exp_row_impl(row, out)
+}
+
+fn exp_row<T: ExpOut>(row: &[f32], out: &mut [T]) -> f32 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports the features the function was compiled for.
+            return unsafe { exp_row_avx512(row, out) };
+        }
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // SAFETY: as above.
+            return unsafe { exp_row_avx2(row, out) };
+        }
+    }
+    exp_row_impl(row, out)
+}
+
+fn exp_rows_typed<T: ExpOut>(data: &[f32], n: usize, shape: &[usize]) -> Result<(Tensor, Tensor)> {
+    let rows = data.len() / n.max(1);
+    let mut out: Vec<T> = vec![T::from_exp(0.0); data.len()];
+    let mut inv = vec![0f32; rows];
+    data.par_chunks(n.max(1))
+        .zip(out.par_chunks_mut(n.max(1)))
+        .zip(inv.par_iter_mut())
+        .for_each(|((r, o), s)| {
+            let sum = exp_row(r, o);
+            *s = if sum > 0.0 { 1.0 / sum } else { 0.0 };
+        });
+    let mut inv_shape = shape.to_vec();
+    *inv_shape.last_mut().expect("rank ≥ 1") = 1;
+    Ok((
+        Tensor::from_vec(out, shape, &candle_core::Device::Cpu)?,
+        Tensor::from_vec(inv, inv_shape, &candle_core::Device::Cpu)?,
+    ))
+}
+
+/// Softmax with the division left to the caller: `(exp(x − rowmax)` in `out_dtype`, `1 / rowsum` f32 `[.., 1]`).
+///
+/// Attention multiplies the unnormalised weights by V and scales the `[rows, head_dim]` result instead of the
+/// `[rows, keys]` weights: one pass over the scores fewer, and no f32 copy of the weights (the sum is of the
+/// values as stored, so the weights still sum to one). A fully masked row gives zeros.
+pub fn exp_rows(scores: &Tensor, out_dtype: DType) -> Result<(Tensor, Tensor)> {
+    let s = if scores.dtype() == DType::F32 && scores.is_contiguous() {
+        scores.clone()
+    } else {
+        scores.to_dtype(DType::F32)?.contiguous()?
+    };
+    let shape = s.dims().to_vec();
+    let n = *shape.last().unwrap_or(&1);
+    let (storage, layout) = s.storage_and_layout();
+    let candle_core::Storage::Cpu(CpuStorage::F32(all)) = &*storage else {
+        candle_core::bail!("exp_rows runs on CPU f32 scores");
+    };
+    let Some((a, b)) = layout.contiguous_offsets() else {
+        candle_core::bail!("exp_rows expects contiguous scores");
+    };
+    let data = &all[a..b];
+    match out_dtype {
+        DType::F32 => exp_rows_typed::<f32>(data, n, &shape),
+        DType::BF16 => exp_rows_typed::<half::bf16>(data, n, &shape),
+        DType::F16 => exp_rows_typed::<half::f16>(data, n, &shape),
+        other => candle_core::bail!("attention weights in {other:?} are not supported"),
+    }
 }
 
 #[cfg(test)]
@@ -157,5 +316,46 @@ mod tests {
             .to_scalar()
             .unwrap();
         assert!(d < 1e-7, "{d}");
+    }
+
+    #[test]
+    fn exp_rows_times_inverse_sum_is_softmax() {
+        let v: Vec<f32> = (0..5 * 37)
+            .map(|i| ((i * 7919) % 1000) as f32 / 37.0 - 13.0)
+            .collect();
+        let mut v2 = v.clone();
+        v2[37..74].fill(f32::NEG_INFINITY); // a fully masked row
+        let t = Tensor::from_vec(v2, (5, 37), &Device::Cpu).unwrap();
+        let want = softmax_last_dim(&t.copy().unwrap(), DType::F32).unwrap();
+        for dt in [DType::F32, DType::BF16] {
+            let (e, inv) = exp_rows(&t, dt).unwrap();
+            let got = e.to_dtype(DType::F32).unwrap().broadcast_mul(&inv).unwrap();
+            let d: f32 = (&want - &got)
+                .unwrap()
+                .abs()
+                .unwrap()
+                .flatten_all()
+                .unwrap()
+                .max(0)
+                .unwrap()
+                .to_scalar()
+                .unwrap();
+            let tol = if dt == DType::F32 { 1e-7 } else { 4e-3 };
+            assert!(d < tol, "{dt:?}: {d}");
+            // Rows sum to one (zero for the masked row).
+            let sums = got.sum(1).unwrap().to_vec1::<f32>().unwrap();
+            for (i, s) in sums.iter().enumerate() {
+                let want = if i == 1 { 0.0 } else { 1.0 };
+                assert!((s - want).abs() < 1e-5, "{dt:?} row {i}: {s}");
+            }
+        }
+        // bf16 rounding is round-to-nearest-even, as half's.
+        for x in [0.1f32, 0.333_333_3, 0.999_99, 1.0, 3.0e-5, 0.0] {
+            assert_eq!(
+                <half::bf16 as ExpOut>::from_exp(<half::bf16 as ExpOut>::round(x)),
+                half::bf16::from_f32(x),
+                "{x}"
+            );
+        }
     }
 }

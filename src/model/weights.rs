@@ -1,8 +1,9 @@
-//! Finding and opening checkpoint weights (spec §5): single or sharded safetensors, memory-mapped, in either
+//! Finding and opening checkpoint weights (spec §5): single or sharded safetensors, read tensor by tensor, in either
 //! tensor-name scheme, exposed to the model under the legacy hub names (`visual.*`, `model.*`, `lm_head.*`).
 
 use crate::error::{Error, Result};
-use candle_core::{DType, Device};
+use candle_core::{DType, Device, Shape, Tensor};
+use candle_nn::var_builder::SimpleBackend;
 use candle_nn::VarBuilder;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -70,42 +71,171 @@ pub fn canonical_name(stored: &str) -> String {
     }
 }
 
-/// Opens the weights memory-mapped, converting to `dtype` as each tensor is fetched.
+/// Opens the weights for reading tensor by tensor, converting to `dtype` as each tensor is fetched.
 pub fn var_builder(
     files: &[PathBuf],
     dtype: DType,
     device: &Device,
 ) -> Result<VarBuilder<'static>> {
-    // SAFETY: the files are mapped read-only; the checkpoint must not be modified while the model is loaded,
-    // the same contract as every mmap-based loader (transformers, candle).
-    let st = unsafe { candle_core::safetensors::MmapedSafetensors::multi(files) }
-        .map_err(|e| Error::Weights(format!("cannot open the safetensors files {files:?}: {e}")))?;
-    let mut rename: HashMap<String, String> = HashMap::new();
-    for (name, view) in st.tensors() {
-        if !matches!(
-            view.dtype(),
-            safetensors::Dtype::BF16
-                | safetensors::Dtype::F16
-                | safetensors::Dtype::F32
-                | safetensors::Dtype::F64
-        ) {
-            return Err(Error::Weights(format!(
-                "tensor {name} is stored as {:?}; supported: bf16, f16, f32",
-                view.dtype()
-            )));
+    let reader = ShardReader::open(files)?;
+    let vb = VarBuilder::from_backend(Box::new(reader), dtype, device.clone());
+    Ok(vb)
+}
+
+/// Where one stored tensor lives.
+struct StoredTensor {
+    file: usize,
+    dtype: DType,
+    shape: Vec<usize>,
+    /// Absolute byte range in the file.
+    start: u64,
+    len: usize,
+}
+
+/// Reads safetensors shards with positioned reads, one tensor at a time, instead of mapping them.
+///
+/// Every weight ends up in a buffer of its own anyway (converted to the compute dtype, or packed for oneDNN),
+/// so a mapping would only add the file's pages to the resident set while the model loads: with a mapping,
+/// peak RSS was the checkpoint plus the model (9.9 GB for a 4.5 GB bf16 checkpoint); with reads it is the
+/// model plus one tensor.
+struct ShardReader {
+    files: Vec<std::fs::File>,
+    paths: Vec<PathBuf>,
+    /// Keyed by the legacy name the model asks for (see [`canonical_name`]).
+    tensors: HashMap<String, StoredTensor>,
+}
+
+impl ShardReader {
+    fn open(paths: &[PathBuf]) -> Result<Self> {
+        use std::io::Read;
+        let mut files = Vec::new();
+        let mut tensors = HashMap::new();
+        for (i, path) in paths.iter().enumerate() {
+            let bad = |m: String| Error::Weights(format!("{}: {m}", path.display()));
+            let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+            let mut n = [0u8; 8];
+            f.read_exact(&mut n)
+                .map_err(|e| bad(format!("not a safetensors file ({e})")))?;
+            let n = u64::from_le_bytes(n);
+            let size = f.metadata().map_err(|e| Error::io(path, e))?.len();
+            if n > 100 << 20 || 8 + n > size {
+                return Err(bad(format!(
+                    "not a safetensors file (header of {n} bytes in a file of {size})"
+                )));
+            }
+            let mut header = vec![0u8; n as usize];
+            f.read_exact(&mut header).map_err(|e| Error::io(path, e))?;
+            let header: serde_json::Map<String, serde_json::Value> =
+                serde_json::from_slice(&header)
+                    .map_err(|e| bad(format!("unreadable safetensors header: {e}")))?;
+            for (name, info) in header {
+                if name == "__metadata__" {
+                    continue;
+                }
+                let stored_dtype = info.get("dtype").and_then(|d| d.as_str()).unwrap_or("?");
+                let dtype = match stored_dtype {
+                    "BF16" => DType::BF16,
+                    "F16" => DType::F16,
+                    "F32" => DType::F32,
+                    "F64" => DType::F64,
+                    other => {
+                        return Err(Error::Weights(format!(
+                            "tensor {name} is stored as {other}; supported: bf16, f16, f32"
+                        )))
+                    }
+                };
+                let shape: Vec<usize> = info
+                    .get("shape")
+                    .and_then(|s| s.as_array())
+                    .map(|a| {
+                        a.iter()
+                            .filter_map(|d| d.as_u64().map(|d| d as usize))
+                            .collect()
+                    })
+                    .ok_or_else(|| bad(format!("tensor {name} has no shape")))?;
+                let offsets: Vec<u64> = info
+                    .get("data_offsets")
+                    .and_then(|s| s.as_array())
+                    .map(|a| a.iter().filter_map(|d| d.as_u64()).collect())
+                    .unwrap_or_default();
+                let [a, b] = offsets[..] else {
+                    return Err(bad(format!("tensor {name} has no data_offsets")));
+                };
+                let len = (b.saturating_sub(a)) as usize;
+                let want = shape.iter().product::<usize>() * dtype.size_in_bytes();
+                if b < a || len != want || 8 + n + b > size {
+                    return Err(bad(format!(
+                        "tensor {name}: data_offsets [{a}, {b}] do not fit its shape {shape:?} or the file"
+                    )));
+                }
+                tensors.insert(
+                    canonical_name(&name),
+                    StoredTensor {
+                        file: i,
+                        dtype,
+                        shape,
+                        start: 8 + n + a,
+                        len,
+                    },
+                );
+            }
+            files.push(f);
         }
-        let canon = canonical_name(&name);
-        if canon != name {
-            rename.insert(canon, name);
-        }
+        Ok(Self {
+            files,
+            paths: paths.to_vec(),
+            tensors,
+        })
     }
-    let vb = VarBuilder::from_backend(Box::new(st), dtype, device.clone());
-    Ok(vb.rename_f(move |name: &str| {
-        rename
-            .get(name)
-            .cloned()
-            .unwrap_or_else(|| name.to_string())
-    }))
+
+    fn read(&self, name: &str, dtype: DType, dev: &Device) -> candle_core::Result<Tensor> {
+        use std::os::unix::fs::FileExt;
+        let t = self.tensors.get(name).ok_or_else(|| {
+            candle_core::Error::Msg(format!("cannot find tensor {name} in the checkpoint"))
+        })?;
+        let mut bytes = vec![0u8; t.len];
+        self.files[t.file]
+            .read_exact_at(&mut bytes, t.start)
+            .map_err(|e| {
+                candle_core::Error::Msg(format!(
+                    "cannot read tensor {name} from {}: {e}",
+                    self.paths[t.file].display()
+                ))
+            })?;
+        let x = Tensor::from_raw_buffer(&bytes, t.dtype, &t.shape, dev)?;
+        drop(bytes);
+        x.to_dtype(dtype)
+    }
+}
+
+impl SimpleBackend for ShardReader {
+    fn get(
+        &self,
+        s: Shape,
+        name: &str,
+        _: candle_nn::Init,
+        dtype: DType,
+        dev: &Device,
+    ) -> candle_core::Result<Tensor> {
+        if let Some(t) = self.tensors.get(name) {
+            if t.shape != s.dims() {
+                return Err(candle_core::Error::UnexpectedShape {
+                    msg: format!("shape mismatch for {name}"),
+                    expected: s,
+                    got: t.shape.clone().into(),
+                });
+            }
+        }
+        self.read(name, dtype, dev)
+    }
+
+    fn get_unchecked(&self, name: &str, dtype: DType, dev: &Device) -> candle_core::Result<Tensor> {
+        self.read(name, dtype, dev)
+    }
+
+    fn contains_tensor(&self, name: &str) -> bool {
+        self.tensors.contains_key(name)
+    }
 }
 
 #[cfg(test)]

@@ -35,6 +35,11 @@ pub const DNNL_ELTWISE_GELU_ERF: c_int = 49;
 // dnnl_query_t
 pub const DNNL_QUERY_IMPL_INFO_STR: c_int = 8;
 pub const DNNL_QUERY_WEIGHTS_MD: c_int = 131;
+pub const DNNL_QUERY_SCRATCHPAD_MD: c_int = 136;
+
+/// `dnnl_scratchpad_mode_user`: the caller passes the scratch buffer, so one primitive can run on several
+/// threads at once.
+pub const DNNL_SCRATCHPAD_MODE_USER: c_int = 1;
 
 pub const DNNL_CPU: c_int = 1;
 pub const DNNL_STREAM_DEFAULT_FLAGS: c_uint = 1;
@@ -43,6 +48,7 @@ pub const DNNL_ARG_SRC: c_int = 1;
 pub const DNNL_ARG_DST: c_int = 17;
 pub const DNNL_ARG_WEIGHTS: c_int = 33;
 pub const DNNL_ARG_BIAS: c_int = 41;
+pub const DNNL_ARG_SCRATCHPAD: c_int = 80;
 pub const DNNL_ARG_FROM: c_int = DNNL_ARG_SRC;
 pub const DNNL_ARG_TO: c_int = DNNL_ARG_DST;
 
@@ -118,6 +124,7 @@ api! {
     dnnl_primitive_attr_create: fn(*mut dnnl_primitive_attr_t) -> dnnl_status_t;
     dnnl_primitive_attr_destroy: fn(dnnl_primitive_attr_t) -> dnnl_status_t;
     dnnl_primitive_attr_set_post_ops: fn(dnnl_primitive_attr_t, dnnl_post_ops_t) -> dnnl_status_t;
+    dnnl_primitive_attr_set_scratchpad_mode: fn(dnnl_primitive_attr_t, c_int) -> dnnl_status_t;
     dnnl_post_ops_create: fn(*mut dnnl_post_ops_t) -> dnnl_status_t;
     dnnl_post_ops_destroy: fn(dnnl_post_ops_t) -> dnnl_status_t;
     dnnl_post_ops_append_eltwise: fn(dnnl_post_ops_t, c_int, f32, f32) -> dnnl_status_t;

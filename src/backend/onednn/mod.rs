@@ -184,17 +184,32 @@ impl OneDnn {
         gelu: bool,
     ) -> Result<Primitive> {
         let mut attr = std::ptr::null_mut();
-        let mut post_ops = std::ptr::null_mut();
+        check(
+            unsafe { (self.api.dnnl_primitive_attr_create)(&mut attr) },
+            "attr_create",
+        )?;
+        let attr = Attr {
+            api: &self.api,
+            attr,
+        };
+        // User-managed scratchpad: library-managed scratch is shared by every execution of a primitive, so
+        // one primitive run on two threads at once (the shared shape cache) would corrupt its results.
+        check(
+            unsafe {
+                (self.api.dnnl_primitive_attr_set_scratchpad_mode)(
+                    attr.attr,
+                    DNNL_SCRATCHPAD_MODE_USER,
+                )
+            },
+            "set_scratchpad_mode",
+        )?;
         if gelu {
-            check(
-                unsafe { (self.api.dnnl_primitive_attr_create)(&mut attr) },
-                "attr_create",
-            )?;
+            let mut post_ops = std::ptr::null_mut();
             check(
                 unsafe { (self.api.dnnl_post_ops_create)(&mut post_ops) },
                 "post_ops_create",
             )?;
-            check(
+            let appended = check(
                 unsafe {
                     (self.api.dnnl_post_ops_append_eltwise)(
                         post_ops,
@@ -204,31 +219,31 @@ impl OneDnn {
                     )
                 },
                 "append_eltwise",
-            )?;
-            check(
-                unsafe { (self.api.dnnl_primitive_attr_set_post_ops)(attr, post_ops) },
-                "set_post_ops",
-            )?;
+            )
+            .and_then(|_| {
+                check(
+                    unsafe { (self.api.dnnl_primitive_attr_set_post_ops)(attr.attr, post_ops) },
+                    "set_post_ops",
+                )
+            });
+            unsafe { (self.api.dnnl_post_ops_destroy)(post_ops) };
+            appended?;
         }
         let mut pd = std::ptr::null_mut();
-        let status = unsafe {
-            (self.api.dnnl_matmul_primitive_desc_create)(
-                &mut pd,
-                self.engine,
-                src.md,
-                wei,
-                bias.map_or(std::ptr::null(), |b| b.md as *const c_void),
-                dst.md,
-                attr,
-            )
-        };
-        if gelu {
+        check(
             unsafe {
-                (self.api.dnnl_post_ops_destroy)(post_ops);
-                (self.api.dnnl_primitive_attr_destroy)(attr);
-            }
-        }
-        check(status, "matmul_primitive_desc_create")?;
+                (self.api.dnnl_matmul_primitive_desc_create)(
+                    &mut pd,
+                    self.engine,
+                    src.md,
+                    wei,
+                    bias.map_or(std::ptr::null(), |b| b.md as *const c_void),
+                    dst.md,
+                    attr.attr,
+                )
+            },
+            "matmul_primitive_desc_create",
+        )?;
         let prim = Primitive::from_pd(&self.api, pd);
         unsafe { (self.api.dnnl_primitive_desc_destroy)(pd) };
         prim
@@ -254,6 +269,29 @@ impl OneDnn {
             mems.push(m);
             exec.push(dnnl_exec_arg_t { arg, memory: m });
         }
+        if result.is_ok() && !prim.scratchpad.is_null() {
+            let ptr = SCRATCH.with(|s| {
+                let mut s = s.borrow_mut();
+                if s.len() < prim.scratchpad_bytes {
+                    // 64-byte aligned: u64 elements keep 8, and oneDNN aligns inside its scratchpad.
+                    s.resize(prim.scratchpad_bytes.div_ceil(8) + 8, 0);
+                }
+                s.as_mut_ptr() as *mut c_void
+            });
+            let mut m = std::ptr::null_mut();
+            let st =
+                unsafe { (self.api.dnnl_memory_create)(&mut m, prim.scratchpad, self.engine, ptr) };
+            match check(st, "memory_create (scratchpad)") {
+                Ok(()) => {
+                    mems.push(m);
+                    exec.push(dnnl_exec_arg_t {
+                        arg: DNNL_ARG_SCRATCHPAD,
+                        memory: m,
+                    });
+                }
+                Err(e) => result = Err(e),
+            }
+        }
         if result.is_ok() {
             exec.extend(
                 persistent
@@ -264,7 +302,7 @@ impl OneDnn {
                 check(
                     unsafe {
                         (self.api.dnnl_primitive_execute)(
-                            prim.0,
+                            prim.prim,
                             stream,
                             exec.len() as c_int,
                             exec.as_ptr(),
@@ -384,6 +422,8 @@ impl OneDnn {
 }
 
 thread_local! {
+    /// This thread's scratch buffer for user-mode scratchpads, grown to the largest need seen.
+    static SCRATCH: std::cell::RefCell<Vec<u64>> = const { std::cell::RefCell::new(Vec::new()) };
     /// oneDNN streams are not thread-safe: one per thread that runs products, destroyed with the thread.
     static STREAM: std::cell::RefCell<Option<ThreadStream>> = const { std::cell::RefCell::new(None) };
 }
@@ -422,12 +462,28 @@ impl Drop for Md<'_> {
     }
 }
 
+/// An owned primitive attribute.
+struct Attr<'a> {
+    api: &'a Api,
+    attr: dnnl_primitive_attr_t,
+}
+
+impl Drop for Attr<'_> {
+    fn drop(&mut self) {
+        unsafe { (self.api.dnnl_primitive_attr_destroy)(self.attr) };
+    }
+}
+
 /// An owned primitive (with the implementation name oneDNN chose, for logs and tests).
-pub struct Primitive(
-    dnnl_primitive_t,
-    unsafe extern "C" fn(dnnl_primitive_t) -> dnnl_status_t,
-    String,
-);
+pub struct Primitive {
+    prim: dnnl_primitive_t,
+    /// Its scratchpad (user mode), or null when it needs none.
+    scratchpad: dnnl_memory_desc_t,
+    scratchpad_bytes: usize,
+    implementation: String,
+    destroy: unsafe extern "C" fn(dnnl_primitive_t) -> dnnl_status_t,
+    destroy_md: unsafe extern "C" fn(dnnl_memory_desc_t) -> dnnl_status_t,
+}
 
 // SAFETY: oneDNN primitives are immutable after creation and may be executed from several threads at once.
 unsafe impl Send for Primitive {}
@@ -451,18 +507,45 @@ impl Primitive {
                 .to_string_lossy()
                 .into_owned()
         };
+        let mut scratchpad = std::ptr::null_mut();
+        let md = unsafe { (api.dnnl_primitive_desc_query_md)(pd, DNNL_QUERY_SCRATCHPAD_MD, 0) };
+        let mut scratchpad_bytes = 0;
+        if !md.is_null() {
+            scratchpad_bytes = unsafe { (api.dnnl_memory_desc_get_size)(md) };
+            if scratchpad_bytes > 0 {
+                check(
+                    unsafe { (api.dnnl_memory_desc_clone)(&mut scratchpad, md) },
+                    "memory_desc_clone (scratchpad)",
+                )?;
+            }
+        }
         let mut p = std::ptr::null_mut();
-        check(
+        let created = check(
             unsafe { (api.dnnl_primitive_create)(&mut p, pd) },
             "primitive_create",
-        )?;
-        Ok(Self(p, api.dnnl_primitive_destroy, name))
+        );
+        let this = Self {
+            prim: p,
+            scratchpad,
+            scratchpad_bytes,
+            implementation: name,
+            destroy: api.dnnl_primitive_destroy,
+            destroy_md: api.dnnl_memory_desc_destroy,
+        };
+        created.map(|_| this)
     }
 }
 
 impl Drop for Primitive {
     fn drop(&mut self) {
-        unsafe { (self.1)(self.0) };
+        unsafe {
+            if !self.prim.is_null() {
+                (self.destroy)(self.prim);
+            }
+            if !self.scratchpad.is_null() {
+                (self.destroy_md)(self.scratchpad);
+            }
+        }
     }
 }
 
@@ -701,7 +784,7 @@ impl PackedLinear {
 
     /// The oneDNN implementation used for `rows` rows (e.g. "brg:avx512_core_amx"), for logs and tests.
     pub fn implementation(&self, rows: usize) -> Result<String> {
-        Ok(self.primitive(rows)?.2.clone())
+        Ok(self.primitive(rows)?.implementation.clone())
     }
 
     fn primitive(&self, rows: usize) -> Result<Arc<Primitive>> {

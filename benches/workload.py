@@ -1,0 +1,202 @@
+#!/usr/bin/env python3
+"""One GTA1 grounding call, timed side by side: gta1 (candle / oneDNN × f32 / bf16) and transformers (f32 / bf16)
+on the same random checkpoint with Qwen2.5-VL-7B shapes and 2 of the 28 decoder layers, a 1920×1080 screenshot,
+16 new tokens, the same number of threads everywhere. Prints the CPU, a table and the ratios to the faster
+transformers mode (docs/performance.md has the targets).
+
+    python benches/workload.py make-checkpoint --tokenizer DIR --out /tmp/gta1-7b-2l   # once, ~4.5 GB bf16
+    python benches/workload.py run --checkpoint /tmp/gta1-7b-2l --gta1 target/release/gta1 [--threads 2]
+
+`--tokenizer` is a directory with the real Qwen2.5-VL tokenizer.json / tokenizer_config.json (and chat template).
+Needs torch, transformers 5.x, pillow, numpy, safetensors. Each configuration runs in its own process; peak RSS is
+that process's (/usr/bin/time), load time excluded from the call time on both sides.
+"""
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG_DIR = ROOT / "benches" / "configs" / "qwen2.5-vl-7b"
+LOCATOR = (ROOT / "prompts" / "gta1_locator.txt").read_text().strip()
+INSTRUCTION = "click the blue Save button"
+NEW_TOKENS = 16
+
+
+def screenshot(path, w=1920, h=1080):
+    from PIL import Image
+
+    rng = np.random.default_rng(0)
+    y, x = np.mgrid[0:h, 0:w]
+    panel = (((x // 240 + y // 135) % 3) * 60 + 40).astype(np.uint8)
+    stripe = np.where(((y // 6) % 4 == 0) & ((x // 3) % 5 != 0), 120, 0).astype(np.uint8)
+    v = panel + stripe + rng.integers(0, 8, (h, w), dtype=np.uint8)
+    Image.fromarray(np.stack([v, v + 17, v * 3], -1).astype(np.uint8)).save(path)
+
+
+def cpu_model():
+    for line in open("/proc/cpuinfo"):
+        if line.startswith("model name"):
+            return line.split(":", 1)[1].strip()
+    return "unknown"
+
+
+def cpu_flags():
+    for line in open("/proc/cpuinfo"):
+        if line.startswith("flags"):
+            f = set(line.split(":", 1)[1].split())
+            return [x for x in ("amx_bf16", "avx512_bf16", "avx512f", "avx2") if x in f]
+    return []
+
+
+def make_checkpoint(args):
+    import torch
+    from transformers import Qwen2_5_VLConfig, Qwen2_5_VLForConditionalGeneration
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cfg = json.loads((CONFIG_DIR / "config.json").read_text())
+    cfg["num_hidden_layers"] = args.layers
+    if "text_config" in cfg:
+        cfg["text_config"]["num_hidden_layers"] = args.layers
+    config = Qwen2_5_VLConfig(**cfg)
+    torch.manual_seed(0)
+    with torch.device("cpu"):
+        model = Qwen2_5_VLForConditionalGeneration(config).to(torch.bfloat16)
+    # Random but well-scaled weights: N(0, 0.02) everywhere, norms at 1 (the default init).
+    model.save_pretrained(out, safe_serialization=True, max_shard_size="5GB")
+    for f in ["preprocessor_config.json", "generation_config.json"]:
+        shutil.copy(CONFIG_DIR / f, out / f)
+    for f in Path(args.tokenizer).iterdir():
+        if f.name.startswith(("tokenizer", "chat_template", "vocab", "merges")):
+            shutil.copy(f, out / f.name)
+    print(f"wrote {out}")
+
+
+def torch_call(args):
+    """Child process: load in the given dtype, then time one grounding call (processor + generate)."""
+    import torch
+    from PIL import Image
+    from transformers import AutoProcessor, Qwen2_5_VLForConditionalGeneration
+    from transformers.models.qwen2_vl.image_processing_qwen2_vl import smart_resize
+
+    torch.set_num_threads(args.threads)
+    dtype = {"f32": torch.float32, "bf16": torch.bfloat16}[args.dtype]
+    model = Qwen2_5_VLForConditionalGeneration.from_pretrained(
+        args.checkpoint, dtype=dtype, attn_implementation="sdpa"
+    ).eval()
+    proc = AutoProcessor.from_pretrained(args.checkpoint, min_pixels=3136, max_pixels=8847360)
+    img = Image.open(args.image).convert("RGB")
+    h, w = smart_resize(img.height, img.width, min_pixels=3136, max_pixels=8847360)
+
+    def call():
+        msgs = [
+            {"role": "system", "content": [{"type": "text", "text": LOCATOR.format(height=h, width=w)}]},
+            {"role": "user", "content": [{"type": "image", "image": img}, {"type": "text", "text": INSTRUCTION}]},
+        ]
+        inputs = proc.apply_chat_template(
+            msgs, tokenize=True, add_generation_prompt=True, return_dict=True, return_tensors="pt"
+        )
+        with torch.no_grad():
+            out = model.generate(
+                **inputs, max_new_tokens=NEW_TOKENS, min_new_tokens=NEW_TOKENS, do_sample=False
+            )
+        return inputs["input_ids"].shape[1], out.shape[1] - inputs["input_ids"].shape[1]
+
+    t = time.perf_counter()
+    prompt, new = call()
+    print(json.dumps({"seconds": time.perf_counter() - t, "prompt_tokens": prompt, "new_tokens": new}))
+
+
+def run_child(cmd, env):
+    """Runs cmd (wrapped in /usr/bin/time, which prints the process's peak RSS), returns (stdout, MiB)."""
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True)
+    out, err = p.communicate()
+    if p.returncode != 0:
+        sys.exit(f"{' '.join(cmd)} failed ({p.returncode}):\n{err[-3000:]}")
+    rss = None
+    for line in err.splitlines():
+        if line.startswith("PEAK_RSS_KB "):
+            rss = int(line.split()[1]) / 1024
+    return out, rss
+
+
+def run(args):
+    tmp = Path(tempfile.mkdtemp(prefix="gta1-workload-"))
+    image = tmp / "screenshot_1920x1080.png"
+    screenshot(image)
+    env = dict(os.environ)
+    env["OMP_NUM_THREADS"] = str(args.threads)
+    env["RAYON_NUM_THREADS"] = str(args.threads)
+    timer = ["/usr/bin/time", "-f", "PEAK_RSS_KB %M"]
+    rows = []
+    print(f"CPU: {cpu_model()} ({', '.join(cpu_flags())}), {args.threads} threads, {os.cpu_count()} cores seen")
+    for backend, dtype in [tuple(c.split(":")) for c in args.gta1_configs.split(",")]:
+        cmd = timer + [
+            args.gta1, "ground", "--model", args.checkpoint, "--profile", "gta1-7b", "--json",
+            "--image", str(image), "--max-new-tokens", str(NEW_TOKENS), "--backend", backend,
+            "--dtype", dtype, "--threads", str(args.threads), INSTRUCTION,
+        ]
+        out, rss = run_child(cmd, env)
+        r = json.loads(out)
+        r = r[0] if isinstance(r, list) else r
+        t = r["timings_ms"]
+        rows.append({
+            "who": f"gta1 {backend} {dtype}", "seconds": t["total"] / 1e3, "rss_mib": rss,
+            "new_tokens": r["generated_tokens"],
+            "stages": {k: round(v / 1e3, 2) for k, v in t.items() if isinstance(v, (int, float))},
+        })
+        print(json.dumps(rows[-1]), flush=True)
+    for dtype in args.torch_dtypes.split(","):
+        if not dtype:
+            continue
+        cmd = timer + [sys.executable, __file__, "torch-call", "--checkpoint", args.checkpoint, "--image",
+                       str(image), "--dtype", dtype, "--threads", str(args.threads)]
+        out, rss = run_child(cmd, env)
+        r = json.loads(out.strip().splitlines()[-1])
+        rows.append({"who": f"transformers {dtype}", "seconds": r["seconds"], "rss_mib": rss,
+                     "new_tokens": r["new_tokens"]})
+        print(json.dumps(rows[-1]), flush=True)
+    torch_rows = [r for r in rows if r["who"].startswith("transformers")]
+    best = min((r["seconds"] for r in torch_rows), default=None)
+    print()
+    print(f"| one 1920×1080 GTA1 call, 7B shapes, 2 layers, {NEW_TOKENS} new tokens, {args.threads} threads "
+          f"({cpu_model()}) | s | × faster transformers | peak RSS MiB |")
+    print("|---|---|---|---|")
+    for r in rows:
+        ratio = f"{r['seconds'] / best:.2f}" if best else "–"
+        print(f"| {r['who']} | {r['seconds']:.1f} | {ratio} | {r['rss_mib']:.0f} |")
+    shutil.rmtree(tmp, ignore_errors=True)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    m = sub.add_parser("make-checkpoint")
+    m.add_argument("--tokenizer", required=True)
+    m.add_argument("--out", required=True)
+    m.add_argument("--layers", type=int, default=2)
+    r = sub.add_parser("run")
+    r.add_argument("--checkpoint", required=True)
+    r.add_argument("--gta1", default=str(ROOT / "target" / "release" / "gta1"))
+    r.add_argument("--threads", type=int, default=2)
+    r.add_argument("--gta1-configs", default="onednn:bf16,onednn:f32,candle:f32,candle:bf16")
+    r.add_argument("--torch-dtypes", default="bf16,f32")
+    c = sub.add_parser("torch-call")
+    c.add_argument("--checkpoint", required=True)
+    c.add_argument("--image", required=True)
+    c.add_argument("--dtype", required=True)
+    c.add_argument("--threads", type=int, default=2)
+    args = ap.parse_args()
+    {"make-checkpoint": make_checkpoint, "run": run, "torch-call": torch_call}[args.cmd](args)
+
+
+if __name__ == "__main__":
+    main()
