@@ -118,9 +118,9 @@ struct ServeArgs {
     default_max_tokens: usize,
     #[arg(long, env = "GTA1_MAX_NEW_TOKENS_LIMIT", default_value_t = 1024)]
     max_new_tokens_limit: usize,
-    /// Seconds before a request is cancelled (504).
-    #[arg(long, env = "GTA1_REQUEST_TIMEOUT", default_value_t = 600)]
-    request_timeout: u64,
+    /// Seconds (decimals allowed) before a request is cancelled (504).
+    #[arg(long, env = "GTA1_REQUEST_TIMEOUT", default_value_t = 600.0)]
+    request_timeout: f64,
     /// Allow http(s) image URLs (private addresses are always refused).
     #[arg(long, env = "GTA1_ALLOW_REMOTE_IMAGES")]
     allow_remote_images: bool,
@@ -419,7 +419,10 @@ fn serve(args: ServeArgs) -> CliResult<()> {
         max_body_bytes: args.max_body_bytes,
         max_new_tokens_limit: args.max_new_tokens_limit,
         default_max_tokens: args.default_max_tokens.min(args.max_new_tokens_limit),
-        request_timeout: std::time::Duration::from_secs(args.request_timeout),
+        request_timeout: std::time::Duration::try_from_secs_f64(args.request_timeout)
+            .ok()
+            .filter(|d| !d.is_zero())
+            .ok_or_else(|| usage("--request-timeout must be a positive number of seconds"))?,
         media: MediaPolicy {
             allow_remote: args.allow_remote_images,
             allowed_local_dir: args.allowed_local_media_path.clone(),

@@ -325,3 +325,88 @@ fn models_lists_every_profile() {
         assert!(text.contains(name), "{name} missing from:\n{text}");
     }
 }
+
+/// The scripted checkpoint on each backend and dtype gives its answer; the choice is logged.
+#[test]
+fn every_backend_and_dtype_grounds_the_scripted_answer() {
+    let model = fixtures().join("tiny-scripted");
+    let expected = std::fs::read_to_string(model.join("EXPECTED_ANSWER")).unwrap();
+    let mut configs = vec![("candle", "f32"), ("candle", "bf16")];
+    if gta1::backend::Backend::available().len() > 1 {
+        configs.extend([("onednn", "f32"), ("onednn", "bf16"), ("auto", "auto")]);
+    }
+    for (backend, dtype) in configs {
+        let out = gta1()
+            .args(["ground", "--profile", "gta1-7b", "--json", "--threads", "2"])
+            .args(["--backend", backend, "--dtype", dtype])
+            .arg("--model")
+            .arg(&model)
+            .arg("--image")
+            .arg(fixtures().join("image_a.png"))
+            .arg("the Save button")
+            .env("RUST_LOG", "info")
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{backend}/{dtype}: {err}");
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["raw"], expected.as_str(), "{backend}/{dtype}");
+        let logged = if backend == "candle" {
+            "candle"
+        } else {
+            "oneDNN 3."
+        };
+        assert!(err.contains(logged), "{backend}/{dtype}: {err}");
+    }
+}
+
+#[test]
+fn a_missing_onednn_is_an_error_for_onednn_and_a_warning_for_auto() {
+    let run = |backend: &str| {
+        gta1()
+            .args([
+                "ground",
+                "--profile",
+                "gta1-7b",
+                "--json",
+                "--backend",
+                backend,
+            ])
+            .arg("--model")
+            .arg(fixtures().join("tiny-scripted"))
+            .arg("--image")
+            .arg(fixtures().join("image_a.png"))
+            .arg("the Save button")
+            .env("GTA1_ONEDNN_LIBRARY", "/nonexistent/libdnnl.so.3")
+            .output()
+            .unwrap()
+    };
+    let out = run("onednn");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("/nonexistent/libdnnl.so.3")
+            && err.contains("onednn-cpu-gomp")
+            && err.contains("--backend candle"),
+        "{err}"
+    );
+    let out = run("auto");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("oneDNN library not found") && err.contains("candle"),
+        "{err}"
+    );
+    // A device this build cannot use is a usage error that says which one works.
+    let out = gta1()
+        .args(["ground", "--profile", "gta1-7b", "--device", "cuda:0"])
+        .arg("--model")
+        .arg(fixtures().join("tiny-scripted"))
+        .arg("--image")
+        .arg(fixtures().join("image_a.png"))
+        .arg("the Save button")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--device cpu"));
+}

@@ -495,13 +495,15 @@ fn the_same_screenshot_is_encoded_once() {
 
 #[test]
 fn slow_requests_time_out_with_504() {
-    let s = Server::start(&["--request-timeout", "1"]);
+    // 50 ms: far less than eight prefills of a 3,090-token prompt on any backend.
+    let s = Server::start(&["--request-timeout", "0.05"]);
     let shot = std::fs::read(shared_data().join(
         "screenspot-v2-sample/screenspotv2_image/web_6f93090a-81f6-489e-bb35-1a2838b18c01.png",
     ))
     .unwrap();
     let mut r = gta1_request(&data_url(&shot, "image/png"));
     r["max_pixels"] = json!(2_400_000);
+    r["n"] = json!(8);
     let (st, v) = s.post("/v1/chat/completions", &r);
     assert_eq!(st, 504, "{v}");
     assert_eq!(v["error"]["type"], "timeout");

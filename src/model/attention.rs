@@ -297,8 +297,10 @@ mod tests {
         let cu = [0usize, 4, 8, 8, 12, 20, 23];
         let seg = |i: usize| cu.windows(2).position(|w| w[0] <= i && i < w[1]).unwrap();
         let want = dense_reference(&q, &k, &v, &|i, j| seg(i) == seg(j), 0.3).unwrap();
-        let got = attention(&q, &k, &v, Mask::Segments(&cu), 0.3, Backend::Candle).unwrap();
-        assert!(max_diff(&want, &got) < 1e-6);
+        for be in Backend::available() {
+            let got = attention(&q, &k, &v, Mask::Segments(&cu), 0.3, be).unwrap();
+            assert!(max_diff(&want, &got) < 1e-6, "{be:?}");
+        }
     }
 
     #[test]
@@ -310,13 +312,14 @@ mod tests {
         let cu = [0usize, 10, 23];
         let seg = |i: usize| usize::from(i >= 10);
         let want = dense_reference(&q, &k, &v, &|i, j| seg(i) == seg(j), 0.3).unwrap();
-        let got = attention(&q, &k, &v, Mask::Segments(&cu), 0.3, Backend::Candle).unwrap();
         let causal_want = dense_reference(&q, &k, &v, &|i, j| j <= i, 0.3).unwrap();
-        let causal_got =
-            attention(&q, &k, &v, Mask::Causal { offset: 0 }, 0.3, Backend::Candle).unwrap();
+        for be in Backend::available() {
+            let got = attention(&q, &k, &v, Mask::Segments(&cu), 0.3, be).unwrap();
+            let causal_got = attention(&q, &k, &v, Mask::Causal { offset: 0 }, 0.3, be).unwrap();
+            assert!(max_diff(&want, &got) < 1e-6, "{be:?}");
+            assert!(max_diff(&causal_want, &causal_got) < 1e-6, "{be:?}");
+        }
         set_score_budget(0);
-        assert!(max_diff(&want, &got) < 1e-6);
-        assert!(max_diff(&causal_want, &causal_got) < 1e-6);
     }
 
     #[test]
@@ -324,20 +327,49 @@ mod tests {
         let q = rand((5, 4, 8), 4);
         let (k, v) = (rand((9, 2, 8), 5), rand((9, 2, 8), 6));
         let want = dense_reference(&q, &k, &v, &|i, j| j <= 4 + i, 0.5).unwrap();
-        let got = attention(&q, &k, &v, Mask::Causal { offset: 4 }, 0.5, Backend::Candle).unwrap();
-        assert!(max_diff(&want, &got) < 1e-6);
-        // Single decode step.
         let q1 = rand((1, 4, 8), 7);
-        let want = dense_reference(&q1, &k, &v, &|_, _| true, 0.5).unwrap();
-        let got = attention(
-            &q1,
+        let want1 = dense_reference(&q1, &k, &v, &|_, _| true, 0.5).unwrap();
+        for be in Backend::available() {
+            let got = attention(&q, &k, &v, Mask::Causal { offset: 4 }, 0.5, be).unwrap();
+            assert!(max_diff(&want, &got) < 1e-6, "{be:?}");
+            // Single decode step.
+            let got = attention(&q1, &k, &v, Mask::Causal { offset: 8 }, 0.5, be).unwrap();
+            assert!(max_diff(&want1, &got) < 1e-6, "{be:?}");
+        }
+    }
+
+    #[test]
+    fn bf16_attention_is_close_to_f32_on_every_backend() {
+        let q = rand((40, 4, 16), 21);
+        let (k, v) = (rand((40, 2, 16), 22), rand((40, 2, 16), 23));
+        let bf = |t: &Tensor| t.to_dtype(DType::BF16).unwrap();
+        let cu = [0usize, 16, 32, 40];
+        let want = attention(&q, &k, &v, Mask::Segments(&cu), 0.25, Backend::Candle).unwrap();
+        let want_c = attention(
+            &q,
             &k,
             &v,
-            Mask::Causal { offset: 8 },
-            0.5,
+            Mask::Causal { offset: 0 },
+            0.25,
             Backend::Candle,
         )
         .unwrap();
-        assert!(max_diff(&want, &got) < 1e-6);
+        for be in Backend::available() {
+            let got = attention(&bf(&q), &bf(&k), &bf(&v), Mask::Segments(&cu), 0.25, be).unwrap();
+            assert_eq!(got.dtype(), DType::BF16);
+            let d = max_diff(&want, &got.to_dtype(DType::F32).unwrap());
+            assert!(d < 2e-2, "{be:?}: {d}");
+            let got = attention(
+                &bf(&q),
+                &bf(&k),
+                &bf(&v),
+                Mask::Causal { offset: 0 },
+                0.25,
+                be,
+            )
+            .unwrap();
+            let d = max_diff(&want_c, &got.to_dtype(DType::F32).unwrap());
+            assert!(d < 2e-2, "{be:?}: {d}");
+        }
     }
 }

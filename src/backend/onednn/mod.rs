@@ -869,3 +869,157 @@ impl Drop for PackedLinear {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::backend::Backend;
+    use crate::model::layers::{Epilogue, Linear};
+    use candle_core::Module;
+
+    /// The library, or None where it is not installed (then `GTA1_REQUIRE_ONEDNN=1` makes it a failure).
+    fn lib() -> Option<&'static OneDnn> {
+        Backend::available().into_iter().find_map(|b| match b {
+            Backend::OneDnn(l) => Some(l),
+            Backend::Candle => None,
+        })
+    }
+
+    fn rand(shape: &[usize], seed: u64) -> Tensor {
+        let n: usize = shape.iter().product();
+        let mut x = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        let v: Vec<f32> = (0..n)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                (x % 2000) as f32 / 1000.0 - 1.0
+            })
+            .collect();
+        Tensor::from_vec(v, shape, &Device::Cpu).unwrap()
+    }
+
+    /// max |a − b| / max |b|.
+    fn rel_diff(a: &Tensor, b: &Tensor) -> f32 {
+        let a = a.to_dtype(DType::F32).unwrap();
+        let b = b.to_dtype(DType::F32).unwrap();
+        let d: f32 = (&a - &b)
+            .unwrap()
+            .abs()
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .max(0)
+            .unwrap()
+            .to_scalar()
+            .unwrap();
+        let m: f32 = b
+            .abs()
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .max(0)
+            .unwrap()
+            .to_scalar()
+            .unwrap();
+        d / m.max(1e-12)
+    }
+
+    #[test]
+    fn packed_linear_matches_candle_for_every_row_count() {
+        let Some(lib) = lib() else { return };
+        let (out, inp) = (70, 45);
+        let w = rand(&[out, inp], 1);
+        let b = rand(&[out], 2);
+        for epilogue in [Epilogue::None, Epilogue::GeluErf] {
+            let want = Linear::new(w.clone(), Some(b.clone()), epilogue, Backend::Candle).unwrap();
+            let got =
+                Linear::new(w.clone(), Some(b.clone()), epilogue, Backend::OneDnn(lib)).unwrap();
+            // Decode (1), odd sizes, one beyond the packing size, and a 3-D input.
+            for rows in [1usize, 3, 17, 1025] {
+                let x = rand(&[rows, inp], rows as u64);
+                let d = rel_diff(&got.forward(&x).unwrap(), &want.forward(&x).unwrap());
+                assert!(d < 1e-5, "{epilogue:?} rows {rows}: {d}");
+            }
+            let x = rand(&[2, 5, inp], 9);
+            assert_eq!(got.forward(&x).unwrap().dims(), &[2, 5, out]);
+            assert!(rel_diff(&got.forward(&x).unwrap(), &want.forward(&x).unwrap()) < 1e-5);
+            // Zero rows is an empty result, not an error.
+            let empty = got
+                .forward(&Tensor::zeros((0, inp), DType::F32, &Device::Cpu).unwrap())
+                .unwrap();
+            assert_eq!(empty.dims(), &[0, out]);
+        }
+        // bf16 weights and inputs: within bf16 rounding of the f32 product.
+        let want =
+            Linear::new(w.clone(), Some(b.clone()), Epilogue::None, Backend::Candle).unwrap();
+        let wb = w.to_dtype(DType::BF16).unwrap();
+        let got = Linear::new(wb, Some(b.clone()), Epilogue::None, Backend::OneDnn(lib)).unwrap();
+        let x = rand(&[33, inp], 5);
+        let y = got.forward(&x.to_dtype(DType::BF16).unwrap()).unwrap();
+        assert_eq!(y.dtype(), DType::BF16);
+        let d = rel_diff(&y, &want.forward(&x).unwrap());
+        assert!(d < 2e-2, "bf16: {d}");
+        assert!(got.implementation(33).unwrap().len() > 2);
+    }
+
+    #[test]
+    fn strided_and_batched_products_match_candle() {
+        let Some(lib) = lib() else { return };
+        let a = rand(&[3, 7, 16], 1);
+        let b = rand(&[3, 11, 16], 2); // used transposed: [3, 16, 11] with a unit stride in the middle dim
+        let want = a.matmul(&b.t().unwrap()).unwrap();
+        let got = lib.matmul(&a, &b.t().unwrap(), DType::F32).unwrap();
+        assert!(rel_diff(&got, &want) < 1e-6);
+        // A narrowed view (offset into the storage) and 2-D operands.
+        let a2 = a.get(1).unwrap().narrow(0, 2, 4).unwrap();
+        let b2 = b.get(2).unwrap().t().unwrap();
+        let got = lib.matmul(&a2, &b2, DType::F32).unwrap();
+        assert!(rel_diff(&got, &a2.matmul(&b2).unwrap()) < 1e-6);
+        // A broadcast operand (stride 0) is made contiguous, not misread.
+        let row = rand(&[1, 16], 3).broadcast_as((5, 16)).unwrap();
+        let got = lib.matmul(&row, &b2, DType::F32).unwrap();
+        assert!(rel_diff(&got, &row.contiguous().unwrap().matmul(&b2).unwrap()) < 1e-6);
+        // bf16 in, f32 out.
+        let (ab, bb) = (
+            a.to_dtype(DType::BF16).unwrap(),
+            b.to_dtype(DType::BF16).unwrap(),
+        );
+        let got = lib.matmul(&ab, &bb.t().unwrap(), DType::F32).unwrap();
+        assert_eq!(got.dtype(), DType::F32);
+        assert!(rel_diff(&got, &want) < 1e-2);
+        // Mismatched shapes are an error.
+        assert!(lib.matmul(&a, &b, DType::F32).is_err());
+    }
+
+    #[test]
+    fn one_primitive_on_several_threads_at_once_gives_the_same_results() {
+        let Some(lib) = lib() else { return };
+        let a = rand(&[8, 64, 96], 1);
+        let b = rand(&[8, 96, 80], 2);
+        let want = lib.matmul(&a, &b, DType::F32).unwrap();
+        std::thread::scope(|s| {
+            let hs: Vec<_> = (0..4)
+                .map(|_| {
+                    s.spawn(|| {
+                        for _ in 0..20 {
+                            let got = lib.matmul(&a, &b, DType::F32).unwrap();
+                            assert_eq!(rel_diff(&got, &want), 0.0);
+                        }
+                    })
+                })
+                .collect();
+            for h in hs {
+                h.join().unwrap();
+            }
+        });
+    }
+
+    #[test]
+    fn isa_and_version_are_reported() {
+        let Some(lib) = lib() else { return };
+        assert!(lib.version.starts_with("3."), "{}", lib.version);
+        assert!(!lib.isa_name().is_empty());
+        assert!(Backend::OneDnn(lib).describe().contains(lib.isa_name()));
+    }
+}
