@@ -1,16 +1,21 @@
 //! Criterion benchmarks of the per-request hot paths at Qwen2.5-VL-7B shapes (random weights, real config):
 //! preprocessing of 1080p and 4K screenshots, one windowed and one full-attention vision block on a 1920×1080
-//! screenshot (10,764 patches), and one 7B decoder layer decode step over a 2,800-token cache.
+//! screenshot (10,764 patches), and one 7B decoder layer decode step over a 2,800-token cache; and the two seams
+//! on their own on every available backend × dtype: `linear/*` and `attention/*` (oneDNN when its library loads,
+//! see docs/performance.md).
 //! The multi-second whole-model passes are timed by `benches/model_shapes.rs`.
 //!
 //! Run: `cargo bench --bench inference`. Compare with `python benches/torch_reference.py`.
 
 mod common;
 
-use candle_core::{Device, Tensor};
+use candle_core::{DType, Device, Module, Tensor};
 use common::*;
 use criterion::{criterion_group, criterion_main, Criterion};
+use gta1::backend::Backend;
+use gta1::model::attention::{attention, Mask};
 use gta1::model::config::PreprocessorConfig;
+use gta1::model::layers::{Epilogue, Linear};
 use gta1::model::text::TextModel;
 use gta1::model::vision::{VisionBlock, WindowLayout};
 use gta1::preprocess::{ImageProcessor, PixelBudget};
@@ -103,5 +108,65 @@ fn decode_step(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, preprocess, vision_block, decode_step);
+/// Every available backend × dtype, named for the report.
+fn configs() -> Vec<(String, Backend, DType)> {
+    Backend::available()
+        .into_iter()
+        .flat_map(|b| {
+            [DType::F32, DType::BF16]
+                .into_iter()
+                .map(move |d| (format!("{}_{d:?}", b.name()).to_lowercase(), b, d))
+        })
+        .collect()
+}
+
+/// One product through the `Linear` seam: the vision MLP shape (10,764 × 1,280 → 3,420) and a decode step of
+/// the 7B MLP (1 × 3,584 → 18,944), on each backend and dtype.
+fn linear(c: &mut Criterion) {
+    let mut g = c.benchmark_group("linear");
+    g.sample_size(10);
+    for (m, k, n) in [(10764usize, 1280usize, 3420usize), (1, 3584, 18944)] {
+        for (name, backend, dtype) in configs() {
+            let w = randn(&[n, k]).to_dtype(dtype).unwrap();
+            let lin = Linear::new(w, None, Epilogue::None, backend).unwrap();
+            let x = randn(&[m, k]).to_dtype(dtype).unwrap();
+            g.bench_function(format!("{m}x{k}x{n}/{name}"), |b| {
+                b.iter(|| lin.forward(&x).unwrap())
+            });
+        }
+    }
+    g.finish();
+}
+
+/// Full attention of a 1080p screenshot's vision block (16 heads × 10,764 × 80) and a 2,800-token causal
+/// prefill of the 7B decoder (28 query heads over 4 KV heads × 128), on each backend and dtype.
+fn attention_ops(c: &mut Criterion) {
+    let mut g = c.benchmark_group("attention");
+    g.sample_size(10);
+    for (name, backend, dtype) in configs() {
+        let r = |s: &[usize]| randn(s).to_dtype(dtype).unwrap();
+        let (q, k, v) = (
+            r(&[10764, 16, 80]),
+            r(&[10764, 16, 80]),
+            r(&[10764, 16, 80]),
+        );
+        g.bench_function(format!("vision_full_10764/{name}"), |b| {
+            b.iter(|| attention(&q, &k, &v, Mask::Segments(&[0, 10764]), 0.11, backend).unwrap())
+        });
+        let (q, k, v) = (r(&[2800, 28, 128]), r(&[2800, 4, 128]), r(&[2800, 4, 128]));
+        g.bench_function(format!("text_prefill_2800/{name}"), |b| {
+            b.iter(|| attention(&q, &k, &v, Mask::Causal { offset: 0 }, 0.088, backend).unwrap())
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    preprocess,
+    linear,
+    attention_ops,
+    vision_block,
+    decode_step
+);
 criterion_main!(benches);

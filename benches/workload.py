@@ -115,11 +115,11 @@ def torch_call(args):
     print(json.dumps({"seconds": time.perf_counter() - t, "prompt_tokens": prompt, "new_tokens": new}))
 
 
-def run_child(cmd, env):
+def run_child(cmd, env, ok=(0,)):
     """Runs cmd (wrapped in /usr/bin/time, which prints the process's peak RSS), returns (stdout, MiB)."""
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True)
     out, err = p.communicate()
-    if p.returncode != 0:
+    if p.returncode not in ok:
         sys.exit(f"{' '.join(cmd)} failed ({p.returncode}):\n{err[-3000:]}")
     rss = None
     for line in err.splitlines():
@@ -144,7 +144,8 @@ def run(args):
             "--image", str(image), "--max-new-tokens", str(NEW_TOKENS), "--backend", backend,
             "--dtype", dtype, "--threads", str(args.threads), INSTRUCTION,
         ]
-        out, rss = run_child(cmd, env)
+        # Exit 3 is "the answer has no point", the usual outcome with random weights.
+        out, rss = run_child(cmd, env, ok=(0, 3))
         r = json.loads(out)
         r = r[0] if isinstance(r, list) else r
         t = r["timings_ms"]

@@ -26,13 +26,43 @@ pub enum Error {
     /// Inputs are inconsistent (e.g. image tokens vs images).
     #[error("invalid input: {0}")]
     Input(String),
+    /// The caller stopped wanting the result (client gone, timeout).
+    #[error("cancelled")]
+    Cancelled,
+    /// A fault of the server or the model, not of the request (e.g. decoding generated tokens failed).
+    #[error("internal error: {0}")]
+    Internal(String),
+    /// A tensor operation failed: a bug or a model problem, never the request's fault (inputs are validated
+    /// before they reach tensors).
     #[error(transparent)]
     Candle(#[from] candle_core::Error),
+}
+
+/// Whose fault an error is: what decides 400 against 500 and exit code 2 against 1, in one place.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Cause {
+    /// The request or its inputs (bad image, too many tokens, unknown token, bad instruction).
+    Input,
+    /// The server, the checkpoint or the model (weights, configs, tensor shapes, decoding).
+    Server,
+    Cancelled,
 }
 
 pub type Result<T> = std::result::Result<T, Error>;
 
 impl Error {
+    pub fn cause(&self) -> Cause {
+        match self {
+            Error::Image(_) | Error::Input(_) | Error::Prompt(_) => Cause::Input,
+            Error::Cancelled => Cause::Cancelled,
+            Error::Io { .. }
+            | Error::Config { .. }
+            | Error::Weights(_)
+            | Error::Internal(_)
+            | Error::Candle(_) => Cause::Server,
+        }
+    }
+
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Error::Io {
             path: path.into(),

@@ -11,6 +11,7 @@ pub mod error;
 pub mod generate;
 pub mod grounding;
 pub mod model;
+pub mod pipeline;
 pub mod preprocess;
 pub mod prompt;
 pub mod server;

@@ -6,6 +6,7 @@ use gta1::grounding::hub::{resolve_model, DEFAULT_MODEL};
 use gta1::grounding::profile::{Profile, DEFAULT_PROFILE};
 use gta1::grounding::{GroundOptions, GroundResult, Grounder};
 use gta1::model::Compute;
+use gta1::pipeline::CacheConfig;
 use std::io::Read;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -130,6 +131,10 @@ struct ServeArgs {
     /// Vision encodings of recent screenshots kept for reuse (0 disables).
     #[arg(long, env = "GTA1_IMAGE_CACHE_SIZE", default_value_t = 16)]
     image_cache_size: usize,
+    /// Megabytes of prompt-prefix keys/values kept for reuse (0 disables): a repeated system prompt +
+    /// screenshot only runs its new tokens.
+    #[arg(long, env = "GTA1_PREFIX_CACHE_MB", default_value_t = 1024)]
+    prefix_cache_mb: usize,
     /// Log as JSON lines.
     #[arg(long, env = "GTA1_LOG_JSON")]
     log_json: bool,
@@ -289,11 +294,13 @@ fn usage<E: std::fmt::Display>(e: E) -> (u8, String) {
     (EXIT_USAGE, e.to_string())
 }
 
+/// Exit code by cause: the user's input or setup (bad image, missing file, unknown profile, a checkpoint that
+/// is not one) is 2, a failure of the program is 1.
 fn classify(e: gta1::Error) -> (u8, String) {
-    use gta1::Error::*;
-    let code = match &e {
-        Image(_) | Input(_) | Io { .. } | Config { .. } | Weights(_) | Prompt(_) => EXIT_USAGE,
-        Candle(_) => EXIT_FAILURE,
+    use gta1::error::Cause;
+    let code = match (&e, e.cause()) {
+        (gta1::Error::Candle(_) | gta1::Error::Internal(_), _) => EXIT_FAILURE,
+        (_, Cause::Input | Cause::Server | Cause::Cancelled) => EXIT_USAGE,
     };
     (code, e.to_string())
 }
@@ -314,7 +321,7 @@ fn pick_profile(profile: Option<&str>, model: &str) -> CliResult<Profile> {
 }
 
 fn bench(a: BenchArgs) -> CliResult<()> {
-    use gta1::bench::{dataset, run, Backend, BenchOptions, RemoteApi};
+    use gta1::bench::{dataset, run, BenchOptions, Predictor, RemoteApi};
     let format = match a.format.as_str() {
         "auto" => None,
         f => Some(f.parse::<dataset::Format>().map_err(usage)?),
@@ -342,8 +349,23 @@ fn bench(a: BenchArgs) -> CliResult<()> {
     let report = if let Some(model) = &a.model {
         let profile = pick_profile(a.profile.as_deref(), model)?;
         let dir = resolve_model(model, a.revision.as_deref()).map_err(classify)?;
-        let g = Grounder::load(&dir, profile, &a.compute.resolve()?).map_err(classify)?;
-        run(&ds, Backend::Local(&g), &opts).map_err(classify)?
+        let g = Grounder::load(
+            &dir,
+            profile.clone(),
+            &a.compute.resolve()?,
+            CacheConfig::default(),
+        )
+        .map_err(classify)?;
+        let engine = gta1::engine::Engine::start(g, 1, model);
+        run(
+            &ds,
+            Predictor::Local {
+                engine: &engine,
+                profile,
+            },
+            &opts,
+        )
+        .map_err(classify)?
     } else if !a.endpoint.is_empty() {
         let profile =
             Profile::load(a.profile.as_deref().unwrap_or(DEFAULT_PROFILE)).map_err(classify)?;
@@ -352,7 +374,7 @@ fn bench(a: BenchArgs) -> CliResult<()> {
             "ground" => RemoteApi::Ground,
             other => return Err(usage(format!("--remote-api {other}: use chat or ground"))),
         };
-        let backend = Backend::Remote(Box::new(gta1::bench::Remote {
+        let backend = Predictor::Remote(Box::new(gta1::bench::Remote {
             endpoints: a.endpoint.clone(),
             api_key: a.api_key.clone(),
             profile,
@@ -402,18 +424,17 @@ fn serve(args: ServeArgs) -> CliResult<()> {
         .map_err(|e| (EXIT_FAILURE, e.to_string()))?;
     let dir = resolve_model(&args.model, args.revision.as_deref()).map_err(classify)?;
     tracing::info!(model = %dir.display(), profile = %profile.name, "loading");
-    let mut grounder = Grounder::load(&dir, profile, &compute).map_err(classify)?;
-    grounder.processor.max_decoded_pixels = args.max_image_pixels;
+    let caches = CacheConfig {
+        image_entries: args.image_cache_size,
+        prefix_bytes: args.prefix_cache_mb.saturating_mul(1 << 20),
+    };
+    let mut grounder = Grounder::load(&dir, profile, &compute, caches).map_err(classify)?;
+    grounder.pipeline.processor.max_decoded_pixels = args.max_image_pixels;
     let name = args
         .served_model_name
         .clone()
         .unwrap_or_else(|| args.model.clone());
-    let engine = Engine::start(
-        grounder,
-        args.max_concurrent_requests,
-        &name,
-        args.image_cache_size,
-    );
+    let engine = Engine::start(grounder, args.max_concurrent_requests, &name);
     let cfg = ServerConfig {
         api_key: args.api_key.clone(),
         max_body_bytes: args.max_body_bytes,
@@ -518,25 +539,34 @@ fn ground(args: GroundArgs) -> CliResult<u8> {
         },
     };
     let dir = resolve_model(&args.model, args.revision.as_deref()).map_err(classify)?;
-    let grounder = Grounder::load(&dir, profile, &compute).map_err(classify)?;
+    let grounder =
+        Grounder::load(&dir, profile, &compute, CacheConfig::default()).map_err(classify)?;
     let opts = GroundOptions {
         min_pixels: args.min_pixels,
         max_pixels: args.max_pixels,
         max_new_tokens: args.max_new_tokens,
     };
-    let (enc, results) = grounder
+    let (image, results) = grounder
         .ground(&bytes, &instructions, &opts)
         .map_err(classify)?;
     if let Some(dir) = &args.dump {
-        gta1::grounding::dump::write(dir, &enc, &results[0])
-            .map_err(|e| (EXIT_FAILURE, e.to_string()))?;
+        let r = &results[0];
+        gta1::pipeline::dump::write(
+            dir,
+            &grounder.pipeline,
+            &bytes,
+            &image,
+            &r.prompt_text,
+            &r.input_ids,
+        )
+        .map_err(|e| (EXIT_FAILURE, e.to_string()))?;
     }
     if let Some(out) = &args.draw {
         let points: Vec<_> = results
             .iter()
             .filter_map(|r| r.point.map(|p| p.native))
             .collect();
-        gta1::grounding::dump::draw(&bytes, &points, out)
+        gta1::grounding::draw::draw(&bytes, &points, out)
             .map_err(|e| (EXIT_FAILURE, e.to_string()))?;
     }
     let json: Vec<serde_json::Value> = results.iter().map(|r| result_json(r, &grounder)).collect();
@@ -549,7 +579,7 @@ fn ground(args: GroundArgs) -> CliResult<u8> {
         println!("{}", serde_json::to_string_pretty(&v).unwrap());
     } else {
         for r in &results {
-            let (w, h) = enc.image.resized_size();
+            let (w, h) = (image.resized.width, image.resized.height);
             match r.point {
                 Some(p) => println!(
                     "({:.0}, {:.0})  {}  [resized {w}x{h}: ({:.0}, {:.0}); {:.0} ms]",

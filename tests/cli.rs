@@ -213,12 +213,22 @@ fn several_instructions_against_one_screenshot() {
         .map(|r| r["instruction"].as_str().unwrap())
         .collect();
     assert_eq!(names, ["first", "the search box", "the language menu"]);
-    // The image was encoded once: the same vision time is reported for every instruction.
-    let vision: Vec<f64> = list
-        .iter()
-        .map(|r| r["timings_ms"]["vision"].as_f64().unwrap())
-        .collect();
-    assert!(vision.windows(2).all(|w| w[0] == w[1]), "{vision:?}");
+    // The image was encoded once, by the first instruction; the others report the vision time they spent
+    // (none), say the encoding came from the cache, and reuse the prompt prefix (system prompt + image).
+    let t = |i: usize| &list[i]["timings_ms"];
+    assert!(t(0)["vision"].as_f64().unwrap() > 0.0);
+    assert_eq!(t(0)["cache"]["images_encoded"], 1);
+    assert_eq!(t(0)["cache"]["prefix_tokens"], 0);
+    for i in 1..3 {
+        assert_eq!(t(i)["vision"].as_f64().unwrap(), 0.0, "{}", t(i));
+        assert_eq!(t(i)["preprocess"].as_f64().unwrap(), 0.0, "{}", t(i));
+        assert_eq!(t(i)["cache"]["images_encoded"], 0, "{}", t(i));
+        assert!(
+            t(i)["cache"]["prefix_tokens"].as_u64().unwrap() > 40,
+            "{}",
+            t(i)
+        );
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

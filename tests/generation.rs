@@ -177,6 +177,7 @@ fn scripted_checkpoint_says_its_answer() {
         &dir,
         gta1::grounding::profile::Profile::load("gta1-7b").unwrap(),
         &gta1::model::Compute::cpu(DType::F32),
+        gta1::pipeline::CacheConfig::default(),
     )
     .unwrap();
     let bytes = std::fs::read(fixtures().join("image_a.png")).unwrap();
@@ -189,6 +190,7 @@ fn scripted_checkpoint_says_its_answer() {
     );
     // It stopped at <|im_end|> (a stop id), after exactly the answer's tokens.
     let answer_tokens = g
+        .pipeline
         .prompts
         .tokenizer()
         .encode(r[0].raw.as_str(), false)

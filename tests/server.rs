@@ -483,8 +483,15 @@ fn the_same_screenshot_is_encoded_once() {
     let (_, c) = s.post("/v1/chat/completions", &gta1_request(&image_a()));
     assert_eq!(a["choices"], c["choices"]);
     assert_eq!(b["results"][0]["raw"], "(12,34)");
+    // Encoded once: the ground request (image after its instruction-free prefix) took the encoding from the
+    // image cache; the repeated chat request found its whole prompt in the prefix cache and needed no image.
     assert_eq!(metric(&s, "gta1_image_cache_misses_total"), 1.0);
-    assert_eq!(metric(&s, "gta1_image_cache_hits_total"), 2.0);
+    assert_eq!(metric(&s, "gta1_image_cache_hits_total"), 1.0);
+    assert_eq!(metric(&s, "gta1_prefix_cache_misses_total"), 1.0);
+    assert_eq!(metric(&s, "gta1_prefix_cache_hits_total"), 2.0);
+    assert!(metric(&s, "gta1_prefix_cache_reused_tokens_total") > 100.0);
+    assert_eq!(b["results"][0]["timings_ms"]["vision"], 0.0);
+    assert_eq!(b["results"][0]["timings_ms"]["cache"]["images_cached"], 1);
     // A different pixel budget is a different encoding.
     let mut r = gta1_request(&image_a());
     r["max_pixels"] = json!(3136);

@@ -7,11 +7,11 @@ pub mod dataset;
 pub mod report;
 pub mod score;
 
+use crate::engine::{Engine, GroundJob};
 use crate::error::{Error, Result};
-use crate::grounding::coords::{map_point_unclamped, MappedPoint, Size};
-use crate::grounding::parse::parse_point;
+use crate::grounding::coords::{MappedPoint, Size};
 use crate::grounding::profile::{ContentOrder, Profile};
-use crate::grounding::{GroundOptions, Grounder};
+use crate::grounding::{read_answer, GroundOptions};
 use crate::preprocess::smart_resize;
 use base64::Engine as _;
 use dataset::{Dataset, Sample};
@@ -24,8 +24,12 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// Where predictions come from.
-pub enum Backend<'a> {
-    Local(&'a Grounder),
+pub enum Predictor<'a> {
+    /// The model in process, through the same engine (queue, image and prefix caches) as `gta1 serve`.
+    Local {
+        engine: &'a Engine,
+        profile: Profile,
+    },
     Remote(Box<Remote>),
 }
 
@@ -188,7 +192,7 @@ impl Progress {
 }
 
 /// Runs the benchmark, writing `results.jsonl`, `report.json`, `report.md` (and `gallery/`) into `opts.out`.
-pub fn run(ds: &Dataset, backend: Backend, opts: &BenchOptions) -> Result<report::Report> {
+pub fn run(ds: &Dataset, backend: Predictor, opts: &BenchOptions) -> Result<report::Report> {
     std::fs::create_dir_all(&opts.out).map_err(|e| Error::io(&opts.out, e))?;
     let results_path = opts.out.join("results.jsonl");
     let selected = select(ds, opts);
@@ -223,8 +227,10 @@ pub fn run(ds: &Dataset, backend: Backend, opts: &BenchOptions) -> Result<report
     let out = Arc::new(Mutex::new(ResultsFile { file }));
     let progress = Arc::new(Mutex::new(Progress::new(todo.len(), opts.progress_every)));
     match backend {
-        Backend::Local(g) => run_local(g, &todo, opts, &out, &progress)?,
-        Backend::Remote(r) => run_remote(
+        Predictor::Local { engine, profile } => {
+            run_local(engine, &profile, &todo, opts, &out, &progress)?
+        }
+        Predictor::Remote(r) => run_remote(
             &r.endpoints,
             r.api_key.as_deref(),
             &r.profile,
@@ -264,13 +270,15 @@ pub fn run(ds: &Dataset, backend: Backend, opts: &BenchOptions) -> Result<report
 }
 
 fn run_local(
-    g: &Grounder,
+    engine: &Engine,
+    profile: &Profile,
     todo: &[Sample],
     opts: &BenchOptions,
     out: &Mutex<ResultsFile>,
     progress: &Mutex<Progress>,
 ) -> Result<()> {
-    // Group by screenshot, in first-appearance order: each image is encoded once for all its instructions.
+    // Samples of one screenshot run back to back, so the engine's image and prefix caches serve all but the
+    // first of them (its vision pass and prompt prefix are reused).
     let mut groups: Vec<(PathBuf, Vec<&Sample>)> = Vec::new();
     for s in todo {
         match groups.iter_mut().find(|(p, _)| *p == s.image) {
@@ -283,13 +291,10 @@ fn run_local(
         ..Default::default()
     };
     for (path, samples) in groups {
-        let t = Instant::now();
-        let enc = std::fs::read(&path)
-            .map_err(|e| format!("cannot read image {}: {e}", path.display()))
-            .and_then(|b| g.encode_image(&b, &gopts).map_err(|e| e.to_string()));
-        let enc = match enc {
-            Ok(e) => e,
-            Err(msg) => {
+        let bytes = match std::fs::read(&path) {
+            Ok(b) => b,
+            Err(e) => {
+                let msg = format!("cannot read image {}: {e}", path.display());
                 for s in samples {
                     out.lock().unwrap().append(&record(
                         s,
@@ -303,34 +308,32 @@ fn run_local(
                 continue;
             }
         };
-        let encode_ms = t.elapsed().as_secs_f64() * 1e3;
-        let (rw, rh) = enc.image.resized_size();
-        let (nw, nh) = enc.image.original_size;
-        for (k, s) in samples.iter().enumerate() {
+        for s in samples {
             let t = Instant::now();
-            let res = g.ground_encoded(&enc, &s.instruction, &gopts);
-            // The first sample of an image carries its encoding time.
-            let latency = t.elapsed().as_secs_f64() * 1e3 + if k == 0 { encode_ms } else { 0.0 };
-            let r = match res {
-                Ok(r) => {
-                    let point = r.parsed.map(|p| {
-                        map_point_unclamped(
-                            p.x,
-                            p.y,
-                            g.profile.coordinates,
-                            Size {
-                                width: rw,
-                                height: rh,
-                            },
-                            Size {
-                                width: nw,
-                                height: nh,
-                            },
-                        )
-                    });
-                    record(s, r.raw, point, latency, None)
+            let job = GroundJob {
+                image: bytes.clone(),
+                instructions: vec![s.instruction.clone()],
+                opts: gopts.clone(),
+            };
+            let r = match engine.ground_blocking(job) {
+                Ok((sizes, mut results)) => {
+                    let r = results.remove(0);
+                    let (_, point) = read_answer(
+                        &r.raw,
+                        profile.coordinates,
+                        sizes.resized,
+                        sizes.original,
+                        false,
+                    );
+                    record(s, r.raw, point, r.timings.total, None)
                 }
-                Err(e) => record(s, String::new(), None, latency, Some(e.to_string())),
+                Err(e) => record(
+                    s,
+                    String::new(),
+                    None,
+                    t.elapsed().as_secs_f64() * 1e3,
+                    Some(e.to_string()),
+                ),
             };
             out.lock().unwrap().append(&r)?;
             progress.lock().unwrap().tick();
@@ -447,21 +450,20 @@ fn remote_sample(
             .unwrap_or_default()
             .to_string(),
     };
-    let point = parse_point(&raw).map(|p| {
-        map_point_unclamped(
-            p.x,
-            p.y,
-            profile.coordinates,
-            Size {
-                width: rw,
-                height: rh,
-            },
-            Size {
-                width: nw,
-                height: nh,
-            },
-        )
-    });
+    // The same reading as local mode: the same model scores the same whichever way it is reached.
+    let (_, point) = read_answer(
+        &raw,
+        profile.coordinates,
+        Size {
+            width: rw,
+            height: rh,
+        },
+        Size {
+            width: nw,
+            height: nh,
+        },
+        false,
+    );
     Ok((raw, point))
 }
 

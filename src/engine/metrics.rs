@@ -19,6 +19,15 @@ pub struct Metrics {
     pub running: IntGauge,
     pub image_cache_hits: prometheus::IntCounter,
     pub image_cache_misses: prometheus::IntCounter,
+    pub prefix_cache_hits: prometheus::IntCounter,
+    pub prefix_cache_misses: prometheus::IntCounter,
+    pub prefix_cache_reused_tokens: prometheus::IntCounter,
+    pub prefix_cache_bytes: IntGauge,
+    pub prefix_cache_entries: IntGauge,
+}
+
+fn counter(name: &str, help: &str) -> prometheus::IntCounter {
+    prometheus::IntCounter::new(name, help).expect("valid counter")
 }
 
 fn seconds(name: &str, help: &str) -> Histogram {
@@ -84,16 +93,33 @@ impl Metrics {
                 .expect("valid gauge"),
             running: IntGauge::new("gta1_in_flight", "Jobs running on the model")
                 .expect("valid gauge"),
-            image_cache_hits: prometheus::IntCounter::new(
+            image_cache_hits: counter(
                 "gta1_image_cache_hits_total",
                 "Screenshots whose vision encoding was reused",
+            ),
+            image_cache_misses: counter("gta1_image_cache_misses_total", "Screenshots encoded"),
+            prefix_cache_hits: counter(
+                "gta1_prefix_cache_hits_total",
+                "Prefills that reused the keys and values of a cached prompt prefix",
+            ),
+            prefix_cache_misses: counter(
+                "gta1_prefix_cache_misses_total",
+                "Prefills that found no cached prefix",
+            ),
+            prefix_cache_reused_tokens: counter(
+                "gta1_prefix_cache_reused_tokens_total",
+                "Prompt tokens whose prefill was skipped thanks to the prefix cache",
+            ),
+            prefix_cache_bytes: IntGauge::new(
+                "gta1_prefix_cache_bytes",
+                "Memory held by the prefix cache",
             )
-            .expect("valid counter"),
-            image_cache_misses: prometheus::IntCounter::new(
-                "gta1_image_cache_misses_total",
-                "Screenshots encoded",
+            .expect("valid gauge"),
+            prefix_cache_entries: IntGauge::new(
+                "gta1_prefix_cache_entries",
+                "Prompt prefixes in the prefix cache",
             )
-            .expect("valid counter"),
+            .expect("valid gauge"),
             registry,
         };
         let r = &m.registry;
@@ -112,9 +138,44 @@ impl Metrics {
         }
         r.register(Box::new(m.queue_depth.clone())).unwrap();
         r.register(Box::new(m.running.clone())).unwrap();
-        r.register(Box::new(m.image_cache_hits.clone())).unwrap();
-        r.register(Box::new(m.image_cache_misses.clone())).unwrap();
+        for c in [
+            &m.image_cache_hits,
+            &m.image_cache_misses,
+            &m.prefix_cache_hits,
+            &m.prefix_cache_misses,
+            &m.prefix_cache_reused_tokens,
+        ] {
+            r.register(Box::new(c.clone())).unwrap();
+        }
+        r.register(Box::new(m.prefix_cache_bytes.clone())).unwrap();
+        r.register(Box::new(m.prefix_cache_entries.clone()))
+            .unwrap();
         m
+    }
+
+    /// Brings the cache counters up to the pipeline's own counts (they only grow).
+    pub fn sync_caches(&self, p: &crate::pipeline::Pipeline) {
+        use std::sync::atomic::Ordering::Relaxed;
+        let up = |c: &prometheus::IntCounter, v: u64| {
+            let now = c.get();
+            if v > now {
+                c.inc_by(v - now);
+            }
+        };
+        up(&self.image_cache_hits, p.stats.image_hits.load(Relaxed));
+        up(&self.image_cache_misses, p.stats.image_misses.load(Relaxed));
+        up(&self.prefix_cache_hits, p.stats.prefix_hits.load(Relaxed));
+        up(
+            &self.prefix_cache_misses,
+            p.stats.prefix_misses.load(Relaxed),
+        );
+        up(
+            &self.prefix_cache_reused_tokens,
+            p.stats.prefix_reused_tokens.load(Relaxed),
+        );
+        let (entries, bytes) = p.prefix_cache_usage();
+        self.prefix_cache_entries.set(entries as i64);
+        self.prefix_cache_bytes.set(bytes as i64);
     }
 
     /// The Prometheus text exposition of every metric.

@@ -7,11 +7,11 @@ mod metrics;
 
 pub use metrics::Metrics;
 
-use crate::error::Error;
-use crate::generate::{generate, FinishReason, SamplingParams};
-use crate::grounding::{EncodedImage, GroundOptions, GroundResult, Grounder};
+use crate::error::{Cause, Error};
+use crate::generate::{FinishReason, SamplingParams};
+use crate::grounding::{GroundOptions, GroundResult, Grounder};
+use crate::pipeline::{ImageRef, Size, Timings};
 use crate::prompt::Message;
-use candle_core::Tensor;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
@@ -34,11 +34,20 @@ pub enum EngineError {
     Unavailable,
 }
 
+/// The one mapping from library errors to response classes: by cause, whatever library raised them. Server
+/// faults keep their detail in the log only; the client gets a message without internals.
 impl From<Error> for EngineError {
     fn from(e: Error) -> Self {
-        match e {
-            Error::Candle(e) => EngineError::Internal(e.to_string()),
-            other => EngineError::Invalid(other.to_string()),
+        match e.cause() {
+            Cause::Input => EngineError::Invalid(e.to_string()),
+            Cause::Cancelled => EngineError::Invalid("the request was cancelled".into()),
+            Cause::Server => {
+                tracing::error!(error = %e, "inference failed");
+                EngineError::Internal(match e {
+                    Error::Candle(_) => "a model computation failed; see the server log".into(),
+                    other => other.to_string(),
+                })
+            }
         }
     }
 }
@@ -66,17 +75,8 @@ pub struct Choice {
 pub struct ChatOutput {
     pub choices: Vec<Choice>,
     pub prompt_tokens: usize,
-    pub timings: StageTimes,
-}
-
-/// Seconds spent per stage of one job.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct StageTimes {
-    pub queue: f64,
-    pub preprocess: f64,
-    pub vision: f64,
-    pub prefill: f64,
-    pub decode: f64,
+    /// This job's own time per stage (ms), with what the caches served.
+    pub timings: Timings,
 }
 
 /// Streamed to the handler while a chat job runs.
@@ -100,8 +100,10 @@ pub type GroundOutput = Result<(ImageSizes, Vec<GroundResult>), EngineError>;
 
 #[derive(Debug, Clone, Copy)]
 pub struct ImageSizes {
-    pub resized: (usize, usize),
-    pub original: (usize, usize),
+    pub resized: Size,
+    pub original: Size,
+    /// Milliseconds the job waited in the queue.
+    pub queue_ms: f64,
 }
 
 enum Work {
@@ -133,22 +135,17 @@ pub struct Engine {
 impl Engine {
     /// Starts the worker thread that owns `grounder`.
     /// `image_cache` is how many vision encodings of recent screenshots to keep (0 disables the cache).
-    pub fn start(
-        grounder: Grounder,
-        max_concurrent: usize,
-        model_name: &str,
-        image_cache: usize,
-    ) -> Self {
+    pub fn start(grounder: Grounder, max_concurrent: usize, model_name: &str) -> Self {
         let (tx, rx) = std::sync::mpsc::channel::<Job>();
         let metrics = Arc::new(Metrics::new());
         let ready = Arc::new(AtomicBool::new(false));
-        let context_length = grounder.model.config.text.max_position_embeddings;
+        let context_length = grounder.pipeline.context_length();
         let profile_name: Arc<str> = grounder.profile.name.as_str().into();
-        let stop_ids: Arc<[u32]> = grounder.stop_ids.clone().into();
+        let stop_ids: Arc<[u32]> = grounder.pipeline.stop_ids.clone().into();
         let m = metrics.clone();
         std::thread::Builder::new()
             .name("gta1-model".into())
-            .spawn(move || worker(grounder, rx, m, ImageCache::new(image_cache)))
+            .spawn(move || worker(grounder, rx, m))
             .expect("spawn the model thread");
         Self {
             tx,
@@ -225,59 +222,21 @@ impl Engine {
     }
 }
 
-/// Vision encodings of recent screenshots, keyed by SHA-256 of the bytes and the pixel budget: an agent that
-/// grounds several proposals (or a drag and its drop) on one screenshot pays for one vision pass. Owned by the
-/// worker thread, so it needs no lock.
-struct ImageCache {
-    lru: Option<lru::LruCache<[u8; 32], Arc<EncodedImage>>>,
-}
-
-impl ImageCache {
-    fn new(capacity: usize) -> Self {
-        Self {
-            lru: std::num::NonZeroUsize::new(capacity).map(lru::LruCache::new),
-        }
-    }
-
-    fn get(
-        &mut self,
-        g: &Grounder,
-        bytes: &[u8],
-        opts: &GroundOptions,
-        metrics: &Metrics,
-    ) -> crate::error::Result<Arc<EncodedImage>> {
-        use sha2::{Digest, Sha256};
-        let budget = g.budget(opts);
-        let mut h = Sha256::new();
-        h.update(budget.min_pixels.to_le_bytes());
-        h.update(budget.max_pixels.to_le_bytes());
-        h.update(bytes);
-        let key: [u8; 32] = h.finalize().into();
-        if let Some(hit) = self.lru.as_mut().and_then(|c| c.get(&key)) {
-            metrics.image_cache_hits.inc();
-            return Ok(hit.clone());
-        }
-        metrics.image_cache_misses.inc();
-        let mut enc = g.encode_image(bytes, opts)?;
-        metrics.preprocess_seconds.observe(enc.preprocess_ms / 1e3);
-        metrics.vision_seconds.observe(enc.vision_ms / 1e3);
-        // Keep only what grounding needs: sizes, grid and embeddings, not the pixels.
-        enc.image.pixel_values = Vec::new();
-        enc.image.resized.data = Vec::new();
-        let enc = Arc::new(enc);
-        if let Some(c) = self.lru.as_mut() {
-            c.put(key, enc.clone());
-        }
-        Ok(enc)
+/// Submits a job and waits for it from a plain thread (the benchmark runner's local mode): the same queue,
+/// caches and worker as the server's requests.
+impl Engine {
+    pub fn ground_blocking(&self, job: GroundJob) -> GroundOutput {
+        let (tx, rx) = oneshot::channel();
+        self.send(Job {
+            work: Work::Ground(job, tx),
+            enqueued: Instant::now(),
+            _permit: None,
+        })?;
+        rx.blocking_recv().map_err(|_| EngineError::Unavailable)?
     }
 }
 
-fn worker(
-    g: Grounder,
-    rx: std::sync::mpsc::Receiver<Job>,
-    metrics: Arc<Metrics>,
-    mut cache: ImageCache,
-) {
+fn worker(g: Grounder, rx: std::sync::mpsc::Receiver<Job>, metrics: Arc<Metrics>) {
     while let Ok(job) = rx.recv() {
         metrics.queue_depth.dec();
         let queued = job.enqueued.elapsed().as_secs_f64();
@@ -289,14 +248,14 @@ fn worker(
                 if tx.is_closed() {
                     return;
                 }
-                let r = run_chat(&g, &c, &tx, queued, &metrics, &mut cache);
+                let r = run_chat(&g, &c, &tx, queued * 1e3, &metrics);
                 let _ = tx.blocking_send(ChatEvent::Done(r));
             }
             Work::Ground(j, tx) => {
                 if tx.is_closed() {
                     return;
                 }
-                let r = run_ground(&g, &j, &metrics, &mut cache);
+                let r = run_ground(&g, &j, queued * 1e3, &metrics, &|| tx.is_closed());
                 let _ = tx.send(r);
             }
             Work::Warmup(tx) => {
@@ -308,10 +267,13 @@ fn worker(
                 "a request panicked in the model worker; it failed, the server goes on"
             );
         }
+        metrics.sync_caches(&g.pipeline);
         metrics.running.dec();
     }
 }
 
+/// One forward pass through the same path as every request (a small image, one token), uncached so the
+/// warm-up leaves nothing in the caches.
 fn warm_up(g: &Grounder) -> Result<(), EngineError> {
     let mut png = Vec::new();
     image::RgbImage::from_pixel(56, 56, image::Rgb([128, 128, 128]))
@@ -322,28 +284,45 @@ fn warm_up(g: &Grounder) -> Result<(), EngineError> {
         ..Default::default()
     };
     g.ground(&png, &["warm-up".to_string()], &opts)?;
+    g.pipeline.reset_caches();
     Ok(())
 }
 
+fn observe(metrics: &Metrics, t: &Timings) {
+    if t.cache.images_encoded > 0 {
+        metrics.preprocess_seconds.observe(t.preprocess / 1e3);
+        metrics.vision_seconds.observe(t.vision / 1e3);
+    }
+    metrics.prefill_seconds.observe(t.prefill / 1e3);
+    metrics.decode_seconds.observe(t.decode / 1e3);
+}
+
+/// Each instruction through the pipeline; the job stops between instructions, stages and tokens once its
+/// client is gone or timed out.
 fn run_ground(
     g: &Grounder,
     j: &GroundJob,
+    queue_ms: f64,
     metrics: &Metrics,
-    cache: &mut ImageCache,
+    cancelled: &dyn Fn() -> bool,
 ) -> GroundOutput {
-    let enc = cache.get(g, &j.image, &j.opts, metrics)?;
+    let image = g.pipeline.inspect(&j.image, g.budget(&j.opts))?;
     let mut out = Vec::new();
     for i in &j.instructions {
-        let r = g.ground_encoded(&enc, i, &j.opts)?;
-        metrics.prefill_seconds.observe(r.timings.prefill / 1e3);
-        metrics.decode_seconds.observe(r.timings.decode / 1e3);
+        if cancelled() {
+            return Err(Error::Cancelled.into());
+        }
+        let mut r = g.ground_one(&image, &j.image, i, &j.opts, cancelled)?;
+        r.timings.queue = queue_ms;
+        observe(metrics, &r.timings);
         metrics.prompt_tokens.observe(r.input_ids.len() as f64);
         metrics.generated_tokens.observe(r.generated_tokens as f64);
         out.push(r);
     }
     let sizes = ImageSizes {
-        resized: enc.image.resized_size(),
-        original: enc.image.original_size,
+        resized: image.resized,
+        original: image.original,
+        queue_ms,
     };
     Ok((sizes, out))
 }
@@ -369,116 +348,92 @@ fn run_chat(
     g: &Grounder,
     c: &ChatJob,
     tx: &mpsc::Sender<ChatEvent>,
-    queued: f64,
+    queue_ms: f64,
     metrics: &Metrics,
-    cache: &mut ImageCache,
 ) -> Result<ChatOutput, EngineError> {
-    let mut times = StageTimes {
-        queue: queued,
+    let p = &g.pipeline;
+    let mut times = Timings {
+        queue: queue_ms,
         ..Default::default()
     };
-    let t = Instant::now();
+    let start = Instant::now();
     let opts = GroundOptions {
         max_pixels: c.max_pixels,
         ..Default::default()
     };
-    let images: Vec<Arc<EncodedImage>> = c
+    let budget = g.budget(&opts);
+    // Every limit that the request determines is checked before any vision pass: image headers give the
+    // token counts, so the context check needs no pixels.
+    let images: Vec<ImageRef> = c
         .images
         .iter()
         .enumerate()
         .map(|(k, b)| {
-            cache
-                .get(g, b, &opts, metrics)
+            p.inspect(b, budget)
                 .map_err(|e| EngineError::Invalid(format!("image {}: {e}", k + 1)))
         })
         .collect::<Result<_, _>>()?;
-    times.preprocess = images.iter().map(|i| i.preprocess_ms / 1e3).sum();
-    times.vision = t.elapsed().as_secs_f64() - times.preprocess;
-    let merge = g.model.config.vision.spatial_merge_size;
-    let counts: Vec<usize> = images.iter().map(|i| i.image.num_tokens(merge)).collect();
-    let prompt = g.prompts.encode(&c.messages, &counts)?;
-    let ctx = g.model.config.text.max_position_embeddings;
-    if prompt.input_ids.len() + c.params.max_new_tokens > ctx {
-        return Err(EngineError::Invalid(format!(
-            "the prompt has {} tokens (images included) and max_tokens is {}, above the context length of {ctx}: \
-             lower max_pixels, send a smaller screenshot, or ask for fewer tokens",
-            prompt.input_ids.len(),
-            c.params.max_new_tokens
-        )));
-    }
+    let prompt = p.prompt(&c.messages, &images)?;
+    p.check_context(prompt.input_ids.len(), c.params.max_new_tokens)?;
     metrics.prompt_tokens.observe(prompt.input_ids.len() as f64);
-    // Images never attend to each other, so per-image encodings concatenate to the batched result.
-    let embeds = if images.is_empty() {
-        None
-    } else {
-        let parts: Vec<&Tensor> = images.iter().map(|i| &i.embeds).collect();
-        Some(Tensor::cat(&parts, 0).map_err(|e| EngineError::Internal(e.to_string()))?)
-    };
-    let grids: Vec<[usize; 3]> = images.iter().map(|i| i.image.grid_thw).collect();
+    let pairs: Vec<(&ImageRef, &[u8])> = images
+        .iter()
+        .zip(&c.images)
+        .map(|(r, b)| (r, b.as_slice()))
+        .collect();
     let mut choices = Vec::new();
     for index in 0..c.n {
-        let t = Instant::now();
-        let pre = g.model.prefill(
-            &prompt.input_ids,
-            embeds.as_ref(),
-            &grids,
-            prompt.input_ids.len() + c.params.max_new_tokens,
+        // Choice 2..n reuse choice 1's prompt from the prefix cache: only the last prompt token runs again.
+        let pre = p.prefill(
+            &prompt,
+            &pairs,
+            c.params.max_new_tokens,
+            &mut times,
+            &|| tx.is_closed(),
         )?;
-        let first = g.model.last_logits(&pre)?;
-        times.prefill += t.elapsed().as_secs_f64();
-        let mut state = pre.state;
         let mut params = c.params.clone();
         params.seed = c.params.seed.wrapping_add(index as u64);
-        let t = Instant::now();
         // Incremental detokenisation: each token adds its piece of text (partial UTF-8 is held back by the
         // stream), instead of decoding every token so far at every step.
-        let mut pieces = g.prompts.tokenizer().decode_stream(true);
+        let mut pieces = p.prompts.tokenizer().decode_stream(true);
         let mut sent = 0usize;
         let mut text = String::new();
         let mut stopped_by_string = false;
         let mut disconnected = false;
-        let out = generate(
-            &g.model,
-            &mut state,
-            first,
-            &prompt.input_ids,
-            &params,
-            |tok| {
-                if let Ok(Some(piece)) = pieces.step(tok) {
-                    text.push_str(&piece);
+        let out = p.generate(pre, &prompt.input_ids, &params, &mut times, |tok| {
+            if let Ok(Some(piece)) = pieces.step(tok) {
+                text.push_str(&piece);
+            }
+            if let Some(pos) = c.stop.iter().filter_map(|s| text.find(s.as_str())).min() {
+                text.truncate(pos);
+                stopped_by_string = true;
+            }
+            let end = if stopped_by_string {
+                text.len()
+            } else {
+                safe_prefix_len(&text, &c.stop)
+            };
+            if end > sent {
+                if tx
+                    .blocking_send(ChatEvent::Delta {
+                        index,
+                        text: text[sent..end].to_string(),
+                    })
+                    .is_err()
+                {
+                    disconnected = true;
+                    return false;
                 }
-                if let Some(pos) = c.stop.iter().filter_map(|s| text.find(s.as_str())).min() {
-                    text.truncate(pos);
-                    stopped_by_string = true;
-                }
-                let end = if stopped_by_string {
-                    text.len()
-                } else {
-                    safe_prefix_len(&text, &c.stop)
-                };
-                if end > sent {
-                    if tx
-                        .blocking_send(ChatEvent::Delta {
-                            index,
-                            text: text[sent..end].to_string(),
-                        })
-                        .is_err()
-                    {
-                        disconnected = true;
-                        return false;
-                    }
-                    sent = end;
-                }
-                !stopped_by_string && !tx.is_closed()
-            },
-        )?;
-        times.decode += t.elapsed().as_secs_f64();
+                sent = end;
+            }
+            !stopped_by_string && !tx.is_closed()
+        })?;
         metrics.generated_tokens.observe(out.tokens.len() as f64);
         if disconnected || (tx.is_closed() && !stopped_by_string) {
-            return Err(EngineError::Invalid("the client went away".into()));
+            return Err(Error::Cancelled.into());
         }
         if !stopped_by_string {
-            text = g.prompts.decode(&out.tokens)?;
+            text = p.decode(&out.tokens)?;
         }
         if text.len() > sent {
             let _ = tx.blocking_send(ChatEvent::Delta {
@@ -498,8 +453,8 @@ fn run_chat(
             completion_tokens: out.tokens.len(),
         });
     }
-    metrics.prefill_seconds.observe(times.prefill);
-    metrics.decode_seconds.observe(times.decode);
+    times.total = start.elapsed().as_secs_f64() * 1e3;
+    observe(metrics, &times);
     Ok(ChatOutput {
         choices,
         prompt_tokens: prompt.input_ids.len(),

@@ -20,11 +20,7 @@ pub struct Point {
     pub y: f64,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Size {
-    pub width: usize,
-    pub height: usize,
-}
+pub use crate::preprocess::Size;
 
 /// The answer's point in resized pixels and in native pixels (clamped to the image).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -2,34 +2,24 @@
 //! trained to be asked (its profile), with the answer parsed and mapped back to native resolution.
 
 pub mod coords;
-pub mod dump;
+pub mod draw;
 pub mod hub;
 pub mod parse;
 pub mod profile;
 
 use crate::error::{Error, Result};
-use crate::generate::{generate, SamplingParams};
-use crate::model::config::CheckpointFiles;
-use crate::model::rope::PositionIds;
-use crate::model::{Compute, Qwen25VL};
-use crate::preprocess::{ImageInput, ImageProcessor, PixelBudget};
-use crate::prompt::{ContentPart, Message, PromptBuilder};
-use candle_core::Tensor;
-use coords::{map_point, MappedPoint, Size};
+use crate::generate::SamplingParams;
+use crate::model::Compute;
+use crate::pipeline::{CacheConfig, ImageRef, Pipeline};
+use crate::preprocess::PixelBudget;
+use crate::prompt::{ContentPart, Message};
+use coords::{map_point, map_point_unclamped, CoordinateSpace, MappedPoint, Size};
 use parse::{parse_point, ParsedPoint};
 use profile::{ContentOrder, Profile};
 use std::path::Path;
 use std::time::Instant;
 
-/// Wall-clock time of each stage, in milliseconds.
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
-pub struct Timings {
-    pub preprocess: f64,
-    pub vision: f64,
-    pub prefill: f64,
-    pub decode: f64,
-    pub total: f64,
-}
+pub use crate::pipeline::Timings;
 
 /// What one instruction produced.
 #[derive(Debug, Clone)]
@@ -42,7 +32,6 @@ pub struct GroundResult {
     pub point: Option<MappedPoint>,
     pub prompt_text: String,
     pub input_ids: Vec<u32>,
-    pub positions: PositionIds,
     pub generated_tokens: usize,
     /// The size the model saw, and the screenshot's own size.
     pub resized: Size,
@@ -50,12 +39,26 @@ pub struct GroundResult {
     pub timings: Timings,
 }
 
-/// A preprocessed and vision-encoded screenshot, reusable for many instructions.
-pub struct EncodedImage {
-    pub image: ImageInput,
-    pub embeds: Tensor,
-    pub preprocess_ms: f64,
-    pub vision_ms: f64,
+/// An answer read the one way every path reads it (CLI, server, local and remote benchmark runs): the first
+/// point of the text as a client sees it (special tokens removed), mapped from the profile's coordinate space.
+/// `clamp` keeps the point inside the images (what a click needs); benchmarks judge refusals on the
+/// unclamped point.
+pub fn read_answer(
+    raw: &str,
+    space: CoordinateSpace,
+    resized: Size,
+    original: Size,
+    clamp: bool,
+) -> (Option<ParsedPoint>, Option<MappedPoint>) {
+    let parsed = parse_point(raw);
+    let point = parsed.map(|p| {
+        if clamp {
+            map_point(p.x, p.y, space, resized, original)
+        } else {
+            map_point_unclamped(p.x, p.y, space, resized, original)
+        }
+    });
+    (parsed, point)
 }
 
 /// Overrides of the profile's settings for one call.
@@ -66,26 +69,24 @@ pub struct GroundOptions {
     pub max_new_tokens: Option<usize>,
 }
 
-/// A loaded model with its tokenizer, image processor and profile.
+/// A loaded model with its profile: the prompts a grounding model was trained on, and how to read its answers.
 pub struct Grounder {
-    pub model: Qwen25VL,
-    pub prompts: PromptBuilder,
-    pub processor: ImageProcessor,
+    pub pipeline: Pipeline,
     pub profile: Profile,
-    pub stop_ids: Vec<u32>,
 }
 
 impl Grounder {
-    /// Loads a checkpoint directory with a profile.
-    pub fn load(dir: &Path, profile: Profile, compute: &Compute) -> Result<Self> {
-        let files = CheckpointFiles::open(dir)?;
-        let model = Qwen25VL::load(dir, &files.config, compute)?;
-        let prompts = PromptBuilder::from_dir(dir, files.config.image_token_id)?;
+    /// Loads a checkpoint directory with a profile, which must be for the checkpoint's architecture.
+    pub fn load(
+        dir: &Path,
+        profile: Profile,
+        compute: &Compute,
+        caches: CacheConfig,
+    ) -> Result<Self> {
+        let config = crate::model::config::ModelConfig::from_file(dir.join("config.json"))?;
+        profile.check_architecture(&config, dir)?;
         Ok(Self {
-            stop_ids: files.stop_ids(),
-            processor: ImageProcessor::new(files.preprocessor.clone()),
-            model,
-            prompts,
+            pipeline: Pipeline::load(dir, compute, caches)?,
             profile,
         })
     }
@@ -97,31 +98,10 @@ impl Grounder {
         }
     }
 
-    /// Decodes, preprocesses and runs the vision tower once.
-    pub fn encode_image(&self, bytes: &[u8], opts: &GroundOptions) -> Result<EncodedImage> {
-        let t = Instant::now();
-        let image = self.processor.process_bytes(bytes, self.budget(opts))?;
-        let preprocess_ms = ms(t);
-        let t = Instant::now();
-        let rows = image.grid_thw.iter().product::<usize>();
-        let pv = Tensor::from_slice(
-            &image.pixel_values,
-            (rows, image.pixel_values.len() / rows),
-            self.model.device(),
-        )?;
-        let embeds = self.model.encode_images(&pv, &[image.grid_thw])?;
-        Ok(EncodedImage {
-            image,
-            embeds,
-            preprocess_ms,
-            vision_ms: ms(t),
-        })
-    }
-
     /// The messages of the profile's request for one instruction.
-    pub fn messages(&self, instruction: &str, resized: (usize, usize)) -> Vec<Message> {
+    pub fn messages(&self, instruction: &str, resized: Size) -> Vec<Message> {
         let mut messages = Vec::new();
-        if let Some(system) = self.profile.system_text(resized.0, resized.1) {
+        if let Some(system) = self.profile.system_text(resized.width, resized.height) {
             messages.push(Message::text("system", &system));
         }
         let text = ContentPart::Text {
@@ -135,12 +115,16 @@ impl Grounder {
         messages
     }
 
-    /// Grounds one instruction against an encoded screenshot.
-    pub fn ground_encoded(
+    /// Grounds one instruction on a screenshot (`bytes`, inspected as `image`). The vision encoding and the
+    /// prompt prefix come from the pipeline's caches when an earlier call left them; `cancelled` is asked
+    /// between stages and tokens.
+    pub fn ground_one(
         &self,
-        enc: &EncodedImage,
+        image: &ImageRef,
+        bytes: &[u8],
         instruction: &str,
         opts: &GroundOptions,
+        cancelled: &dyn Fn() -> bool,
     ) -> Result<GroundResult> {
         if instruction.trim().is_empty() {
             return Err(Error::Input(
@@ -148,63 +132,31 @@ impl Grounder {
             ));
         }
         let start = Instant::now();
-        let img = &enc.image;
-        let resized = img.resized_size();
-        let messages = self.messages(instruction, resized);
-        let merge = self.model.config.vision.spatial_merge_size;
-        let prompt = self.prompts.encode(&messages, &[img.num_tokens(merge)])?;
+        let p = &self.pipeline;
+        let messages = self.messages(instruction, image.resized);
+        let prompt = p.prompt(&messages, std::slice::from_ref(image))?;
         let max_new = opts.max_new_tokens.unwrap_or(self.profile.max_new_tokens);
-        let t = Instant::now();
-        let pre = self.model.prefill(
-            &prompt.input_ids,
-            Some(&enc.embeds),
-            &[img.grid_thw],
-            prompt.input_ids.len() + max_new,
-        )?;
-        let first = self.model.last_logits(&pre)?;
-        let prefill_ms = ms(t);
-        let positions = pre.positions.clone();
-        let mut state = pre.state;
+        let mut t = Timings::default();
+        let pre = p.prefill(&prompt, &[(image, bytes)], max_new, &mut t, cancelled)?;
         let params = SamplingParams {
             max_new_tokens: max_new,
             temperature: self.profile.temperature,
-            stop_ids: self.stop_ids.clone(),
+            stop_ids: p.stop_ids.clone(),
             ..Default::default()
         };
-        let t = Instant::now();
-        let out = generate(
-            &self.model,
-            &mut state,
-            first,
-            &prompt.input_ids,
-            &params,
-            |_| true,
-        )?;
-        let decode_ms = ms(t);
-        let raw = self.prompts.decode(&out.tokens)?;
-        // Parse the text with special tokens kept: `<|box_start|>…<|box_end|>` answers need them.
-        let with_special = self
-            .prompts
-            .tokenizer()
-            .decode(&out.tokens, false)
-            .map_err(|e| Error::Prompt(format!("cannot decode tokens: {e}")))?;
-        let parsed = parse_point(&with_special);
-        let (w, h) = resized;
-        let point = parsed.map(|p| {
-            map_point(
-                p.x,
-                p.y,
-                self.profile.coordinates,
-                Size {
-                    width: w,
-                    height: h,
-                },
-                Size {
-                    width: img.original_size.0,
-                    height: img.original_size.1,
-                },
-            )
-        });
+        let out = p.generate(pre, &prompt.input_ids, &params, &mut t, |_| !cancelled())?;
+        if cancelled() {
+            return Err(Error::Cancelled);
+        }
+        let raw = p.decode(&out.tokens)?;
+        let (parsed, point) = read_answer(
+            &raw,
+            self.profile.coordinates,
+            image.resized,
+            image.original,
+            true,
+        );
+        t.total = pipeline_ms(start);
         Ok(GroundResult {
             instruction: instruction.to_string(),
             raw,
@@ -212,42 +164,29 @@ impl Grounder {
             point,
             prompt_text: prompt.text,
             input_ids: prompt.input_ids,
-            positions,
             generated_tokens: out.tokens.len(),
-            resized: Size {
-                width: w,
-                height: h,
-            },
-            original: Size {
-                width: img.original_size.0,
-                height: img.original_size.1,
-            },
-            timings: Timings {
-                preprocess: enc.preprocess_ms,
-                vision: enc.vision_ms,
-                prefill: prefill_ms,
-                decode: decode_ms,
-                total: enc.preprocess_ms + enc.vision_ms + ms(start),
-            },
+            resized: image.resized,
+            original: image.original,
+            timings: t,
         })
     }
 
-    /// Grounds several instructions against one screenshot, encoding the image once.
+    /// Grounds several instructions against one screenshot (encoded once, its prompt prefix reused).
     pub fn ground(
         &self,
         bytes: &[u8],
         instructions: &[String],
         opts: &GroundOptions,
-    ) -> Result<(EncodedImage, Vec<GroundResult>)> {
-        let enc = self.encode_image(bytes, opts)?;
+    ) -> Result<(ImageRef, Vec<GroundResult>)> {
+        let image = self.pipeline.inspect(bytes, self.budget(opts))?;
         let results = instructions
             .iter()
-            .map(|i| self.ground_encoded(&enc, i, opts))
+            .map(|i| self.ground_one(&image, bytes, i, opts, &|| false))
             .collect::<Result<Vec<_>>>()?;
-        Ok((enc, results))
+        Ok((image, results))
     }
 }
 
-fn ms(t: Instant) -> f64 {
+fn pipeline_ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }

@@ -16,7 +16,8 @@ pub struct ParsedPoint {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum AnswerFormat {
-    /// `<|box_start|>(x1,y1),(x2,y2)<|box_end|>`: the centre of the box.
+    /// `<|box_start|>(x1,y1),(x2,y2)<|box_end|>`, or `(x1,y1),(x2,y2)` as clients see it with special tokens
+    /// removed: the centre of the box.
     BoxTokens,
     /// `[x1, y1, x2, y2]` (e.g. Qwen2.5-VL's `"bbox_2d"`): the centre of the box.
     Bbox,
@@ -36,7 +37,7 @@ static PATTERNS: LazyLock<Vec<(AnswerFormat, Regex)>> = LazyLock::new(|| {
         p(
             AnswerFormat::BoxTokens,
             format!(
-                r"<\|box_start\|>\s*\(\s*{NUM}\s*,\s*{NUM}\s*\)\s*,\s*\(\s*{NUM}\s*,\s*{NUM}\s*\)\s*<\|box_end\|>"
+                r"(?:<\|box_start\|>\s*)?\(\s*{NUM}\s*,\s*{NUM}\s*\)\s*,\s*\(\s*{NUM}\s*,\s*{NUM}\s*\)(?:\s*<\|box_end\|>)?"
             ),
         ),
         p(
@@ -111,6 +112,9 @@ mod tests {
             Some((20.0, 30.0))
         );
         assert_eq!(xy("<|box_start|>(10,20)<|box_end|>"), Some((10.0, 20.0)));
+        // The same box with the special tokens removed (an OpenAI client's view) reads the same.
+        assert_eq!(xy("(10,20),(30,40)"), Some((20.0, 30.0)));
+        assert_eq!(xy("(10,20), (30,40)"), Some((20.0, 30.0)));
         assert_eq!(xy("click(start_box='(11,22)')"), Some((11.0, 22.0)));
         assert_eq!(xy("<answer>(7,8)</answer>"), Some((7.0, 8.0)));
         assert_eq!(

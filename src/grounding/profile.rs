@@ -197,6 +197,30 @@ impl Profile {
 
     /// The shipped profile for a hub id or a model directory, matched by hub id or by the directory's name
     /// (e.g. `.../GTA1-7B` or the hub cache's `models--HelloKKMe--GTA1-7B`).
+    /// Refuses a checkpoint whose `config.json` declares another architecture than the profile's: a
+    /// directory named `GTA1-7B` holding some other model must not be asked GTA1's prompt silently.
+    pub fn check_architecture(
+        &self,
+        config: &crate::model::config::ModelConfig,
+        dir: &std::path::Path,
+    ) -> Result<()> {
+        let declared = &config.architectures;
+        let model_type_ok = config.model_type.is_empty() || config.model_type == "qwen2_5_vl";
+        let arch_ok = declared.is_empty() || declared.iter().any(|a| a == &self.architecture);
+        if arch_ok && model_type_ok {
+            return Ok(());
+        }
+        Err(Error::Input(format!(
+            "profile {} is for {} (model_type qwen2_5_vl), but {}/config.json declares architectures {:?}              (model_type {:?}); pass --profile with a profile for this checkpoint (`gta1 models` lists them) or              a profile .toml whose `architecture` is one of {:?}",
+            self.name,
+            self.architecture,
+            dir.display(),
+            declared,
+            config.model_type,
+            declared
+        )))
+    }
+
     pub fn detect(model: &str) -> Option<Profile> {
         let lower = model.trim_end_matches('/').to_ascii_lowercase();
         let last = lower.rsplit('/').next().unwrap_or(&lower).to_string();

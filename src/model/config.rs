@@ -75,6 +75,10 @@ pub struct ModelConfig {
     pub eos_token_ids: Vec<u32>,
     /// Informational: the loader ties the head exactly when `lm_head.weight` is absent (spec §4.6).
     pub tie_word_embeddings: bool,
+    /// `architectures` of `config.json` (e.g. `Qwen2_5_VLForConditionalGeneration`); empty when absent.
+    pub architectures: Vec<String>,
+    /// `model_type` of `config.json` (e.g. `qwen2_5_vl`); empty when absent.
+    pub model_type: String,
 }
 
 /// `preprocessor_config.json` (spec §1.1).
@@ -306,6 +310,20 @@ impl ModelConfig {
             eos_token_ids: top.ids("eos_token_id")?,
             // v5 honours only the top-level flag; 4.57 delegates to text_config (spec §4.6).
             tie_word_embeddings: top.bool_or("tie_word_embeddings", false)?,
+            architectures: root
+                .get("architectures")
+                .and_then(|a| a.as_array())
+                .map(|a| {
+                    a.iter()
+                        .filter_map(|x| x.as_str().map(String::from))
+                        .collect()
+                })
+                .unwrap_or_default(),
+            model_type: root
+                .get("model_type")
+                .and_then(|m| m.as_str())
+                .unwrap_or_default()
+                .to_string(),
             text: text_cfg,
             vision: vision_cfg,
         };

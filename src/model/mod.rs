@@ -38,6 +38,47 @@ impl DecodeState {
     }
 }
 
+impl DecodeState {
+    /// A copy of the keys and values of the first `len` tokens, layer by layer: what a later prompt that starts
+    /// with the same tokens can reuse instead of recomputing (copied, so this request's later tokens never
+    /// reach it).
+    pub fn snapshot(&self, len: usize) -> Result<PrefixKv> {
+        let mut layers = Vec::with_capacity(self.cache.layers.len());
+        for c in &self.cache.layers {
+            let (Some(k), Some(v)) = (c.k()?, c.v()?) else {
+                return Err(Error::Input("cannot snapshot an empty cache".into()));
+            };
+            let n = len.min(k.dim(0)?);
+            layers.push((k.narrow(0, 0, n)?.copy()?, v.narrow(0, 0, n)?.copy()?));
+        }
+        Ok(PrefixKv { layers })
+    }
+}
+
+/// Keys and values `[tokens, kv_heads, head_dim]` of each decoder layer for a prompt prefix.
+pub struct PrefixKv {
+    layers: Vec<(Tensor, Tensor)>,
+}
+
+impl PrefixKv {
+    pub fn len(&self) -> usize {
+        self.layers
+            .first()
+            .and_then(|(k, _)| k.dim(0).ok())
+            .unwrap_or(0)
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Memory held, in bytes.
+    pub fn bytes(&self) -> usize {
+        self.layers
+            .iter()
+            .map(|(k, v)| (k.elem_count() + v.elem_count()) * k.dtype().size_in_bytes())
+            .sum()
+    }
+}
+
 /// Result of a prefill: the per-request state and the prompt's final hidden states.
 pub struct Prefill {
     pub state: DecodeState,
@@ -171,6 +212,26 @@ impl Qwen25VL {
         grids: &[[usize; 3]],
         capacity: usize,
     ) -> Result<Prefill> {
+        self.prefill_from(input_ids, image_embeds, grids, capacity, None)
+    }
+
+    /// [`Self::prefill`] reusing the keys and values of the first `reuse` tokens from `prefix` (which must hold
+    /// those very tokens, images included): only the rest of the prompt is run. `image_embeds` may be `None`
+    /// when every image token lies in the reused part. `hidden` covers the new rows only.
+    pub fn prefill_from(
+        &self,
+        input_ids: &[u32],
+        image_embeds: Option<&Tensor>,
+        grids: &[[usize; 3]],
+        capacity: usize,
+        prefix: Option<(&PrefixKv, usize)>,
+    ) -> Result<Prefill> {
+        let reuse = prefix.map_or(0, |(p, n)| n.min(p.len()));
+        if reuse >= input_ids.len() && !input_ids.is_empty() {
+            return Err(Error::Input(
+                "a reused prefix must leave at least one prompt token to run".into(),
+            ));
+        }
         if input_ids.is_empty() {
             return Err(Error::Input("the prompt has no tokens".into()));
         }
@@ -184,11 +245,31 @@ impl Qwen25VL {
             )));
         }
         let positions = self.positions(input_ids, grids)?;
-        let x = self.embed(input_ids, image_embeds)?;
+        let rest = &input_ids[reuse..];
+        let x = if image_embeds.is_none() && reuse > 0 {
+            if rest.contains(&self.config.image_token_id) {
+                return Err(Error::Input(
+                    "image tokens after the reused prefix need the image embeddings".into(),
+                ));
+            }
+            self.text.embed(rest)?
+        } else {
+            let all = self.embed(input_ids, image_embeds)?;
+            all.narrow(0, reuse, rest.len())?
+        };
         let mut cache = self.text.new_cache(capacity.max(input_ids.len()));
-        let hidden = self
-            .text
-            .forward(&x, &positions.t, &positions.h, &positions.w, &mut cache)?;
+        if let Some((p, _)) = prefix.filter(|_| reuse > 0) {
+            for ((k, v), c) in p.layers.iter().zip(cache.layers.iter_mut()) {
+                c.append(&k.narrow(0, 0, reuse)?, &v.narrow(0, 0, reuse)?)?;
+            }
+        }
+        let hidden = self.text.forward(
+            &x,
+            &positions.t[reuse..],
+            &positions.h[reuse..],
+            &positions.w[reuse..],
+            &mut cache,
+        )?;
         Ok(Prefill {
             state: DecodeState {
                 cache,

@@ -39,6 +39,35 @@ impl ImageInput {
     }
 }
 
+/// Width and height in pixels (the one size type of the crate: no (w, h) / (h, w) tuples in interfaces).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Size {
+    pub width: usize,
+    pub height: usize,
+}
+
+/// Width and height of PNG, JPEG or WebP bytes from the header alone, refusing images above `max_pixels`.
+pub fn image_size(bytes: &[u8], max_pixels: u64) -> Result<(usize, usize)> {
+    let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| Error::Image(format!("cannot read image bytes: {e}")))?;
+    if reader.format().is_none() {
+        return Err(Error::Image(
+            "unrecognised image format: send a PNG, JPEG or WebP file".into(),
+        ));
+    }
+    let (w, h) = reader
+        .into_dimensions()
+        .map_err(|e| Error::Image(format!("cannot read image header: {e}")))?;
+    if (w as u64) * (h as u64) > max_pixels {
+        return Err(Error::Image(format!(
+            "image is {w}x{h} = {} pixels, above the limit of {max_pixels}; downscale it first",
+            w as u64 * h as u64
+        )));
+    }
+    Ok((w as usize, h as usize))
+}
+
 /// Decodes PNG, JPEG or WebP bytes, refusing images above `max_pixels` before decoding the pixel data.
 pub fn decode_image(bytes: &[u8], max_pixels: u64) -> Result<DynamicImage> {
     let reader = image::ImageReader::new(std::io::Cursor::new(bytes))

@@ -190,6 +190,6 @@ impl PromptBuilder {
     pub fn decode(&self, ids: &[u32]) -> Result<String> {
         self.tokenizer
             .decode(ids, true)
-            .map_err(|e| Error::Prompt(format!("cannot decode tokens: {e}")))
+            .map_err(|e| Error::Internal(format!("cannot decode generated tokens: {e}")))
     }
 }

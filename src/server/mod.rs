@@ -368,9 +368,19 @@ fn with_timings(mut resp: Response, out: &ChatOutput) -> Response {
         ("x-vision-time", t.vision),
         ("x-model-time", t.vision + t.prefill + t.decode),
     ] {
-        if let Ok(v) = format!("{:.1}", v * 1e3).parse() {
+        if let Ok(v) = format!("{v:.1}").parse() {
             h.insert(name, v);
         }
+    }
+    // What the caches served this request (its stage times exclude that work).
+    let c = &t.cache;
+    if let Ok(v) = format!(
+        "images_cached={}; images_encoded={}; prefix_tokens={}",
+        c.images_cached, c.images_encoded, c.prefix_tokens
+    )
+    .parse()
+    {
+        h.insert("x-cache", v);
     }
     resp
 }
@@ -543,8 +553,8 @@ async fn ground(State(s): State<AppState>, body: Result<Bytes, BytesRejection>) 
             .collect();
         Ok(Json(json!({
             "profile": s.engine.profile_name.to_string(),
-            "resized": {"width": sizes.resized.0, "height": sizes.resized.1},
-            "original": {"width": sizes.original.0, "height": sizes.original.1},
+            "resized": sizes.resized,
+            "original": sizes.original,
             "results": items,
         }))
         .into_response())

@@ -1,0 +1,47 @@
+//! `--draw`: where the model clicked, marked on the screenshot (with `--dump`, `crate::pipeline::dump`, how
+//! users debug "the click is off by 30 px").
+
+use super::coords::Point;
+use crate::error::{Error, Result};
+use std::path::Path;
+
+/// Writes the screenshot with each point marked by a crosshair and a circle: a dark outline under a bright
+/// red stroke, visible on light and dark UIs.
+pub fn draw(screenshot: &[u8], points: &[Point], out: &Path) -> Result<()> {
+    let img =
+        crate::preprocess::decode_image(screenshot, crate::preprocess::DEFAULT_MAX_DECODED_PIXELS)?;
+    let mut img = img.to_rgb8();
+    let (w, h) = (img.width() as i64, img.height() as i64);
+    let radius = ((w.min(h) as f64) / 60.0).clamp(8.0, 40.0);
+    let mut put = |x: i64, y: i64, c: [u8; 3]| {
+        if x >= 0 && y >= 0 && x < w && y < h {
+            img.put_pixel(x as u32, y as u32, image::Rgb(c));
+        }
+    };
+    for p in points {
+        let (cx, cy) = (p.x.round() as i64, p.y.round() as i64);
+        for (thick, colour) in [(3i64, [0u8, 0, 0]), (1, [255, 40, 40])] {
+            let arm = radius as i64 * 2;
+            for d in -arm..=arm {
+                for t in -thick..=thick {
+                    put(cx + d, cy + t, colour);
+                    put(cx + t, cy + d, colour);
+                }
+            }
+            let steps = (radius * 8.0) as i64;
+            for s in 0..steps {
+                let a = s as f64 / steps as f64 * std::f64::consts::TAU;
+                for t in -thick..=thick {
+                    let r = radius + t as f64;
+                    put(
+                        cx + (r * a.cos()).round() as i64,
+                        cy + (r * a.sin()).round() as i64,
+                        colour,
+                    );
+                }
+            }
+        }
+    }
+    img.save(out)
+        .map_err(|e| Error::Image(format!("cannot write {}: {e}", out.display())))
+}
