@@ -48,7 +48,11 @@ fn gta1_bench(dataset: &Path, out: &Path, extra: &[&str]) -> std::process::Outpu
 }
 
 fn local(dataset: &Path, out: &Path, extra: &[&str]) -> Value {
-    let model = fixtures().join("tiny-scripted").display().to_string();
+    local_with("tiny-scripted", dataset, out, extra)
+}
+
+fn local_with(model: &str, dataset: &Path, out: &Path, extra: &[&str]) -> Value {
+    let model = fixtures().join(model).display().to_string();
     let mut args = vec!["--model", model.as_str()];
     args.extend_from_slice(extra);
     let o = gta1_bench(dataset, out, &args);
@@ -309,35 +313,65 @@ fn resume_after_a_kill_gives_the_same_report() {
     }
 }
 
+/// (id, prediction, prediction_resized) of every sample of a run, in id order.
+fn predictions(out: &Path) -> Vec<(String, Value, Value)> {
+    let mut v: Vec<(String, Value, Value)> = std::fs::read_to_string(out.join("results.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let r: Value = serde_json::from_str(l).unwrap();
+            (
+                r["id"].as_str().unwrap().to_string(),
+                r["prediction"].clone(),
+                r["prediction_resized"].clone(),
+            )
+        })
+        .collect();
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    v
+}
+
+/// The same model scores the same whichever way it is reached: in process, through `/v1/chat/completions`
+/// (whose text has the special tokens removed, as vLLM's) and through `/v1/ground`. `tiny-scripted-box`
+/// answers `<|box_start|>(10,20),(30,40)<|box_end|>`: the box centre (20, 30) on every path.
 #[test]
 fn remote_mode_against_our_server_matches_local_mode() {
-    let server = common::server::Server::start(&[]);
-    let base = server.base.clone();
-    let local_out = out_dir("remote-local");
-    let want = local(&bench_dir().join("pro"), &local_out, &[]);
-    for api in ["chat", "ground"] {
-        let out = out_dir(&format!("remote-{api}"));
-        // Two endpoint entries (the same server) exercise the round-robin.
-        let o = gta1_bench(
-            &bench_dir().join("pro"),
-            &out,
-            &[
-                "--endpoint",
-                &base,
-                "--endpoint",
-                &format!("{base}/v1"),
-                "--concurrency",
-                "2",
-                "--remote-api",
-                api,
-            ],
-        );
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let got = read_json(&out.join("report.json"));
-        assert_eq!(got["overall"], want["overall"], "{api}");
-        assert_eq!(got["slices"], want["slices"], "{api}");
-        std::fs::remove_dir_all(&out).unwrap();
+    for model in ["tiny-scripted", "tiny-scripted-box"] {
+        let server = common::server::Server::start_model(model, &[]);
+        let base = server.base.clone();
+        let local_out = out_dir(&format!("remote-local-{model}"));
+        let want = local_with(model, &bench_dir().join("pro"), &local_out, &[]);
+        let want_points = predictions(&local_out);
+        if model == "tiny-scripted-box" {
+            for (id, _, resized) in &want_points {
+                assert_eq!(resized, &serde_json::json!([20.0, 30.0]), "{id}");
+            }
+        }
+        for api in ["chat", "ground"] {
+            let out = out_dir(&format!("remote-{api}-{model}"));
+            // Two endpoint entries (the same server) exercise the round-robin.
+            let o = gta1_bench(
+                &bench_dir().join("pro"),
+                &out,
+                &[
+                    "--endpoint",
+                    &base,
+                    "--endpoint",
+                    &format!("{base}/v1"),
+                    "--concurrency",
+                    "2",
+                    "--remote-api",
+                    api,
+                ],
+            );
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            let got = read_json(&out.join("report.json"));
+            assert_eq!(got["overall"], want["overall"], "{model} {api}");
+            assert_eq!(got["slices"], want["slices"], "{model} {api}");
+            assert_eq!(predictions(&out), want_points, "{model} {api}");
+            std::fs::remove_dir_all(&out).unwrap();
+        }
+        drop(server);
+        std::fs::remove_dir_all(&local_out).unwrap();
     }
-    drop(server);
-    std::fs::remove_dir_all(&local_out).unwrap();
 }

@@ -547,3 +547,117 @@ fn official_openai_python_client() {
     assert!(stdout.contains("content=(12,34)"), "{stdout}");
     assert!(stdout.contains("stream=(12,34)"), "{stdout}");
 }
+
+/// `n > 1` runs the prompt once: choices 2..n reuse its keys and values, and the answers equal those of a
+/// server without the prefix cache.
+#[test]
+fn n_choices_reuse_the_prompt_and_match_an_uncached_server() {
+    let warm = Server::start_model("tiny-f32", &[]);
+    let cold = Server::start_model(
+        "tiny-f32",
+        &["--prefix-cache-mb", "0", "--image-cache-size", "0"],
+    );
+    let mut r = gta1_request(&image_a());
+    r["n"] = json!(3);
+    r["max_tokens"] = json!(6);
+    let (st, a) = warm.post("/v1/chat/completions", &r);
+    assert_eq!(st, 200, "{a}");
+    let (st, b) = cold.post("/v1/chat/completions", &r);
+    assert_eq!(st, 200, "{b}");
+    assert_eq!(a["choices"], b["choices"]);
+    assert_eq!(metric(&warm, "gta1_prefix_cache_misses_total"), 1.0);
+    assert_eq!(metric(&warm, "gta1_prefix_cache_hits_total"), 2.0);
+    let prompt = a["usage"]["prompt_tokens"].as_f64().unwrap();
+    assert_eq!(
+        metric(&warm, "gta1_prefix_cache_reused_tokens_total"),
+        2.0 * (prompt - 1.0)
+    );
+    assert_eq!(metric(&cold, "gta1_prefix_cache_hits_total"), 0.0);
+    // A second request with a new instruction on the same screenshot reuses the system prompt at least.
+    let mut r2 = r.clone();
+    r2["messages"][1]["content"][0]["text"] = json!("the language menu");
+    let (_, c) = warm.post("/v1/chat/completions", &r2);
+    let (_, d) = cold.post("/v1/chat/completions", &r2);
+    assert_eq!(c["choices"], d["choices"]);
+    assert_eq!(metric(&warm, "gta1_prefix_cache_hits_total"), 5.0);
+}
+
+#[test]
+fn a_ground_request_whose_client_left_stops_between_instructions() {
+    // tiny-f32 never emits a stop token: 64 instructions × 1000 tokens would keep the worker busy for long.
+    let s = Server::start_model("tiny-f32", &["--max-new-tokens-limit", "1000"]);
+    let body = json!({"image": image_a(), "instructions": vec!["the Save button"; 64], "max_new_tokens": 1000})
+        .to_string();
+    let addr = s.base.trim_start_matches("http://").to_string();
+    {
+        use std::io::Write;
+        let mut c = std::net::TcpStream::connect(&addr).unwrap();
+        write!(c, "POST /v1/ground HTTP/1.1\r\nhost: x\r\ncontent-type: application/json\r\ncontent-length: {}\r\n\r\n{body}", body.len()).unwrap();
+        c.flush().unwrap();
+        // Wait until the job runs, then leave.
+        let t = Instant::now();
+        while metric(&s, "gta1_in_flight") < 1.0 {
+            assert!(
+                t.elapsed() < Duration::from_secs(20),
+                "the job never started"
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+    let t = Instant::now();
+    while metric(&s, "gta1_in_flight") > 0.0 {
+        assert!(
+            t.elapsed() < Duration::from_secs(10),
+            "the ground job went on after its client left"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(
+        metric(&s, "gta1_decode_duration_seconds_count") < 64.0,
+        "all 64 instructions ran"
+    );
+    // The worker is free again.
+    let (st, _) = s.post(
+        "/v1/ground",
+        &json!({"image": image_a(), "instruction": "the Save button", "max_new_tokens": 2}),
+    );
+    assert_eq!(st, 200);
+}
+
+/// Limits known from the request are checked before any expensive step: ten 1000×1000 screenshots are more
+/// image tokens than the context holds, refused at once without a vision pass; an instruction longer than
+/// the context is a 400 on /v1/ground too.
+#[test]
+fn over_the_context_is_refused_before_any_vision_pass() {
+    let s = Server::start(&[]);
+    let big = data_url(&png(1000, 1000), "image/png");
+    let mut parts = vec![json!({"type": "text", "text": "the Save button"})];
+    for _ in 0..10 {
+        parts.push(json!({"type": "image_url", "image_url": {"url": big}}));
+    }
+    let r = json!({"messages": [{"role": "user", "content": parts}], "max_tokens": 8, "max_pixels": 1_000_000});
+    let t = Instant::now();
+    let (st, v) = s.post("/v1/chat/completions", &r);
+    assert_eq!(st, 400, "{v}");
+    assert!(
+        v["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("context length"),
+        "{v}"
+    );
+    assert!(t.elapsed() < Duration::from_secs(2), "{:?}", t.elapsed());
+    assert_eq!(metric(&s, "gta1_vision_duration_seconds_count"), 0.0);
+    assert_eq!(metric(&s, "gta1_image_cache_misses_total"), 0.0);
+    let long = "the Save button ".repeat(2000);
+    let (st, v) = s.post(
+        "/v1/ground",
+        &json!({"image": image_a(), "instruction": long}),
+    );
+    assert_eq!(st, 400, "{v}");
+    assert!(v["error"]["message"]
+        .as_str()
+        .unwrap()
+        .contains("context length"));
+    assert_eq!(metric(&s, "gta1_vision_duration_seconds_count"), 0.0);
+}

@@ -464,7 +464,30 @@ fn run_chat(
 
 #[cfg(test)]
 mod tests {
-    use super::safe_prefix_len;
+    use super::{safe_prefix_len, EngineError};
+    use crate::error::Error;
+
+    #[test]
+    fn errors_map_by_cause_not_by_library() {
+        let invalid = |e: Error| matches!(EngineError::from(e), EngineError::Invalid(_));
+        let internal = |e: Error| matches!(EngineError::from(e), EngineError::Internal(_));
+        // The request's fault: 400.
+        assert!(invalid(Error::Image("cannot decode image".into())));
+        assert!(invalid(Error::Input("too many tokens".into())));
+        assert!(invalid(Error::Prompt("unknown role".into())));
+        // The server's: 500, whichever library raised it, with no internals in the message.
+        assert!(internal(Error::Weights("missing tensor".into())));
+        assert!(internal(Error::Internal(
+            "cannot decode generated tokens".into()
+        )));
+        let candle = Error::Candle(candle_core::Error::Msg(
+            "shape mismatch [3, 4] vs [4, 3]".into(),
+        ));
+        match EngineError::from(candle) {
+            EngineError::Internal(m) => assert!(!m.contains("shape mismatch"), "{m}"),
+            other => panic!("{other:?}"),
+        }
+    }
 
     #[test]
     fn holds_back_possible_stop_prefixes_and_partial_characters() {

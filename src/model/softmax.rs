@@ -261,7 +261,9 @@ pub fn exp_rows(scores: &Tensor, out_dtype: DType) -> Result<(Tensor, Tensor)> {
     let n = *shape.last().unwrap_or(&1);
     let (storage, layout) = s.storage_and_layout();
     let candle_core::Storage::Cpu(CpuStorage::F32(all)) = &*storage else {
-        candle_core::bail!("exp_rows runs on CPU f32 scores");
+        candle_core::bail!(
+            "the attention softmax kernel runs on the CPU only (f32 scores in host memory)"
+        );
     };
     let Some((a, b)) = layout.contiguous_offsets() else {
         candle_core::bail!("exp_rows expects contiguous scores");
