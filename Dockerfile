@@ -7,9 +7,11 @@ WORKDIR /src
 COPY . .
 RUN cargo build --release --locked --bin gta1
 
-FROM debian:bookworm-slim
+# trixie ships oneDNN 3.6 (libdnnl3.6), which gta1 loads at run time for its fast matrix products
+# (--backend auto finds it on the library path; see docs/performance.md).
+FROM debian:trixie-slim
 RUN apt-get update \
- && apt-get install -y --no-install-recommends ca-certificates curl \
+ && apt-get install -y --no-install-recommends ca-certificates curl libdnnl3.6 \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --create-home --uid 10001 gta1 \
  && mkdir -p /data/hf && chown gta1:gta1 /data/hf

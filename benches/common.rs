@@ -10,9 +10,9 @@ use gta1::preprocess::RgbImage;
 pub fn config_7b() -> ModelConfig {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/benches/configs/qwen2.5-vl-7b/config.json"
+        "/tests/data/configs/qwen2.5-vl-7b/config.json"
     );
-    ModelConfig::from_file(path).expect("the real Qwen2.5-VL-7B config in benches/configs")
+    ModelConfig::from_file(path).expect("the real Qwen2.5-VL-7B config in tests/data/configs")
 }
 
 /// Builds a module with N(0, 0.02) random weights. The names and shapes are discovered with a first load on a

@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=${1:-target/release/gta1}
-IMG=../shared/data/screenspot-v2-sample/screenspotv2_image
+IMG=tests/data/screenspot-v2-sample/screenspotv2_image
 WORK=$(mktemp -d)
 trap 'kill $SERVER 2>/dev/null || true; rm -rf "$WORK"' EXIT
 mkdir -p "$WORK/shared" "$WORK/distinct/img"

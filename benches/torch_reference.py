@@ -3,7 +3,7 @@
 benches/model_shapes.rs, in torch f32 with sdpa attention, on the same number of threads (default 2).
 
 Run: python benches/torch_reference.py [--threads 2]
-Needs: torch, transformers (5.x), pillow, numpy. Uses the real 7B config in ../shared/data (random weights).
+Needs: torch, transformers (5.x), pillow, numpy. Uses the real 7B config in tests/data/configs (random weights).
 """
 import argparse
 import json
@@ -19,7 +19,7 @@ from transformers.models.qwen2_5_vl import modeling_qwen2_5_vl as m
 from transformers.models.qwen2_vl.image_processing_pil_qwen2_vl import Qwen2VLImageProcessorPil
 
 ROOT = Path(__file__).resolve().parents[1]
-CONFIG = ROOT.parent / "shared" / "data" / "configs" / "qwen2.5-vl-7b" / "config.json"
+CONFIG = ROOT / "tests" / "data" / "configs" / "qwen2.5-vl-7b" / "config.json"
 
 
 def best(fn, runs):

@@ -4,10 +4,10 @@ on the same random checkpoint with Qwen2.5-VL-7B shapes and 2 of the 28 decoder 
 16 new tokens, the same number of threads everywhere. Prints the CPU, a table and the ratios to the faster
 transformers mode (docs/performance.md has the targets).
 
-    python benches/workload.py make-checkpoint --tokenizer DIR --out /tmp/gta1-7b-2l   # once, ~4.5 GB bf16
+    python benches/workload.py make-checkpoint --out /tmp/gta1-7b-2l   # once, ~4.5 GB bf16
     python benches/workload.py run --checkpoint /tmp/gta1-7b-2l --gta1 target/release/gta1 [--threads 2]
 
-`--tokenizer` is a directory with the real Qwen2.5-VL tokenizer.json / tokenizer_config.json (and chat template).
+`--tokenizer` (default tests/data/qwen2.5-vl-tokenizer) holds the real Qwen2.5-VL tokenizer and chat template.
 Needs torch, transformers 5.x, pillow, numpy, safetensors. Each configuration runs in its own process; peak RSS is
 that process's (/usr/bin/time), load time excluded from the call time on both sides.
 """
@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-CONFIG_DIR = ROOT / "benches" / "configs" / "qwen2.5-vl-7b"
+CONFIG_DIR = ROOT / "tests" / "data" / "configs" / "qwen2.5-vl-7b"
 LOCATOR = (ROOT / "prompts" / "gta1_locator.txt").read_text().strip()
 INSTRUCTION = "click the blue Save button"
 NEW_TOKENS = 16
@@ -181,7 +181,7 @@ def main():
     ap = argparse.ArgumentParser()
     sub = ap.add_subparsers(dest="cmd", required=True)
     m = sub.add_parser("make-checkpoint")
-    m.add_argument("--tokenizer", required=True)
+    m.add_argument("--tokenizer", default=str(ROOT / "tests" / "data" / "qwen2.5-vl-tokenizer"))
     m.add_argument("--out", required=True)
     m.add_argument("--layers", type=int, default=2)
     r = sub.add_parser("run")

@@ -1,6 +1,6 @@
 //! gta1: a native inference server for GUI grounding models of the Qwen2.5-VL architecture.
 //!
-//! Data flows one way (see `../shared/docs/architecture.md`):
+//! Data flows one way (see `docs/architecture.md`; comments citing "spec §N" mean `docs/qwen2_5_vl.md`):
 //! screenshot → [`preprocess`] → pixel values; messages → [`prompt`] → token ids; both → [`model`] →
 //! [`generate`] → text.
 

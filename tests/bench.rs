@@ -17,7 +17,7 @@ fn bench_dir() -> PathBuf {
 }
 
 fn images() -> PathBuf {
-    shared_data().join("screenspot-v2-sample/screenspotv2_image")
+    test_data().join("screenspot-v2-sample/screenspotv2_image")
 }
 
 fn out_dir(name: &str) -> PathBuf {
@@ -84,8 +84,7 @@ fn formats_are_detected_and_loaded() {
         Format::OsworldG
     );
     assert_eq!(
-        dataset::detect(&shared_data().join("screenspot-v2-sample/screenspot_web_v2.json"))
-            .unwrap(),
+        dataset::detect(&test_data().join("screenspot-v2-sample/screenspot_web_v2.json")).unwrap(),
         Format::ScreenspotV2
     );
     let e = dataset::detect(&d.join("unknown_format.json"))

@@ -234,7 +234,7 @@ fn several_instructions_against_one_screenshot() {
 
 #[test]
 fn real_screenshot_from_screenspot_v2() {
-    let image = shared_data().join(
+    let image = test_data().join(
         "screenspot-v2-sample/screenspotv2_image/web_dfacd48d-d2c2-492f-b94c-41e6a34ea99f.png",
     );
     let out = gta1()

@@ -17,6 +17,11 @@ fn dockerfile_and_readme_name_the_same_build_command_and_port() {
         "Dockerfile does not build with `{BUILD}`"
     );
     assert!(readme.contains(BUILD), "README does not show `{BUILD}`");
+    // The runtime image carries the oneDNN library the default backend loads.
+    assert!(
+        docker.contains("libdnnl3"),
+        "the runtime image must install oneDNN (libdnnl3.x)"
+    );
     let port = main
         .split("env = \"GTA1_PORT\", default_value_t = ")
         .nth(1)

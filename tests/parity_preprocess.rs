@@ -97,10 +97,11 @@ fn real_screenshots_match_pil_exactly() {
     let p = processor();
     let mut checked = 0;
     for (key, e) in entries.as_object().unwrap() {
+        // `"shared": true` marks the real screenshots, which live in tests/data.
         if e.get("shared").is_none() {
             continue;
         }
-        let bytes = std::fs::read(shared_data().join(e["file"].as_str().unwrap())).unwrap();
+        let bytes = std::fs::read(test_data().join(e["file"].as_str().unwrap())).unwrap();
         let budget = PixelBudget {
             min_pixels: e["min_pixels"].as_u64().unwrap() as usize,
             max_pixels: e["max_pixels"].as_u64().unwrap() as usize,

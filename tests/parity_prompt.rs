@@ -7,7 +7,7 @@ use common::*;
 use gta1::prompt::{find_chat_template, Content, ContentPart, Message, PromptBuilder};
 
 fn real_builder() -> PromptBuilder {
-    PromptBuilder::from_dir(&shared_data().join("qwen2.5-vl-tokenizer"), 151_655).unwrap()
+    PromptBuilder::from_dir(&test_data().join("qwen2.5-vl-tokenizer"), 151_655).unwrap()
 }
 
 #[test]
@@ -99,7 +99,7 @@ fn template_sources_follow_transformers_precedence() {
     assert_eq!(find_chat_template(&dir).unwrap(), "from jinja");
     std::fs::remove_dir_all(&dir).unwrap();
     // The three files of the real tokenizer hold the same template.
-    let real = shared_data().join("qwen2.5-vl-tokenizer");
+    let real = test_data().join("qwen2.5-vl-tokenizer");
     let jinja = find_chat_template(&real).unwrap();
     let v = read_json(&real.join("tokenizer_config.json"));
     assert_eq!(v["chat_template"].as_str().unwrap(), jinja);

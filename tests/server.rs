@@ -348,7 +348,7 @@ fn api_key_is_enforced() {
 fn more_requests_than_the_limit_get_429_and_none_is_lost() {
     let s = Server::start(&["--max-concurrent-requests", "2"]);
     // A large screenshot keeps the worker busy long enough for the requests to overlap.
-    let shot = std::fs::read(shared_data().join(
+    let shot = std::fs::read(test_data().join(
         "screenspot-v2-sample/screenspotv2_image/web_6f93090a-81f6-489e-bb35-1a2838b18c01.png",
     ))
     .unwrap();
@@ -396,7 +396,7 @@ fn more_requests_than_the_limit_get_429_and_none_is_lost() {
 #[test]
 fn sigterm_finishes_in_flight_requests() {
     let mut s = Server::start(&[]);
-    let shot = std::fs::read(shared_data().join(
+    let shot = std::fs::read(test_data().join(
         "screenspot-v2-sample/screenspotv2_image/web_dfacd48d-d2c2-492f-b94c-41e6a34ea99f.png",
     ))
     .unwrap();
@@ -504,7 +504,7 @@ fn the_same_screenshot_is_encoded_once() {
 fn slow_requests_time_out_with_504() {
     // 50 ms: far less than eight prefills of a 3,090-token prompt on any backend.
     let s = Server::start(&["--request-timeout", "0.05"]);
-    let shot = std::fs::read(shared_data().join(
+    let shot = std::fs::read(test_data().join(
         "screenspot-v2-sample/screenspotv2_image/web_6f93090a-81f6-489e-bb35-1a2838b18c01.png",
     ))
     .unwrap();

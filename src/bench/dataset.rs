@@ -1,4 +1,4 @@
-//! Benchmark dataset formats (`../shared/docs/benchmarks.md`): ScreenSpot v1/v2 (`[x, y, w, h]`, split = file),
+//! Benchmark dataset formats (`docs/benchmarks.md`): ScreenSpot v1/v2 (`[x, y, w, h]`, split = file),
 //! ScreenSpot-Pro (`annotations/*.json`, `[x1, y1, x2, y2]`), OSWorld-G (bbox/polygon/refusal, categories).
 
 use super::score::Target;

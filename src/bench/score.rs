@@ -1,4 +1,4 @@
-//! Scoring exactly as the official scripts (`../shared/docs/benchmarks.md`): inclusive point-in-box, polygon
+//! Scoring exactly as the official scripts (`docs/benchmarks.md`): inclusive point-in-box, polygon
 //! by ray casting, the OSWorld-G refusal rule, and unparseable answers counted wrong ("wrong format").
 
 use serde::{Deserialize, Serialize};

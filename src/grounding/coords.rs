@@ -1,4 +1,4 @@
-//! Mapping a parsed answer to the screenshot's own pixels (`../shared/docs/gta1.md`, "Rescaling").
+//! Mapping a parsed answer to the screenshot's own pixels (`docs/gta1.md`, "Rescaling").
 
 use serde::{Deserialize, Serialize};
 

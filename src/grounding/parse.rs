@@ -1,5 +1,5 @@
 //! Answer parsing: the first point in a model's answer, in any of the formats of this model family
-//! (`../shared/docs/gta1.md`, "Other output formats"). The coordinate space is the profile's business, not the
+//! (`docs/gta1.md`, "Other output formats"). The coordinate space is the profile's business, not the
 //! parser's: this returns the numbers as written.
 
 use regex::Regex;

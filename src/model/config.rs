@@ -548,8 +548,11 @@ mod tests {
 
     #[test]
     fn real_7b_config_parses_with_hub_values() {
-        let cfg =
-            ModelConfig::from_file("../shared/data/configs/qwen2.5-vl-7b/config.json").unwrap();
+        let cfg = ModelConfig::from_file(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/data/configs/qwen2.5-vl-7b/config.json"
+        ))
+        .unwrap();
         assert_eq!(cfg.text.hidden_size, 3584);
         assert_eq!(cfg.text.num_key_value_heads, 4);
         assert_eq!(cfg.text.mrope_section, vec![16, 24, 24]);
@@ -559,14 +562,16 @@ mod tests {
         assert_eq!(cfg.vision.fullatt_block_indexes, vec![7, 15, 23, 31]);
         assert_eq!(cfg.image_token_id, 151_655);
         assert_eq!(cfg.eos_token_ids, vec![151_645]);
-        let pre = PreprocessorConfig::from_file(
-            "../shared/data/configs/qwen2.5-vl-7b/preprocessor_config.json",
-        )
+        let pre = PreprocessorConfig::from_file(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/data/configs/qwen2.5-vl-7b/preprocessor_config.json"
+        ))
         .unwrap();
         assert_eq!((pre.min_pixels, pre.max_pixels), (3136, 12_845_056));
-        let gen = GenerationDefaults::from_file(
-            "../shared/data/configs/qwen2.5-vl-7b/generation_config.json",
-        )
+        let gen = GenerationDefaults::from_file(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/data/configs/qwen2.5-vl-7b/generation_config.json"
+        ))
         .unwrap();
         assert_eq!(gen.eos_token_ids, vec![151_645, 151_643]);
         assert_eq!(gen.repetition_penalty, Some(1.05));
