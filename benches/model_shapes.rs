@@ -65,18 +65,15 @@ fn main() {
             randn(&[10764, 16, 80]),
             randn(&[10764, 16, 80]),
         );
-        for budget in [1usize << 18, 1 << 20, 4 << 20, 32 << 20] {
+        let budgets: &[usize] = if std::env::var("GTA1_BENCH_SKIP_SWEEP").is_ok() {
+            &[]
+        } else {
+            &[1 << 20, 4 << 20, 32 << 20]
+        };
+        for &budget in budgets {
             set_score_budget(budget);
             let t = Instant::now();
-            attention(
-                &q,
-                &k,
-                &v,
-                Mask::Segments(&[0, 10764]),
-                0.1,
-                gta1::backend::Backend::Candle,
-            )
-            .unwrap();
+            attention(&q, &k, &v, Mask::Segments(&[0, 10764]), 0.1, backend).unwrap();
             println!(
                 "  full attention, score budget {budget}: {:.2} s",
                 t.elapsed().as_secs_f64()
@@ -93,6 +90,13 @@ fn main() {
         let b = &tower.blocks()[0];
         let t = Instant::now();
         b.forward(&x, &c, &s, &layout.cu_window_seqlens).unwrap();
+        let reps: usize = std::env::var("GTA1_BENCH_WINDOW_REPS")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0);
+        for _ in 0..reps {
+            b.forward(&x, &c, &s, &layout.cu_window_seqlens).unwrap();
+        }
         println!(
             "  one window block {:.2} s, peak RSS {:.0} MiB",
             t.elapsed().as_secs_f64(),

@@ -184,6 +184,9 @@ impl RmsNorm {
 
 impl Module for RmsNorm {
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        if let Some(y) = super::fused::rms_norm(x, &self.weight, self.eps) {
+            return y;
+        }
         let dtype = x.dtype();
         if dtype == DType::F32 {
             // Same arithmetic as the general path, in one fused kernel.
@@ -232,6 +235,9 @@ impl GatedMlp {
 impl Module for GatedMlp {
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
         let gu = self.gate_up.forward(x)?;
+        if let Some(h) = super::fused::silu_mul(&gu, self.intermediate) {
+            return self.down.forward(&h?);
+        }
         let g = gu.narrow(D::Minus1, 0, self.intermediate)?.silu()?;
         let u = gu.narrow(D::Minus1, self.intermediate, self.intermediate)?;
         self.down.forward(&(g * u)?)

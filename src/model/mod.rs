@@ -5,6 +5,7 @@
 
 pub mod attention;
 pub mod config;
+pub mod fused;
 pub mod layers;
 pub mod rope;
 pub mod softmax;

@@ -34,6 +34,12 @@ fn exp_f32(x: f32) -> f32 {
     }
 }
 
+/// `exp(x)` for `x ≤ 0` (0 below −87.3), vectorisable: for kernels elsewhere (SiLU's sigmoid).
+#[inline(always)]
+pub(crate) fn exp_nonpositive(x: f32) -> f32 {
+    exp_f32(x)
+}
+
 #[inline(always)]
 fn softmax_row_impl(row: &mut [f32]) {
     let mut max = f32::NEG_INFINITY;

@@ -1,0 +1,285 @@
+//! Element-wise steps fused into one pass over the data, with the reference's rounding (spec §3.5, §4.2, §7.1).
+//!
+//! candle runs each element-wise op as its own pass with a fresh output; on the vision tower's 10,764 × 1,280
+//! activations (and 10,764 × 6,840 for the MLP) those passes and allocations cost as much as a third of a
+//! window block in bf16. These kernels read and write each element once.
+
+use candle_core::{DType, Device, Result, Storage, Tensor};
+use rayon::prelude::*;
+
+/// Values the kernels compute in f32 and store in their own type, rounding as a cast from f32 does.
+trait Elem: Copy + Send + Sync + candle_core::WithDType {
+    fn f(self) -> f32;
+    fn from_f(v: f32) -> Self;
+}
+
+impl Elem for f32 {
+    #[inline(always)]
+    fn f(self) -> f32 {
+        self
+    }
+    #[inline(always)]
+    fn from_f(v: f32) -> Self {
+        v
+    }
+}
+
+impl Elem for half::bf16 {
+    #[inline(always)]
+    fn f(self) -> f32 {
+        f32::from_bits((self.to_bits() as u32) << 16)
+    }
+    /// Round to nearest even (NaN stays NaN: its payload is made quiet).
+    #[inline(always)]
+    fn from_f(v: f32) -> Self {
+        let b = v.to_bits();
+        if v.is_nan() {
+            return half::bf16::from_bits(((b >> 16) as u16) | 0x40);
+        }
+        half::bf16::from_bits(((b + 0x7FFF + ((b >> 16) & 1)) >> 16) as u16)
+    }
+}
+
+impl Elem for half::f16 {
+    #[inline(always)]
+    fn f(self) -> f32 {
+        self.to_f32()
+    }
+    #[inline(always)]
+    fn from_f(v: f32) -> Self {
+        half::f16::from_f32(v)
+    }
+}
+
+/// The contiguous CPU data of `t` as `T`, or None (other devices and layouts use the unfused path).
+fn with_slice<T: Elem, R>(t: &Tensor, f: impl FnOnce(&[T]) -> Result<R>) -> Option<Result<R>> {
+    let (storage, layout) = t.storage_and_layout();
+    let (a, b) = layout.contiguous_offsets()?;
+    let Storage::Cpu(cpu) = &*storage else {
+        return None;
+    };
+    let slice: &[T] = T::cpu_storage_as_slice(cpu).ok()?;
+    Some(f(&slice[a..b]))
+}
+
+fn rms_rows<T: Elem>(x: &[T], w: &[T], n: usize, eps: f32, dims: &[usize]) -> Result<Tensor> {
+    let mut out: Vec<T> = vec![T::from_f(0.0); x.len()];
+    out.par_chunks_mut(n)
+        .zip(x.par_chunks(n))
+        .for_each(|(o, r)| {
+            let mut lanes = [0f32; 16];
+            let mut chunks = r.chunks_exact(16);
+            for c in &mut chunks {
+                for (l, v) in lanes.iter_mut().zip(c) {
+                    let v = v.f();
+                    *l += v * v;
+                }
+            }
+            let mut sum: f32 = lanes.iter().sum();
+            for v in chunks.remainder() {
+                sum += v.f() * v.f();
+            }
+            let inv = 1.0 / (sum / n as f32 + eps).sqrt();
+            // Normalise in f32, cast to the input dtype, then multiply by the weight in that dtype.
+            for ((o, v), g) in o.iter_mut().zip(r).zip(w) {
+                let normed = T::from_f(v.f() * inv);
+                *o = T::from_f(normed.f() * g.f());
+            }
+        });
+    Tensor::from_vec(out, dims, &Device::Cpu)
+}
+
+/// RMSNorm over the last dimension in transformers' order, in one pass per row; None when `x` is not a
+/// contiguous CPU tensor of f32/bf16/f16 with a weight of its dtype.
+pub fn rms_norm(x: &Tensor, weight: &Tensor, eps: f64) -> Option<Result<Tensor>> {
+    let dims = x.dims().to_vec();
+    let n = *dims.last()?;
+    if weight.dtype() != x.dtype() || weight.dims() != [n] || n == 0 {
+        return None;
+    }
+    let eps = eps as f32;
+    fn go<T: Elem>(
+        x: &Tensor,
+        weight: &Tensor,
+        n: usize,
+        eps: f32,
+        dims: &[usize],
+    ) -> Option<Result<Tensor>> {
+        with_slice::<T, _>(x, |xs| {
+            with_slice::<T, _>(weight, |ws| rms_rows(xs, ws, n, eps, dims)).unwrap_or_else(|| {
+                candle_core::bail!("RMSNorm weight must be contiguous on the CPU")
+            })
+        })
+    }
+    match x.dtype() {
+        DType::F32 => go::<f32>(x, weight, n, eps, &dims),
+        DType::BF16 => go::<half::bf16>(x, weight, n, eps, &dims),
+        DType::F16 => go::<half::f16>(x, weight, n, eps, &dims),
+        _ => None,
+    }
+}
+
+/// `x·sigmoid(x)` in f32 with the exponential of a non-positive argument only (no overflow for any x).
+#[inline(always)]
+fn silu(x: f32) -> f32 {
+    let e = super::softmax::exp_nonpositive(-x.abs());
+    let sig = if x >= 0.0 {
+        1.0 / (1.0 + e)
+    } else {
+        e / (1.0 + e)
+    };
+    x * sig
+}
+
+#[inline(always)]
+fn silu_mul_rows<T: Elem>(gu: &[T], out: &mut [T], inter: usize) {
+    for (o, r) in out.chunks_mut(inter).zip(gu.chunks(2 * inter)) {
+        let (g, u) = r.split_at(inter);
+        for ((o, g), u) in o.iter_mut().zip(g).zip(u) {
+            // The reference rounds the activation to the model dtype before the product.
+            let a = T::from_f(silu(g.f()));
+            *o = T::from_f(a.f() * u.f());
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn silu_mul_rows_avx512<T: Elem>(gu: &[T], out: &mut [T], inter: usize) {
+    silu_mul_rows(gu, out, inter)
+}
+
+/// `silu(gate) · up` from the fused `[rows, gate | up]` product (each half `inter` wide) in one pass; None when
+/// `gu` is not a contiguous CPU tensor of f32/bf16/f16.
+pub fn silu_mul(gu: &Tensor, inter: usize) -> Option<Result<Tensor>> {
+    let mut dims = gu.dims().to_vec();
+    if *dims.last()? != 2 * inter || inter == 0 {
+        return None;
+    }
+    *dims.last_mut()? = inter;
+    fn go<T: Elem>(gu: &Tensor, inter: usize, dims: &[usize]) -> Option<Result<Tensor>> {
+        with_slice::<T, _>(gu, |src| {
+            let mut out: Vec<T> = vec![T::from_f(0.0); src.len() / 2];
+            // Rows in parallel blocks of 16.
+            out.par_chunks_mut(inter * 16)
+                .zip(src.par_chunks(2 * inter * 16))
+                .for_each(|(o, s)| {
+                    #[cfg(target_arch = "x86_64")]
+                    if std::is_x86_feature_detected!("avx512f") {
+                        // SAFETY: the CPU supports the features the function was compiled for.
+                        return unsafe { silu_mul_rows_avx512(s, o, inter) };
+                    }
+                    silu_mul_rows(s, o, inter)
+                });
+            Tensor::from_vec(out, dims, &Device::Cpu)
+        })
+    }
+    match gu.dtype() {
+        DType::F32 => go::<f32>(gu, inter, &dims),
+        DType::BF16 => go::<half::bf16>(gu, inter, &dims),
+        DType::F16 => go::<half::f16>(gu, inter, &dims),
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rand(shape: &[usize], seed: u64) -> Tensor {
+        let n: usize = shape.iter().product();
+        let mut x = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        let v: Vec<f32> = (0..n)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                (x % 20000) as f32 / 1000.0 - 10.0
+            })
+            .collect();
+        Tensor::from_vec(v, shape, &Device::Cpu).unwrap()
+    }
+
+    fn max_diff(a: &Tensor, b: &Tensor) -> f32 {
+        let a = a.to_dtype(DType::F32).unwrap();
+        let b = b.to_dtype(DType::F32).unwrap();
+        (a - b)
+            .unwrap()
+            .abs()
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .max(0)
+            .unwrap()
+            .to_scalar()
+            .unwrap()
+    }
+
+    /// The unfused reference: normalise in f32, cast, multiply by the weight in the input dtype.
+    fn rms_reference(x: &Tensor, w: &Tensor, eps: f64) -> Tensor {
+        let xf = x.to_dtype(DType::F32).unwrap();
+        let var = xf
+            .sqr()
+            .unwrap()
+            .mean_keepdim(candle_core::D::Minus1)
+            .unwrap();
+        let inv = (var + eps).unwrap().sqrt().unwrap().recip().unwrap();
+        xf.broadcast_mul(&inv)
+            .unwrap()
+            .to_dtype(x.dtype())
+            .unwrap()
+            .broadcast_mul(w)
+            .unwrap()
+    }
+
+    #[test]
+    fn rms_norm_matches_the_unfused_ops() {
+        let x = rand(&[37, 70], 1);
+        let w = rand(&[70], 2);
+        for dt in [DType::F32, DType::BF16, DType::F16] {
+            let (x, w) = (x.to_dtype(dt).unwrap(), w.to_dtype(dt).unwrap());
+            let got = rms_norm(&x, &w, 1e-6).unwrap().unwrap();
+            let want = rms_reference(&x, &w, 1e-6);
+            assert_eq!(got.dtype(), dt);
+            // bf16/f16: the same roundings in the same order; at most a last-bit difference where the
+            // reciprocal square root rounds differently.
+            let tol = if dt == DType::F32 { 1e-5 } else { 0.07 };
+            let d = max_diff(&got, &want);
+            assert!(d <= tol, "{dt:?}: {d}");
+        }
+        // A non-contiguous input falls back to the unfused path.
+        assert!(rms_norm(&x.t().unwrap(), &rand(&[37], 3), 1e-6).is_none());
+    }
+
+    #[test]
+    fn silu_mul_matches_the_unfused_ops() {
+        let gu = rand(&[19, 2 * 33], 4);
+        for dt in [DType::F32, DType::BF16] {
+            let gu = gu.to_dtype(dt).unwrap();
+            let got = silu_mul(&gu, 33).unwrap().unwrap();
+            let g = gu.narrow(1, 0, 33).unwrap().silu().unwrap();
+            let u = gu.narrow(1, 33, 33).unwrap();
+            let want = (g * u).unwrap();
+            // Relative to the largest value: bf16 keeps 8 bits, and candle's bf16 SiLU rounds differently.
+            let scale: f32 = want
+                .to_dtype(DType::F32)
+                .unwrap()
+                .abs()
+                .unwrap()
+                .flatten_all()
+                .unwrap()
+                .max(0)
+                .unwrap()
+                .to_scalar()
+                .unwrap();
+            let d = max_diff(&got, &want) / scale;
+            let tol = if dt == DType::F32 { 1e-6 } else { 1.0 / 128.0 };
+            assert!(d <= tol, "{dt:?}: {d}");
+        }
+        // Large magnitudes neither overflow nor give NaN.
+        let v = Tensor::new(&[[-200f32, 200.0, 1.0, 1.0]], &Device::Cpu).unwrap();
+        let got = silu_mul(&v, 2).unwrap().unwrap().to_vec2::<f32>().unwrap();
+        assert_eq!(got[0][0], 0.0);
+        assert_eq!(got[0][1], 200.0);
+    }
+}
