@@ -96,12 +96,14 @@ pub fn attention(
                 let k_c = kh.narrow(1, 0, kv_len)?;
                 let v_c = vh.narrow(1, 0, kv_len)?;
                 let q_c = qh.narrow(1, a, c)?.reshape((kvh, groups * c, d))?; // query head j → kv head j / groups
-                let mut scores = backend.matmul(&q_c, &k_c.t()?, DType::F32)?;
-                if offset + a + 1 < kv_len || c > 1 {
-                    let bias = causal_bias(c, kv_len, offset + a, groups, q.device())?;
-                    scores = scores.broadcast_add(&bias)?;
-                }
-                let o = weighted_values(&scores, &v_c, backend)?; // [KVH, G·c, D]
+                let scores = backend.matmul(&q_c, &k_c.t()?, DType::F32)?;
+                // Row g·c + i is query i of the chunk (absolute position offset + a + i): it sees keys
+                // 0..=offset + a + i. The mask is applied while exponentiating; no bias tensor is built.
+                let causal = super::softmax::Causal {
+                    queries: c,
+                    first: offset + a,
+                };
+                let o = weighted_values_masked(&scores, &v_c, backend, Some(causal))?; // [KVH, G·c, D]
                 outs.push(o.reshape((h, c, d))?);
                 a += c;
             }
@@ -146,12 +148,7 @@ fn segment_run(
             let k = k.reshape((h * r, len, d))?;
             let v = v.reshape((h * r, len, d))?;
             let scores = backend.matmul(&q, &k.t()?, DType::F32)?;
-            let probs = super::softmax::softmax_last_dim(&scores, qh.dtype())?;
-            outs.push(
-                backend
-                    .matmul(&probs, &v, qh.dtype())?
-                    .reshape((h, r * len, d))?,
-            );
+            outs.push(weighted_values(&scores, &v, backend)?.reshape((h, r * len, d))?);
             r0 += r;
         }
         return Tensor::cat(&outs, 1);
@@ -188,7 +185,16 @@ fn segment_run(
 /// `softmax(scores) · v` in `v`'s dtype: the exponentials (in `v`'s dtype, as the reference casts the
 /// weights before the product) times `v`, accumulated in f32, then divided by the row sums.
 fn weighted_values(scores: &Tensor, v: &Tensor, backend: Backend) -> Result<Tensor> {
-    let (e, inv_sum) = super::softmax::exp_rows(scores, v.dtype())?;
+    weighted_values_masked(scores, v, backend, None)
+}
+
+fn weighted_values_masked(
+    scores: &Tensor,
+    v: &Tensor,
+    backend: Backend,
+    causal: Option<super::softmax::Causal>,
+) -> Result<Tensor> {
+    let (e, inv_sum) = super::softmax::exp_rows_causal(scores, v.dtype(), causal)?;
     backend
         .matmul(&e, v, DType::F32)?
         .broadcast_mul(&inv_sum)?
@@ -205,25 +211,6 @@ fn repeat_heads(x: &Tensor, groups: usize) -> Result<Tensor> {
     let y = x.broadcast_as(rep)?.contiguous()?;
     dims[0] *= groups;
     y.reshape(dims)
-}
-
-/// Additive mask `[G·c, kv_len]` (0 or −∞) for queries at absolute positions `first..first+c`, repeated for the
-/// `groups` query heads that share a KV head.
-fn causal_bias(
-    c: usize,
-    kv_len: usize,
-    first: usize,
-    groups: usize,
-    dev: &candle_core::Device,
-) -> Result<Tensor> {
-    let mut m = Vec::with_capacity(groups * c * kv_len);
-    for _ in 0..groups {
-        for i in 0..c {
-            let last = first + i;
-            m.extend((0..kv_len).map(|j| if j <= last { 0f32 } else { f32::NEG_INFINITY }));
-        }
-    }
-    Tensor::from_vec(m, (groups * c, kv_len), dev)
 }
 
 /// Reference implementation for tests: one dense product with an explicit mask.

@@ -182,6 +182,72 @@ pub fn silu_mul(gu: &Tensor, inter: usize) -> Option<Result<Tensor>> {
     }
 }
 
+/// Rotate-half rotary (spec §3.2) of the q and k parts of a vision `qkv` product `[N, 3, H, D]`, computed in f32
+/// from `cos`/`sin` `[N, D/2]` (f32) and written once in `qkv`'s dtype as two `[N, H, D]` tensors: the reference
+/// casts to f32, rotates and casts back, which is this single rounding. None when the inputs are not contiguous
+/// CPU tensors of a supported dtype.
+pub fn rotary_qk(qkv: &Tensor, cos: &Tensor, sin: &Tensor) -> Option<Result<(Tensor, Tensor)>> {
+    let (n, three, h, d) = qkv.dims4().ok()?;
+    if three != 3 || d % 2 != 0 || cos.dims() != [n, d / 2] || sin.dims() != [n, d / 2] {
+        return None;
+    }
+    if cos.dtype() != DType::F32 || sin.dtype() != DType::F32 {
+        return None;
+    }
+    fn go<T: Elem>(
+        qkv: &Tensor,
+        cos: &Tensor,
+        sin: &Tensor,
+        n: usize,
+        h: usize,
+        d: usize,
+    ) -> Option<Result<(Tensor, Tensor)>> {
+        with_slice::<T, _>(qkv, |src| {
+            with_slice::<f32, _>(cos, |c| {
+                with_slice::<f32, _>(sin, |s| {
+                    let half = d / 2;
+                    let mut q: Vec<T> = vec![T::from_f(0.0); n * h * d];
+                    let mut k: Vec<T> = vec![T::from_f(0.0); n * h * d];
+                    q.par_chunks_mut(h * d)
+                        .zip(k.par_chunks_mut(h * d))
+                        .enumerate()
+                        .for_each(|(t, (qo, ko))| {
+                            let row = &src[t * 3 * h * d..(t + 1) * 3 * h * d];
+                            let (ct, st) =
+                                (&c[t * half..(t + 1) * half], &s[t * half..(t + 1) * half]);
+                            for (part, out) in [(0usize, &mut *qo), (1, &mut *ko)] {
+                                let x = &row[part * h * d..(part + 1) * h * d];
+                                for head in 0..h {
+                                    let xs = &x[head * d..(head + 1) * d];
+                                    let os = &mut out[head * d..(head + 1) * d];
+                                    for i in 0..half {
+                                        let (x1, x2) = (xs[i].f(), xs[i + half].f());
+                                        os[i] = T::from_f(x1 * ct[i] - x2 * st[i]);
+                                        os[i + half] = T::from_f(x1 * st[i] + x2 * ct[i]);
+                                    }
+                                }
+                            }
+                        });
+                    Ok((
+                        Tensor::from_vec(q, (n, h, d), &Device::Cpu)?,
+                        Tensor::from_vec(k, (n, h, d), &Device::Cpu)?,
+                    ))
+                })
+                .unwrap_or_else(|| {
+                    candle_core::bail!("rotary tables must be contiguous on the CPU")
+                })
+            })
+            .unwrap_or_else(|| candle_core::bail!("rotary tables must be contiguous on the CPU"))
+        })
+    }
+    match qkv.dtype() {
+        DType::F32 => go::<f32>(qkv, cos, sin, n, h, d),
+        DType::BF16 => go::<half::bf16>(qkv, cos, sin, n, h, d),
+        DType::F16 => go::<half::f16>(qkv, cos, sin, n, h, d),
+        _ => None,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -249,6 +315,41 @@ mod tests {
         }
         // A non-contiguous input falls back to the unfused path.
         assert!(rms_norm(&x.t().unwrap(), &rand(&[37], 3), 1e-6).is_none());
+    }
+
+    #[test]
+    fn rotary_qk_matches_candle_rope() {
+        let (n, h, d) = (11, 3, 8);
+        let qkv = rand(&[n, 3, h, d], 5);
+        let ang = rand(&[n, d / 2], 6);
+        let (cos, sin) = (ang.cos().unwrap(), ang.sin().unwrap());
+        for dt in [DType::F32, DType::BF16] {
+            let x = qkv.to_dtype(dt).unwrap();
+            let (q, k) = rotary_qk(&x, &cos, &sin).unwrap().unwrap();
+            for (i, got) in [(0, q), (1, k)] {
+                let part = x
+                    .narrow(1, i, 1)
+                    .unwrap()
+                    .squeeze(1)
+                    .unwrap()
+                    .to_dtype(DType::F32)
+                    .unwrap();
+                let want = candle_nn::rotary_emb::rope_thd(
+                    &part.unsqueeze(0).unwrap().contiguous().unwrap(),
+                    &cos,
+                    &sin,
+                )
+                .unwrap()
+                .squeeze(0)
+                .unwrap()
+                .to_dtype(dt)
+                .unwrap();
+                assert_eq!(got.dtype(), dt);
+                let tol = if dt == DType::F32 { 1e-5 } else { 0.07 };
+                let dd = max_diff(&got, &want);
+                assert!(dd <= tol, "{dt:?} part {i}: {dd}");
+            }
+        }
     }
 
     #[test]

@@ -233,15 +233,34 @@ fn exp_row<T: ExpOut>(row: &[f32], out: &mut [T]) -> f32 {
     exp_row_impl(row, out)
 }
 
-fn exp_rows_typed<T: ExpOut>(data: &[f32], n: usize, shape: &[usize]) -> Result<(Tensor, Tensor)> {
+/// A causal mask applied while exponentiating: the rows are `groups × queries` (any leading dimensions), row
+/// `r` is query `r % queries` at absolute position `first + r % queries`, which sees the keys up to it.
+#[derive(Debug, Clone, Copy)]
+pub struct Causal {
+    pub queries: usize,
+    pub first: usize,
+}
+
+fn exp_rows_typed<T: ExpOut>(
+    data: &[f32],
+    n: usize,
+    shape: &[usize],
+    causal: Option<Causal>,
+) -> Result<(Tensor, Tensor)> {
     let rows = data.len() / n.max(1);
     let mut out: Vec<T> = vec![T::from_exp(0.0); data.len()];
     let mut inv = vec![0f32; rows];
     data.par_chunks(n.max(1))
         .zip(out.par_chunks_mut(n.max(1)))
         .zip(inv.par_iter_mut())
-        .for_each(|((r, o), s)| {
-            let sum = exp_row(r, o);
+        .enumerate()
+        .for_each(|(row, ((r, o), s))| {
+            // Masked keys keep the zeros the output starts with.
+            let visible = match causal {
+                Some(c) => (c.first + row % c.queries.max(1) + 1).min(n),
+                None => n,
+            };
+            let sum = exp_row(&r[..visible], &mut o[..visible]);
             *s = if sum > 0.0 { 1.0 / sum } else { 0.0 };
         });
     let mut inv_shape = shape.to_vec();
@@ -258,6 +277,15 @@ fn exp_rows_typed<T: ExpOut>(data: &[f32], n: usize, shape: &[usize]) -> Result<
 /// `[rows, keys]` weights: one pass over the scores fewer, and no f32 copy of the weights (the sum is of the
 /// values as stored, so the weights still sum to one). A fully masked row gives zeros.
 pub fn exp_rows(scores: &Tensor, out_dtype: DType) -> Result<(Tensor, Tensor)> {
+    exp_rows_causal(scores, out_dtype, None)
+}
+
+/// [`exp_rows`] with an optional causal mask (masked keys get weight 0, as an additive −∞ would give).
+pub fn exp_rows_causal(
+    scores: &Tensor,
+    out_dtype: DType,
+    causal: Option<Causal>,
+) -> Result<(Tensor, Tensor)> {
     let s = if scores.dtype() == DType::F32 && scores.is_contiguous() {
         scores.clone()
     } else {
@@ -276,9 +304,9 @@ pub fn exp_rows(scores: &Tensor, out_dtype: DType) -> Result<(Tensor, Tensor)> {
     };
     let data = &all[a..b];
     match out_dtype {
-        DType::F32 => exp_rows_typed::<f32>(data, n, &shape),
-        DType::BF16 => exp_rows_typed::<half::bf16>(data, n, &shape),
-        DType::F16 => exp_rows_typed::<half::f16>(data, n, &shape),
+        DType::F32 => exp_rows_typed::<f32>(data, n, &shape, causal),
+        DType::BF16 => exp_rows_typed::<half::bf16>(data, n, &shape, causal),
+        DType::F16 => exp_rows_typed::<half::f16>(data, n, &shape, causal),
         other => candle_core::bail!("attention weights in {other:?} are not supported"),
     }
 }

@@ -115,13 +115,17 @@ impl VisionAttention {
             .forward(x)?
             .reshape((n, 3, self.heads, self.head_dim))?;
         let dtype = x.dtype();
-        // Rotation in f32, whatever the model dtype (spec §3.2).
-        let rot = |i: usize| -> Result<Tensor> {
-            let t = qkv.narrow(1, i, 1)?.squeeze(1)?.to_dtype(DType::F32)?;
-            apply_rotary(&t, cos, sin)?.to_dtype(dtype)
+        // Rotation in f32, whatever the model dtype (spec §3.2): one fused pass on the CPU.
+        let (q, k) = match super::fused::rotary_qk(&qkv, cos, sin) {
+            Some(qk) => qk?,
+            None => {
+                let rot = |i: usize| -> Result<Tensor> {
+                    let t = qkv.narrow(1, i, 1)?.squeeze(1)?.to_dtype(DType::F32)?;
+                    apply_rotary(&t, cos, sin)?.to_dtype(dtype)
+                };
+                (rot(0)?, rot(1)?)
+            }
         };
-        let q = rot(0)?;
-        let k = rot(1)?;
         let v = qkv.narrow(1, 2, 1)?.squeeze(1)?;
         let scale = 1.0 / (self.head_dim as f64).sqrt();
         let o = attention(&q, &k, &v, Mask::Segments(cu), scale, self.backend)?;
