@@ -39,9 +39,9 @@ struct BenchArgs {
     /// Dataset file or directory.
     #[arg(long)]
     dataset: PathBuf,
-    /// auto, screenspot, screenspot-v2, screenspot-pro or osworld-g.
-    #[arg(long, default_value = "auto")]
-    format: String,
+    /// Dataset format (auto: detected from the files).
+    #[arg(long, value_enum, default_value_t = FormatChoice::Auto)]
+    format: FormatChoice,
     /// Where image paths are resolved from (default: next to the dataset).
     #[arg(long)]
     images: Option<PathBuf>,
@@ -59,8 +59,8 @@ struct BenchArgs {
     #[arg(long, env = "GTA1_API_KEY")]
     api_key: Option<String>,
     /// Remote request kind: chat (/v1/chat/completions, any OpenAI server) or ground (gta1's /v1/ground).
-    #[arg(long, default_value = "chat")]
-    remote_api: String,
+    #[arg(long, value_enum, default_value_t = RemoteApiChoice::Chat)]
+    remote_api: RemoteApiChoice,
     /// Concurrent requests per endpoint (remote mode).
     #[arg(long, default_value_t = 4)]
     concurrency: usize,
@@ -179,6 +179,24 @@ struct GroundArgs {
     instructions_file: Option<PathBuf>,
     /// The instruction, e.g. "click the blue Save button".
     instruction: Option<String>,
+}
+
+/// `--format` of `gta1 bench`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum FormatChoice {
+    Auto,
+    Screenspot,
+    #[value(name = "screenspot-v2")]
+    ScreenspotV2,
+    ScreenspotPro,
+    OsworldG,
+}
+
+/// `--remote-api` of `gta1 bench`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum RemoteApiChoice {
+    Chat,
+    Ground,
 }
 
 /// How the model computes; shared by `ground`, `serve` and `bench`.
@@ -322,9 +340,12 @@ fn pick_profile(profile: Option<&str>, model: &str) -> CliResult<Profile> {
 
 fn bench(a: BenchArgs) -> CliResult<()> {
     use gta1::bench::{dataset, run, BenchOptions, Predictor, RemoteApi};
-    let format = match a.format.as_str() {
-        "auto" => None,
-        f => Some(f.parse::<dataset::Format>().map_err(usage)?),
+    let format = match a.format {
+        FormatChoice::Auto => None,
+        FormatChoice::Screenspot => Some(dataset::Format::Screenspot),
+        FormatChoice::ScreenspotV2 => Some(dataset::Format::ScreenspotV2),
+        FormatChoice::ScreenspotPro => Some(dataset::Format::ScreenspotPro),
+        FormatChoice::OsworldG => Some(dataset::Format::OsworldG),
     };
     let filters = a
         .filters
@@ -369,10 +390,9 @@ fn bench(a: BenchArgs) -> CliResult<()> {
     } else if !a.endpoint.is_empty() {
         let profile =
             Profile::load(a.profile.as_deref().unwrap_or(DEFAULT_PROFILE)).map_err(classify)?;
-        let api = match a.remote_api.as_str() {
-            "chat" => RemoteApi::Chat,
-            "ground" => RemoteApi::Ground,
-            other => return Err(usage(format!("--remote-api {other}: use chat or ground"))),
+        let api = match a.remote_api {
+            RemoteApiChoice::Chat => RemoteApi::Chat,
+            RemoteApiChoice::Ground => RemoteApi::Ground,
         };
         let backend = Predictor::Remote(Box::new(gta1::bench::Remote {
             endpoints: a.endpoint.clone(),
