@@ -114,11 +114,12 @@ struct ServeArgs {
     /// Largest decoded image in pixels, checked from the header before decoding.
     #[arg(long, env = "GTA1_MAX_IMAGE_PIXELS", default_value_t = 100_000_000)]
     max_image_pixels: u64,
-    /// Default and upper limit of max_tokens.
+    /// max_tokens of a request that gives none.
     #[arg(long, env = "GTA1_DEFAULT_MAX_TOKENS", default_value_t = 100)]
     default_max_tokens: usize,
-    #[arg(long, env = "GTA1_MAX_NEW_TOKENS_LIMIT", default_value_t = 1024)]
-    max_new_tokens_limit: usize,
+    /// Optional cap on max_tokens; by default any value that fits the context is accepted, as vLLM does.
+    #[arg(long, env = "GTA1_MAX_NEW_TOKENS_LIMIT")]
+    max_new_tokens_limit: Option<usize>,
     /// Seconds (decimals allowed) before a request is cancelled (504).
     #[arg(long, env = "GTA1_REQUEST_TIMEOUT", default_value_t = 600.0)]
     request_timeout: f64,
@@ -459,7 +460,9 @@ fn serve(args: ServeArgs) -> CliResult<()> {
         api_key: args.api_key.clone(),
         max_body_bytes: args.max_body_bytes,
         max_new_tokens_limit: args.max_new_tokens_limit,
-        default_max_tokens: args.default_max_tokens.min(args.max_new_tokens_limit),
+        default_max_tokens: args
+            .default_max_tokens
+            .min(args.max_new_tokens_limit.unwrap_or(usize::MAX)),
         request_timeout: std::time::Duration::try_from_secs_f64(args.request_timeout)
             .ok()
             .filter(|d| !d.is_zero())

@@ -661,3 +661,42 @@ fn over_the_context_is_refused_before_any_vision_pass() {
         .contains("context length"));
     assert_eq!(metric(&s, "gta1_vision_duration_seconds_count"), 0.0);
 }
+
+/// Third-party GTA1 loops send `max_tokens` 2056 (vLLM accepts anything that fits the context), and clients add
+/// fields of their own: both must work; only what cannot fit is refused, with the numbers.
+#[test]
+fn max_tokens_up_to_the_context_and_unknown_fields_are_accepted() {
+    let s = Server::start(&[]);
+    let mut r = gta1_request(&image_a());
+    r["max_tokens"] = json!(2056);
+    // Fields the openai client, litellm and others add.
+    r["metadata"] = json!({"user": "agent-7"});
+    r["store"] = json!(false);
+    r["parallel_tool_calls"] = json!(false);
+    r["some_future_field"] = json!([1, 2, 3]);
+    let (st, v) = s.post("/v1/chat/completions", &r);
+    assert_eq!(st, 200, "{v}");
+    assert_eq!(v["choices"][0]["message"]["content"], "(12,34)");
+    r["max_tokens"] = json!(5000); // the tiny model's context is 4096
+    let (st, v) = s.post("/v1/chat/completions", &r);
+    assert_eq!(st, 400, "{v}");
+    let m = v["error"]["message"].as_str().unwrap();
+    assert!(
+        m.contains("5000") && m.contains("4096") && m.contains("at most"),
+        "{m}"
+    );
+    let (st, v) = s.post(
+        "/v1/ground",
+        &json!({"image": image_a(), "instruction": "the Save button", "max_new_tokens": 2056}),
+    );
+    assert_eq!(st, 200, "{v}");
+    // An operator's cap still applies, and says which flag set it.
+    let capped = Server::start(&["--max-new-tokens-limit", "50"]);
+    r["max_tokens"] = json!(100);
+    let (st, v) = capped.post("/v1/chat/completions", &r);
+    assert_eq!(st, 400, "{v}");
+    assert!(v["error"]["message"]
+        .as_str()
+        .unwrap()
+        .contains("--max-new-tokens-limit"));
+}

@@ -249,6 +249,8 @@ fn worker(g: Grounder, rx: std::sync::mpsc::Receiver<Job>, metrics: Arc<Metrics>
                     return;
                 }
                 let r = run_chat(&g, &c, &tx, queued * 1e3, &metrics);
+                // Counters first: a client that reads /metrics after its answer sees its own request.
+                metrics.sync_caches(&g.pipeline);
                 let _ = tx.blocking_send(ChatEvent::Done(r));
             }
             Work::Ground(j, tx) => {
@@ -256,6 +258,7 @@ fn worker(g: Grounder, rx: std::sync::mpsc::Receiver<Job>, metrics: Arc<Metrics>
                     return;
                 }
                 let r = run_ground(&g, &j, queued * 1e3, &metrics, &|| tx.is_closed());
+                metrics.sync_caches(&g.pipeline);
                 let _ = tx.send(r);
             }
             Work::Warmup(tx) => {

@@ -126,6 +126,28 @@ impl TextCache {
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
+    /// Makes room for `extra` more tokens, growing every layer's buffer (at least doubling it) when needed: the
+    /// cache starts near the prompt's size, so a large `max_tokens` costs memory only for the tokens generated.
+    pub fn reserve(&mut self, extra: usize) -> Result<()> {
+        let Some(first) = self.layers.first() else {
+            return Ok(());
+        };
+        let need = first.current_seq_len() + extra;
+        let cap = first.k_cache().max_seq_len();
+        if need <= cap {
+            return Ok(());
+        }
+        let new_cap = need.max(cap * 2);
+        for c in self.layers.iter_mut() {
+            let mut grown = KvCache::new(0, new_cap);
+            if let (Some(k), Some(v)) = (c.k()?, c.v()?) {
+                grown.append(&k, &v)?;
+            }
+            *c = grown;
+        }
+        Ok(())
+    }
+
     /// The per-layer caches (for benchmarks and tools that copy a prefilled context).
     pub fn layers_mut(&mut self) -> &mut [KvCache] {
         &mut self.layers
@@ -206,6 +228,7 @@ impl TextModel {
         w: &[i64],
         cache: &mut TextCache,
     ) -> Result<Tensor> {
+        cache.reserve(x.dim(0)?)?;
         let (cos, sin) = self.rope.cos_sin(t, h, w)?;
         let mut x = x.clone();
         for (layer, c) in self.layers.iter().zip(cache.layers.iter_mut()) {

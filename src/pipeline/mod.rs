@@ -189,8 +189,9 @@ impl Pipeline {
         if prompt_tokens + max_new_tokens > ctx {
             return Err(Error::Input(format!(
                 "the prompt has {prompt_tokens} tokens (images included) and {max_new_tokens} new tokens are \
-                 asked for, above the context length of {ctx}: lower max_pixels, send a smaller screenshot, \
-                 shorten the text or ask for fewer tokens"
+                 asked for (max_tokens), above the context length of {ctx}: at most {} new tokens fit; lower \
+                 max_pixels, send a smaller screenshot, shorten the text or ask for fewer tokens",
+                ctx.saturating_sub(prompt_tokens)
             )));
         }
         Ok(())
@@ -296,7 +297,8 @@ impl Pipeline {
             ids,
             embeds.as_ref(),
             &grids,
-            ids.len() + max_new_tokens,
+            // Room for the first new tokens; the cache grows if the answer is longer.
+            ids.len() + max_new_tokens.min(256),
             entry.as_deref().map(|e| (&e.kv, reuse)),
         )?;
         let mut cache = self.prefixes.lock().expect("prefix cache");

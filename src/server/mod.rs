@@ -28,7 +28,8 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 pub struct ServerConfig {
     pub api_key: Option<String>,
     pub max_body_bytes: usize,
-    pub max_new_tokens_limit: usize,
+    /// Opt-in cap on max_tokens; without one, any value that fits the context is accepted (as vLLM does).
+    pub max_new_tokens_limit: Option<usize>,
     pub default_max_tokens: usize,
     pub request_timeout: Duration,
     pub media: MediaPolicy,
@@ -209,6 +210,23 @@ fn completion_id() -> String {
     )
 }
 
+/// At least one new token, and no more than the operator's `--max-new-tokens-limit` when one is set; whether
+/// the tokens fit the context is checked once the prompt is known (a 400 with the numbers).
+fn check_max_tokens(cfg: &ServerConfig, n: usize, param: &'static str) -> Result<(), ApiError> {
+    if n == 0 {
+        return Err(ApiError::bad_request(format!("{param} must be at least 1")).param(param));
+    }
+    if let Some(cap) = cfg.max_new_tokens_limit {
+        if n > cap {
+            return Err(ApiError::bad_request(format!(
+                "{param} is {n}, above this server's limit of {cap} (--max-new-tokens-limit)"
+            ))
+            .param(param));
+        }
+    }
+    Ok(())
+}
+
 /// Validated sampling settings shared by chat/completions and call_llm.
 fn sampling(
     cfg: &ServerConfig,
@@ -220,13 +238,7 @@ fn sampling(
     stop_ids: Vec<u32>,
 ) -> Result<SamplingParams, ApiError> {
     let max_new_tokens = max_tokens.unwrap_or(cfg.default_max_tokens);
-    if max_new_tokens == 0 || max_new_tokens > cfg.max_new_tokens_limit {
-        return Err(ApiError::bad_request(format!(
-            "max_tokens must be between 1 and {} on this server, got {max_new_tokens}",
-            cfg.max_new_tokens_limit
-        ))
-        .param("max_tokens"));
-    }
+    check_max_tokens(cfg, max_new_tokens, "max_tokens")?;
     let temperature = temperature.unwrap_or(0.0);
     if !(0.0..=2.0).contains(&temperature) {
         return Err(ApiError::bad_request(format!(
@@ -526,9 +538,7 @@ async fn ground(State(s): State<AppState>, body: Result<Bytes, BytesRejection>) 
         }
         let image = fetch_images(&s.cfg, vec![req.image]).await?.remove(0);
         if let Some(n) = req.max_new_tokens {
-            if n == 0 || n > s.cfg.max_new_tokens_limit {
-                return Err(ApiError::bad_request(format!("max_new_tokens must be in 1..={}", s.cfg.max_new_tokens_limit)));
-            }
+            check_max_tokens(&s.cfg, n, "max_new_tokens")?;
         }
         let opts = GroundOptions { max_pixels: req.max_pixels, max_new_tokens: req.max_new_tokens, ..Default::default() };
         let rx = s.engine.ground(GroundJob { image, instructions, opts })?;
