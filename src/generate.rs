@@ -35,7 +35,11 @@ impl Default for SamplingParams {
 
 impl SamplingParams {
     fn sampling(&self) -> Sampling {
-        if self.temperature <= 0.0 || self.top_k == Some(1) {
+        // A temperature this small only sharpens the distribution onto its top token (and dividing logits by
+        // it overflows f32); a top_p this small keeps only the top token: both are greedy.
+        const TINY: f64 = 1e-6;
+        if self.temperature < TINY || self.top_k == Some(1) || self.top_p.is_some_and(|p| p < TINY)
+        {
             return Sampling::ArgMax;
         }
         let temperature = self.temperature;

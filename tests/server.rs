@@ -162,6 +162,26 @@ fn streaming_sends_chunks_then_done() {
     assert_eq!(text, "(12,34)");
     assert_eq!(finish.as_deref(), Some("stop"));
     assert!(events.len() >= 4, "expected several chunks, got {events:?}");
+    // Without stream_options no chunk carries usage.
+    assert!(events.iter().all(|e| !e.contains("\"usage\"")));
+
+    // stream_options.include_usage: the last chunk before [DONE] has empty choices and the usage, equal to the
+    // non-streaming answer's.
+    r["stream_options"] = json!({"include_usage": true});
+    let (st, _, body) = s.post_raw("/v1/chat/completions", r.to_string().as_bytes(), None);
+    assert_eq!(st, 200);
+    let events: Vec<&str> = body
+        .lines()
+        .filter_map(|l| l.strip_prefix("data: "))
+        .collect();
+    assert_eq!(events.last(), Some(&"[DONE]"));
+    let last: Value = serde_json::from_str(events[events.len() - 2]).unwrap();
+    assert_eq!(last["choices"], json!([]));
+    let mut plain = gta1_request(&image_a());
+    plain["stream"] = json!(false);
+    let (_, v) = s.post("/v1/chat/completions", &plain);
+    assert_eq!(last["usage"], v["usage"]);
+    assert_eq!(last["object"], "chat.completion.chunk");
 }
 
 #[test]
@@ -699,4 +719,18 @@ fn max_tokens_up_to_the_context_and_unknown_fields_are_accepted() {
         .as_str()
         .unwrap()
         .contains("--max-new-tokens-limit"));
+}
+
+/// Tiny temperatures and top_p are valid and behave as greedy: 200 with the greedy answer, never a 500.
+#[test]
+fn tiny_temperature_and_top_p_are_greedy() {
+    let s = Server::start(&[]);
+    for (t, p) in [(1e-300, 1.0), (5e-324, 1.0), (0.7, 1e-300), (1e-7, 1e-9)] {
+        let mut r = gta1_request(&image_a());
+        r["temperature"] = json!(t);
+        r["top_p"] = json!(p);
+        let (st, v) = s.post("/v1/chat/completions", &r);
+        assert_eq!(st, 200, "temperature {t} top_p {p}: {v}");
+        assert_eq!(v["choices"][0]["message"]["content"], "(12,34)");
+    }
 }

@@ -344,10 +344,18 @@ async fn chat_inner(
     let id = completion_id();
     let created = now();
     let model = req.model.unwrap_or_else(|| s.engine.model_name.to_string());
+    let include_usage = req.stream_options.is_some_and(|o| o.include_usage);
     if req.stream {
-        return Ok(
-            stream_response(rx, id, created, model, n, s.cfg.request_timeout).into_response(),
-        );
+        return Ok(stream_response(
+            rx,
+            id,
+            created,
+            model,
+            n,
+            s.cfg.request_timeout,
+            include_usage,
+        )
+        .into_response());
     }
     let out = collect(&s.cfg, rx).await?;
     let completion: usize = out.choices.iter().map(|c| c.completion_tokens).sum();
@@ -404,6 +412,7 @@ fn stream_response(
     model: String,
     n: usize,
     timeout: Duration,
+    include_usage: bool,
 ) -> impl IntoResponse {
     let stream = async_stream(
         move |tx: tokio::sync::mpsc::Sender<Result<Event, std::convert::Infallible>>| async move {
@@ -453,6 +462,15 @@ fn stream_response(
                             let _ = tx
                                 .send(Ok(chunk(i, json!({}), Some(c.finish_reason))))
                                 .await;
+                        }
+                        if include_usage {
+                            let completion: usize =
+                                out.choices.iter().map(|c| c.completion_tokens).sum();
+                            let usage = json!({"id": id, "object": "chat.completion.chunk", "created": created,
+                                "model": model, "choices": [],
+                                "usage": {"prompt_tokens": out.prompt_tokens, "completion_tokens": completion,
+                                          "total_tokens": out.prompt_tokens + completion}});
+                            let _ = tx.send(Ok(Event::default().data(usage.to_string()))).await;
                         }
                         break;
                     }

@@ -21,8 +21,18 @@ pub struct ChatRequest {
     pub n: Option<usize>,
     #[serde(default)]
     pub stream: bool,
+    /// `{"include_usage": true}`: the stream ends with a chunk carrying `usage` (and no choices), as OpenAI and
+    /// vLLM send it.
+    #[serde(default)]
+    pub stream_options: Option<StreamOptions>,
     /// Extension: per-request pixel budget (the coordinate space follows it).
     pub max_pixels: Option<usize>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+pub struct StreamOptions {
+    #[serde(default)]
+    pub include_usage: bool,
 }
 
 #[derive(Debug, Deserialize)]
