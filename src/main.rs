@@ -451,10 +451,14 @@ fn serve(args: ServeArgs) -> CliResult<()> {
     };
     let mut grounder = Grounder::load(&dir, profile, &compute, caches).map_err(classify)?;
     grounder.pipeline.processor.max_decoded_pixels = args.max_image_pixels;
-    let name = args
-        .served_model_name
-        .clone()
-        .unwrap_or_else(|| args.model.clone());
+    // /v1/models shows a local checkpoint by its directory's name, not its path on this machine.
+    let name = args.served_model_name.clone().unwrap_or_else(|| {
+        let p = std::path::Path::new(&args.model);
+        match (p.is_dir(), p.file_name()) {
+            (true, Some(n)) => n.to_string_lossy().into_owned(),
+            _ => args.model.clone(),
+        }
+    });
     let engine = Engine::start(grounder, args.max_concurrent_requests, &name);
     let cfg = ServerConfig {
         api_key: args.api_key.clone(),

@@ -105,6 +105,8 @@ fn every_endpoint() {
         .into_json()
         .unwrap();
     assert_eq!(models["object"], "list");
+    // A local checkpoint is shown by its directory's name, not its path on the server.
+    assert_eq!(models["data"][0]["id"], "tiny-scripted");
     let spec: Value = ureq::get(&s.url("/openapi.json"))
         .call()
         .unwrap()
@@ -360,6 +362,16 @@ fn api_key_is_enforced() {
         Some("Bearer secret"),
     );
     assert_eq!(st, 200, "{text}");
+    // The scheme is case-insensitive (RFC 7235); a key that is only a prefix is wrong.
+    for (auth, want) in [
+        ("bearer secret", 200),
+        ("BEARER  secret", 200),
+        ("Bearer secre", 401),
+        ("secret", 401),
+    ] {
+        let (st, _, text) = s.post_raw("/v1/chat/completions", body.as_bytes(), Some(auth));
+        assert_eq!(st, want, "{auth}: {text}");
+    }
     // Health and metrics stay open for orchestrators.
     assert_eq!(ureq::get(&s.url("/health")).call().unwrap().status(), 200);
 }

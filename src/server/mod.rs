@@ -79,11 +79,16 @@ pub fn router(state: AppState) -> Router {
 
 async fn auth(State(s): State<AppState>, headers: HeaderMap, req: Request, next: Next) -> Response {
     if let Some(key) = &s.cfg.api_key {
+        use subtle::ConstantTimeEq;
+        // RFC 7235: the scheme is case-insensitive. The key is compared in constant time.
         let given = headers
             .get(header::AUTHORIZATION)
             .and_then(|v| v.to_str().ok())
-            .and_then(|v| v.strip_prefix("Bearer "));
-        if given != Some(key.as_str()) {
+            .and_then(|v| v.trim().split_once(' '))
+            .filter(|(scheme, _)| scheme.eq_ignore_ascii_case("bearer"))
+            .map(|(_, token)| token.trim());
+        let ok = given.is_some_and(|g| bool::from(g.as_bytes().ct_eq(key.as_bytes())));
+        if !ok {
             // Read the body first so the client is not cut off mid-upload (it would see a broken pipe instead
             // of the 401).
             let _ = axum::body::to_bytes(req.into_body(), s.cfg.max_body_bytes).await;
