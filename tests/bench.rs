@@ -374,3 +374,23 @@ fn remote_mode_against_our_server_matches_local_mode() {
         std::fs::remove_dir_all(&local_out).unwrap();
     }
 }
+
+/// `classification_result.json` as released: lists of objects with an `id` (a repeated id counted once), and
+/// items in no category reported as `unclassified`.
+#[test]
+fn osworld_g_categories_in_the_released_shape() {
+    let out = out_dir("osworld-official");
+    let rep = local(&bench_dir().join("osworld-official"), &out, &[]);
+    assert_eq!(rep["overall"]["total"], 3);
+    assert_eq!(rep["overall"]["correct"], 1);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for row in [
+        "| text_matching | 1 | 1 | 100.0 |",
+        "| layout_understanding | 1 | 1 | 100.0 |",
+        "| refusal | 1 | 0 | 0.0 |",
+        "| unclassified | 1 | 0 | 0.0 |",
+    ] {
+        assert!(md.contains(row), "missing {row:?} in\n{md}");
+    }
+    std::fs::remove_dir_all(&out).unwrap();
+}

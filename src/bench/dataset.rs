@@ -29,9 +29,20 @@ impl std::str::FromStr for Format {
     }
 }
 
+/// Answer-reading rules of an official scoring script beyond the shared ones.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct AnswerRules {
+    /// A point whose coordinates both lie in [0, 1] is relative to the image (OSWorld-G).
+    pub relative_if_unit: bool,
+    /// An answer without a point is scored as the point (0, 0) (OSWorld-G); it still counts as wrong format.
+    pub unparseable_as_origin: bool,
+}
+
 /// One benchmark item.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sample {
+    /// How the official script of this benchmark reads answers.
+    pub rules: AnswerRules,
     /// Unique within the dataset (the dataset's id, or file + index).
     pub id: String,
     pub image: PathBuf,
@@ -188,6 +199,7 @@ fn load_screenspot(path: &Path, images: Option<&Path>) -> Result<Vec<Sample>> {
                 labels.insert("data_source".into(), src);
             }
             out.push(Sample {
+                rules: AnswerRules::default(),
                 id: format!("{split}/{i}"),
                 image: image_dir.join(name),
                 instruction: s(r, "instruction").unwrap_or_default(),
@@ -259,6 +271,7 @@ fn load_pro(path: &Path, images: Option<&Path>) -> Result<Vec<Sample>> {
                 })
                 .unwrap_or_else(|| format!("{stem}/{i}"));
             out.push(Sample {
+                rules: AnswerRules::default(),
                 id,
                 image: image_dir.join(name),
                 instruction: s(r, "instruction").unwrap_or_default(),
@@ -297,13 +310,19 @@ fn load_osworld(path: &Path, images: Option<&Path>) -> Result<Vec<Sample>> {
     if cpath.exists() {
         let v = crate::model::config::read_json(&cpath)?;
         if let Some(obj) = v.get("classified").and_then(Value::as_object) {
-            for (cat, ids) in obj {
-                for id in ids.as_array().into_iter().flatten() {
+            for (cat, entries) in obj {
+                for e in entries.as_array().into_iter().flatten() {
+                    // The released file lists objects with an "id"; bare id strings are accepted too.
+                    let id = e.get("id").unwrap_or(e);
                     let id = id
                         .as_str()
                         .map(String::from)
                         .unwrap_or_else(|| id.to_string());
-                    cats.entry(id).or_default().push(cat.clone());
+                    let list = cats.entry(id).or_default();
+                    // A repeated id is counted once in its category.
+                    if !list.contains(cat) {
+                        list.push(cat.clone());
+                    }
                 }
             }
         }
@@ -348,7 +367,14 @@ fn load_osworld(path: &Path, images: Option<&Path>) -> Result<Vec<Sample>> {
         if target == Target::Refusal && !categories.iter().any(|c| c == "refusal") {
             categories.push("refusal".into());
         }
+        if categories.is_empty() {
+            categories.push("unclassified".into());
+        }
         out.push(Sample {
+            rules: AnswerRules {
+                relative_if_unit: true,
+                unparseable_as_origin: true,
+            },
             id,
             image: image_dir.join(name),
             instruction: s(r, "instruction").unwrap_or_default(),

@@ -10,6 +10,7 @@ pub mod score;
 use crate::engine::{Engine, GroundJob};
 use crate::error::{Error, Result};
 use crate::grounding::coords::{MappedPoint, Size};
+use crate::grounding::parse::ParsedPoint;
 use crate::grounding::profile::{ContentOrder, Profile};
 use crate::grounding::{read_answer, GroundOptions};
 use crate::preprocess::smart_resize;
@@ -43,8 +44,15 @@ pub struct Remote {
     pub api: RemoteApi,
 }
 
-/// The answer's point in native and in resized pixels (unclamped), when it has one.
-type Prediction = Option<MappedPoint>;
+/// The answer's point as written, in native and resized pixels (unclamped), and the image's native size.
+#[derive(Debug, Clone, Copy)]
+struct Predicted {
+    parsed: ParsedPoint,
+    point: MappedPoint,
+    original: Size,
+}
+
+type Prediction = Option<Predicted>;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum RemoteApi {
@@ -122,20 +130,34 @@ fn record(
     latency_ms: f64,
     error: Option<String>,
 ) -> SampleResult {
-    let native = point.map(|p| (p.native.x, p.native.y));
-    let verdict = if error.is_some() {
-        Verdict::WrongFormat
+    let rules = sample.rules;
+    let native = point.map(|p| {
+        let (px, py) = (p.parsed.x, p.parsed.y);
+        if rules.relative_if_unit && (0.0..=1.0).contains(&px) && (0.0..=1.0).contains(&py) {
+            // OSWorld-G's parser: coordinates all within [0, 1] are relative to the image.
+            (px * p.original.width as f64, py * p.original.height as f64)
+        } else {
+            (p.point.native.x, p.point.native.y)
+        }
+    });
+    let (verdict, correct) = if error.is_some() {
+        (Verdict::WrongFormat, false)
+    } else if native.is_none() && rules.unparseable_as_origin {
+        // OSWorld-G scores an unparseable answer as the point (0, 0); it still counts as "wrong format".
+        let hit = judge(Some((0.0, 0.0)), &sample.target) == Verdict::Correct;
+        (Verdict::WrongFormat, hit)
     } else {
-        judge(native, &sample.target)
+        let v = judge(native, &sample.target);
+        (v, v == Verdict::Correct)
     };
     SampleResult {
         id: sample.id.clone(),
         image: sample.image.display().to_string(),
         instruction: sample.instruction.clone(),
         prediction: native.map(|(x, y)| [x, y]),
-        prediction_resized: point.map(|p| [p.resized.x, p.resized.y]),
+        prediction_resized: point.map(|p| [p.point.resized.x, p.point.resized.y]),
         raw,
-        correct: verdict == Verdict::Correct,
+        correct,
         verdict,
         latency_ms,
         labels: sample.labels.clone(),
@@ -318,14 +340,19 @@ fn run_local(
             let r = match engine.ground_blocking(job) {
                 Ok((sizes, mut results)) => {
                     let r = results.remove(0);
-                    let (_, point) = read_answer(
+                    let (parsed, point) = read_answer(
                         &r.raw,
                         profile.coordinates,
                         sizes.resized,
                         sizes.original,
                         false,
                     );
-                    record(s, r.raw, point, r.timings.total, None)
+                    let pred = parsed.zip(point).map(|(parsed, point)| Predicted {
+                        parsed,
+                        point,
+                        original: sizes.original,
+                    });
+                    record(s, r.raw, pred, r.timings.total, None)
                 }
                 Err(e) => record(
                     s,
@@ -451,20 +478,26 @@ fn remote_sample(
             .to_string(),
     };
     // The same reading as local mode: the same model scores the same whichever way it is reached.
-    let (_, point) = read_answer(
+    let original = Size {
+        width: nw,
+        height: nh,
+    };
+    let (parsed, point) = read_answer(
         &raw,
         profile.coordinates,
         Size {
             width: rw,
             height: rh,
         },
-        Size {
-            width: nw,
-            height: nh,
-        },
+        original,
         false,
     );
-    Ok((raw, point))
+    let pred = parsed.zip(point).map(|(parsed, point)| Predicted {
+        parsed,
+        point,
+        original,
+    });
+    Ok((raw, pred))
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -603,4 +636,123 @@ fn write_gallery(samples: &[Sample], results: &[SampleResult], dir: &Path) -> Re
             .map_err(|e| Error::Image(format!("cannot write {}: {e}", p.display())))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bench::dataset::AnswerRules;
+    use crate::grounding::coords::Point;
+    use crate::grounding::parse::AnswerFormat;
+
+    fn sample(target: Target, rules: AnswerRules) -> Sample {
+        Sample {
+            rules,
+            id: "s".into(),
+            image: "x.png".into(),
+            instruction: "i".into(),
+            target,
+            labels: Default::default(),
+            categories: vec![],
+        }
+    }
+
+    fn pred(x: f64, y: f64, native_scale: f64) -> Prediction {
+        Some(Predicted {
+            parsed: ParsedPoint {
+                x,
+                y,
+                format: AnswerFormat::Paren,
+            },
+            point: MappedPoint {
+                resized: Point { x, y },
+                native: Point {
+                    x: x * native_scale,
+                    y: y * native_scale,
+                },
+            },
+            original: Size {
+                width: 1000,
+                height: 500,
+            },
+        })
+    }
+
+    const OSWORLD: AnswerRules = AnswerRules {
+        relative_if_unit: true,
+        unparseable_as_origin: true,
+    };
+
+    #[test]
+    fn osworld_g_reads_unit_coordinates_as_relative_and_no_point_as_the_origin() {
+        let b = Target::Box {
+            x1: 400.0,
+            y1: 100.0,
+            x2: 600.0,
+            y2: 200.0,
+        };
+        // (0.5, 0.3) is relative: (500, 150) on the 1000×500 image — inside.
+        let r = record(
+            &sample(b.clone(), OSWORLD),
+            "(0.5,0.3)".into(),
+            pred(0.5, 0.3, 2.0),
+            0.0,
+            None,
+        );
+        assert!(r.correct);
+        assert_eq!(r.prediction, Some([500.0, 150.0]));
+        // ScreenSpot reads the same answer in the model's own coordinates: (1, 0.6) native — outside.
+        let r = record(
+            &sample(b.clone(), AnswerRules::default()),
+            "(0.5,0.3)".into(),
+            pred(0.5, 0.3, 2.0),
+            0.0,
+            None,
+        );
+        assert!(!r.correct);
+        // No point: scored as (0, 0), counted as wrong format, correct when the box holds the origin.
+        let origin = Target::Box {
+            x1: 0.0,
+            y1: 0.0,
+            x2: 10.0,
+            y2: 10.0,
+        };
+        let r = record(
+            &sample(origin.clone(), OSWORLD),
+            "no idea".into(),
+            None,
+            0.0,
+            None,
+        );
+        assert_eq!(r.verdict, Verdict::WrongFormat);
+        assert!(r.correct);
+        let r = record(&sample(b, OSWORLD), "no idea".into(), None, 0.0, None);
+        assert!(!r.correct);
+        // ScreenSpot: no point is simply wrong.
+        let r = record(
+            &sample(origin, AnswerRules::default()),
+            "no idea".into(),
+            None,
+            0.0,
+            None,
+        );
+        assert!(!r.correct);
+        // A refusal is still only a negative point; (0, 0) from an unparseable answer is not one.
+        let r = record(
+            &sample(Target::Refusal, OSWORLD),
+            "no idea".into(),
+            None,
+            0.0,
+            None,
+        );
+        assert!(!r.correct);
+        let r = record(
+            &sample(Target::Refusal, OSWORLD),
+            "(-1,-1)".into(),
+            pred(-1.0, -1.0, 2.0),
+            0.0,
+            None,
+        );
+        assert!(r.correct);
+    }
 }

@@ -30,7 +30,8 @@ pub enum Verdict {
     WrongFormat,
 }
 
-/// Ray casting (even-odd rule); points on an edge count as inside, like the inclusive box rule.
+/// The plain even-odd ray cast of OSWorld-G's `GroundingEval`, with no special case for edges: points on the
+/// left and top edges count as inside, points on the right and bottom edges (and the far vertex) as outside.
 pub fn point_in_polygon(x: f64, y: f64, poly: &[(f64, f64)]) -> bool {
     let n = poly.len();
     if n < 3 {
@@ -41,16 +42,6 @@ pub fn point_in_polygon(x: f64, y: f64, poly: &[(f64, f64)]) -> bool {
     for i in 0..n {
         let (xi, yi) = poly[i];
         let (xj, yj) = poly[j];
-        // On the edge?
-        let cross = (x - xi) * (yj - yi) - (y - yi) * (xj - xi);
-        if cross.abs() < 1e-9
-            && x >= xi.min(xj)
-            && x <= xi.max(xj)
-            && y >= yi.min(yj)
-            && y <= yi.max(yj)
-        {
-            return true;
-        }
         if (yi > y) != (yj > y) && x < (xj - xi) * (y - yi) / (yj - yi) + xi {
             inside = !inside;
         }
@@ -113,8 +104,27 @@ mod tests {
         assert_eq!(judge(Some((5.0, 5.0)), &l), Verdict::Correct);
         assert_eq!(judge(Some((5.0, 15.0)), &l), Verdict::Correct);
         assert_eq!(judge(Some((15.0, 15.0)), &l), Verdict::Wrong);
-        assert_eq!(judge(Some((20.0, 5.0)), &l), Verdict::Correct, "on an edge");
         assert_eq!(judge(Some((-1.0, 5.0)), &l), Verdict::Wrong);
+        // Edges as the official ray cast decides them (hand-computed on a square): left and top edges are
+        // inside, right and bottom edges and the far vertex outside.
+        let sq = Target::Polygon {
+            points: vec![(0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)],
+        };
+        assert_eq!(judge(Some((0.0, 5.0)), &sq), Verdict::Correct, "left edge");
+        assert_eq!(judge(Some((5.0, 0.0)), &sq), Verdict::Correct, "top edge");
+        assert_eq!(judge(Some((10.0, 5.0)), &sq), Verdict::Wrong, "right edge");
+        assert_eq!(judge(Some((5.0, 10.0)), &sq), Verdict::Wrong, "bottom edge");
+        assert_eq!(judge(Some((10.0, 10.0)), &sq), Verdict::Wrong, "far vertex");
+        assert_eq!(
+            judge(Some((0.0, 0.0)), &sq),
+            Verdict::Correct,
+            "near vertex"
+        );
+        assert_eq!(
+            judge(Some((20.0, 5.0)), &l),
+            Verdict::Wrong,
+            "right edge of the L"
+        );
     }
 
     #[test]
