@@ -394,3 +394,50 @@ fn osworld_g_categories_in_the_released_shape() {
     }
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+/// A folder with ScreenSpot v1 and v2 files of the same split: `auto` refuses and names both, each format loads
+/// only its own files, and sample ids stay unique across files (the file stem is in the id).
+#[test]
+fn a_folder_with_v1_and_v2_files() {
+    let d = out_dir("mixed-v1-v2");
+    std::fs::create_dir_all(&d).unwrap();
+    std::fs::copy(
+        bench_dir().join("v1/screenspot_web.json"),
+        d.join("screenspot_web.json"),
+    )
+    .unwrap();
+    std::fs::copy(
+        test_data().join("screenspot-v2-sample/screenspot_web_v2.json"),
+        d.join("screenspot_web_v2.json"),
+    )
+    .unwrap();
+    let e = dataset::detect(&d).unwrap_err().to_string();
+    for part in [
+        "screenspot_web.json",
+        "screenspot_web_v2.json",
+        "--format screenspot",
+        "--format screenspot-v2",
+    ] {
+        assert!(e.contains(part), "{part} missing in {e}");
+    }
+    let v1 = dataset::load(&d, Some(Format::Screenspot), Some(&images())).unwrap();
+    let v2 = dataset::load(&d, Some(Format::ScreenspotV2), Some(&images())).unwrap();
+    let n1 = serde_json::from_str::<Vec<Value>>(
+        &std::fs::read_to_string(d.join("screenspot_web.json")).unwrap(),
+    )
+    .unwrap()
+    .len();
+    assert_eq!(v1.samples.len(), n1);
+    assert_eq!(v2.samples.len(), 4);
+    assert!(v1
+        .samples
+        .iter()
+        .all(|s| s.id.starts_with("screenspot_web/")));
+    assert!(v2
+        .samples
+        .iter()
+        .all(|s| s.id.starts_with("screenspot_web_v2/")));
+    // Both splits are "web": the split label comes from the file, the id from its stem.
+    assert!(v2.samples.iter().all(|s| s.labels["split"] == "web"));
+    std::fs::remove_dir_all(&d).unwrap();
+}

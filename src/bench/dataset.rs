@@ -30,12 +30,15 @@ impl std::str::FromStr for Format {
 }
 
 /// Answer-reading rules of an official scoring script beyond the shared ones.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct AnswerRules {
     /// A point whose coordinates both lie in [0, 1] is relative to the image (OSWorld-G).
     pub relative_if_unit: bool,
     /// An answer without a point is scored as the point (0, 0) (OSWorld-G); it still counts as wrong format.
     pub unparseable_as_origin: bool,
+    /// The size the box is given in (ScreenSpot-Pro's `img_size`): the box is normalised by it and the point by
+    /// the size of the image actually read, which differ on mirrors that ship resized images.
+    pub box_frame: Option<(f64, f64)>,
 }
 
 /// One benchmark item.
@@ -89,17 +92,29 @@ pub fn detect(path: &Path) -> Result<Format> {
             .map_err(|e| Error::io(path, e))?
             .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().to_string()))
             .collect();
-        if names
+        let v2: Vec<&String> = names
             .iter()
-            .any(|n| n.starts_with("screenspot_") && n.ends_with("_v2.json"))
-        {
-            return Ok(Format::ScreenspotV2);
-        }
-        if names
+            .filter(|n| is_screenspot_file(n, true))
+            .collect();
+        let v1: Vec<&String> = names
             .iter()
-            .any(|n| n.starts_with("screenspot_") && n.ends_with(".json"))
-        {
-            return Ok(Format::Screenspot);
+            .filter(|n| is_screenspot_file(n, false))
+            .collect();
+        match (v1.is_empty(), v2.is_empty()) {
+            (false, false) => {
+                return Err(bad(
+                    path,
+                    format!(
+                        "holds both ScreenSpot v1 files ({}) and ScreenSpot-v2 files ({}); choose with \
+                         --format screenspot or --format screenspot-v2",
+                        v1.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", "),
+                        v2.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
+                    ),
+                ))
+            }
+            (true, false) => return Ok(Format::ScreenspotV2),
+            (false, true) => return Ok(Format::Screenspot),
+            (true, true) => {}
         }
         if names
             .iter()
@@ -137,7 +152,8 @@ pub fn load(path: &Path, format: Option<Format>, images: Option<&Path>) -> Resul
         None => detect(path)?,
     };
     let samples = match format {
-        Format::Screenspot | Format::ScreenspotV2 => load_screenspot(path, images)?,
+        Format::Screenspot => load_screenspot(path, images, false)?,
+        Format::ScreenspotV2 => load_screenspot(path, images, true)?,
         Format::ScreenspotPro => load_pro(path, images)?,
         Format::OsworldG => load_osworld(path, images)?,
     };
@@ -155,14 +171,19 @@ fn split_of(file: &Path) -> String {
         .to_string()
 }
 
-fn load_screenspot(path: &Path, images: Option<&Path>) -> Result<Vec<Sample>> {
+/// `screenspot_<split>_v2.json` (v2) or `screenspot_<split>.json` (v1).
+fn is_screenspot_file(name: &str, v2: bool) -> bool {
+    name.starts_with("screenspot_") && name.ends_with(".json") && name.ends_with("_v2.json") == v2
+}
+
+fn load_screenspot(path: &Path, images: Option<&Path>, v2: bool) -> Result<Vec<Sample>> {
     let (files, dir) = if path.is_dir() {
+        // A folder may hold both versions: only the asked one's files are read.
         let mut f: Vec<PathBuf> = std::fs::read_dir(path)
             .map_err(|e| Error::io(path, e))?
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| {
-                let n = p.file_name().unwrap_or_default().to_string_lossy();
-                n.starts_with("screenspot_") && n.ends_with(".json")
+                is_screenspot_file(&p.file_name().unwrap_or_default().to_string_lossy(), v2)
             })
             .collect();
         f.sort();
@@ -184,6 +205,11 @@ fn load_screenspot(path: &Path, images: Option<&Path>) -> Result<Vec<Sample>> {
     let mut out = Vec::new();
     for file in files {
         let split = split_of(&file);
+        let stem = file
+            .file_stem()
+            .unwrap_or_default()
+            .to_string_lossy()
+            .to_string();
         for (i, r) in read_list(&file)?.iter().enumerate() {
             let bbox = r
                 .get("bbox")
@@ -200,7 +226,8 @@ fn load_screenspot(path: &Path, images: Option<&Path>) -> Result<Vec<Sample>> {
             }
             out.push(Sample {
                 rules: AnswerRules::default(),
-                id: format!("{split}/{i}"),
+                // The file stem keeps ids unique across files (and across v1/v2 files of one split).
+                id: format!("{stem}/{i}"),
                 image: image_dir.join(name),
                 instruction: s(r, "instruction").unwrap_or_default(),
                 target: Target::Box {
@@ -270,8 +297,16 @@ fn load_pro(path: &Path, images: Option<&Path>) -> Result<Vec<Sample>> {
                         .unwrap_or_else(|| v.to_string())
                 })
                 .unwrap_or_else(|| format!("{stem}/{i}"));
+            let box_frame = r
+                .get("img_size")
+                .and_then(nums)
+                .filter(|s| s.len() == 2 && s[0] > 0.0 && s[1] > 0.0)
+                .map(|s| (s[0], s[1]));
             out.push(Sample {
-                rules: AnswerRules::default(),
+                rules: AnswerRules {
+                    box_frame,
+                    ..Default::default()
+                },
                 id,
                 image: image_dir.join(name),
                 instruction: s(r, "instruction").unwrap_or_default(),
@@ -374,6 +409,7 @@ fn load_osworld(path: &Path, images: Option<&Path>) -> Result<Vec<Sample>> {
             rules: AnswerRules {
                 relative_if_unit: true,
                 unparseable_as_origin: true,
+                box_frame: None,
             },
             id,
             image: image_dir.join(name),

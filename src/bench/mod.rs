@@ -147,7 +147,17 @@ fn record(
         let hit = judge(Some((0.0, 0.0)), &sample.target) == Verdict::Correct;
         (Verdict::WrongFormat, hit)
     } else {
-        let v = judge(native, &sample.target);
+        // ScreenSpot-Pro normalises the box by the record's img_size and the point by the image read.
+        let judged = match (rules.box_frame, point) {
+            (Some((fw, fh)), Some(p)) => native.map(|(x, y)| {
+                (
+                    x / p.original.width as f64 * fw,
+                    y / p.original.height as f64 * fh,
+                )
+            }),
+            _ => native,
+        };
+        let v = judge(judged, &sample.target);
         (v, v == Verdict::Correct)
     };
     SampleResult {
@@ -681,7 +691,42 @@ mod tests {
     const OSWORLD: AnswerRules = AnswerRules {
         relative_if_unit: true,
         unparseable_as_origin: true,
+        box_frame: None,
     };
+
+    #[test]
+    fn screenspot_pro_normalises_the_box_by_img_size_and_the_point_by_the_image_read() {
+        // The record says 2000×1000; the mirror's file is 1000×500 (pred: original 1000×500).
+        let b = Target::Box {
+            x1: 800.0,
+            y1: 200.0,
+            x2: 1200.0,
+            y2: 400.0,
+        };
+        let rules = AnswerRules {
+            box_frame: Some((2000.0, 1000.0)),
+            ..Default::default()
+        };
+        // Native (500, 150) on the 1000×500 file is (0.5, 0.3) = (1000, 300) in the record's frame: inside.
+        let r = record(
+            &sample(b.clone(), rules),
+            "(250,75)".into(),
+            pred(250.0, 75.0, 2.0),
+            0.0,
+            None,
+        );
+        assert!(r.correct);
+        assert_eq!(r.prediction, Some([500.0, 150.0]));
+        // Without the normalisation the same point misses the box.
+        let r = record(
+            &sample(b, AnswerRules::default()),
+            "(250,75)".into(),
+            pred(250.0, 75.0, 2.0),
+            0.0,
+            None,
+        );
+        assert!(!r.correct);
+    }
 
     #[test]
     fn osworld_g_reads_unit_coordinates_as_relative_and_no_point_as_the_origin() {
