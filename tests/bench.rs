@@ -441,3 +441,28 @@ fn a_folder_with_v1_and_v2_files() {
     assert!(v2.samples.iter().all(|s| s.labels["split"] == "web"));
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// `--resume` into the results of another run (here another dataset) is refused with exit 2 and says what
+/// differs; resuming the same run is accepted.
+#[test]
+fn resume_into_a_foreign_run_is_refused() {
+    let out = out_dir("resume-foreign");
+    let first = local(&bench_dir().join("v2"), &out, &[]);
+    assert!(out.join("run.json").exists());
+    let model = fixtures().join("tiny-scripted").display().to_string();
+    let o = gta1_bench(
+        &bench_dir().join("pro"),
+        &out,
+        &["--model", &model, "--resume"],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("another run") && err.contains("format") && err.contains("new --out"),
+        "{err}"
+    );
+    // The same run resumes (nothing left to do) and reports the same numbers.
+    let again = local(&bench_dir().join("v2"), &out, &["--resume"]);
+    assert_eq!(again["overall"], first["overall"]);
+    std::fs::remove_dir_all(&out).unwrap();
+}

@@ -223,14 +223,113 @@ impl Progress {
     }
 }
 
+/// What makes two runs the same run: `--resume` continues a run only when this matches (`OUT/run.json`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RunManifest {
+    pub format: dataset::Format,
+    /// SHA-256 of every sample (id, image path, instruction, target, labels), in order: the dataset files'
+    /// content as loaded.
+    pub dataset_sha256: String,
+    pub samples: usize,
+    /// The model served in process, or `remote`.
+    pub model: String,
+    pub profile: String,
+    pub max_pixels: Option<usize>,
+    /// `chat` or `ground` for remote runs.
+    pub remote_api: Option<String>,
+}
+
+impl RunManifest {
+    fn of(ds: &Dataset, backend: &Predictor, opts: &BenchOptions) -> Self {
+        use sha2::{Digest, Sha256};
+        let mut h = Sha256::new();
+        for s in &ds.samples {
+            let line = serde_json::json!([s.id, s.image, s.instruction, s.target, s.labels]);
+            h.update(line.to_string().as_bytes());
+            h.update(b"\n");
+        }
+        let digest: [u8; 32] = h.finalize().into();
+        let (model, profile, remote_api) = match backend {
+            Predictor::Local { engine, profile } => {
+                (engine.model_name.to_string(), profile.name.clone(), None)
+            }
+            Predictor::Remote(r) => (
+                "remote".to_string(),
+                r.profile.name.clone(),
+                Some(match r.api {
+                    RemoteApi::Chat => "chat".to_string(),
+                    RemoteApi::Ground => "ground".to_string(),
+                }),
+            ),
+        };
+        Self {
+            format: ds.format,
+            dataset_sha256: digest.iter().map(|b| format!("{b:02x}")).collect(),
+            samples: ds.samples.len(),
+            model,
+            profile,
+            max_pixels: opts.max_pixels,
+            remote_api,
+        }
+    }
+
+    /// The fields in which `self` (this run) differs from `other` (the one in OUT), for the message.
+    fn differences(&self, other: &RunManifest) -> Vec<String> {
+        let a = serde_json::to_value(self).unwrap_or_default();
+        let b = serde_json::to_value(other).unwrap_or_default();
+        a.as_object()
+            .into_iter()
+            .flatten()
+            .filter(|(k, v)| b.get(k.as_str()) != Some(v))
+            .map(|(k, v)| {
+                format!(
+                    "{k}: {} in OUT, {v} now",
+                    b.get(k.as_str()).cloned().unwrap_or_default()
+                )
+            })
+            .collect()
+    }
+}
+
 /// Runs the benchmark, writing `results.jsonl`, `report.json`, `report.md` (and `gallery/`) into `opts.out`.
 pub fn run(ds: &Dataset, backend: Predictor, opts: &BenchOptions) -> Result<report::Report> {
     std::fs::create_dir_all(&opts.out).map_err(|e| Error::io(&opts.out, e))?;
     let results_path = opts.out.join("results.jsonl");
+    let manifest_path = opts.out.join("run.json");
+    let manifest = RunManifest::of(ds, &backend, opts);
     let selected = select(ds, opts);
+    if opts.resume && results_path.exists() {
+        // Resuming into the results of another run would mix two runs' numbers in one report.
+        let theirs: Option<RunManifest> = std::fs::read_to_string(&manifest_path)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok());
+        match theirs {
+            None => {
+                return Err(Error::Input(format!(
+                    "--resume: {} has results but no readable run.json, so it cannot be told apart from \
+                     another run; use a new --out (or run without --resume to start over)",
+                    opts.out.display()
+                )))
+            }
+            Some(t) if t != manifest => {
+                return Err(Error::Input(format!(
+                    "--resume: {} holds results of another run ({}); use a new --out, or run without \
+                     --resume to start over",
+                    opts.out.display(),
+                    manifest.differences(&t).join("; ")
+                )))
+            }
+            Some(_) => {}
+        }
+    }
     if !opts.resume && results_path.exists() {
         std::fs::remove_file(&results_path).map_err(|e| Error::io(&results_path, e))?;
     }
+    std::fs::write(
+        &manifest_path,
+        serde_json::to_string_pretty(&manifest).expect("manifest serialises"),
+    )
+    .map_err(|e| Error::io(&manifest_path, e))?;
     let done: HashSet<String> = read_results(&results_path)
         .into_iter()
         .map(|r| r.id)
