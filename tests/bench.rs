@@ -160,8 +160,11 @@ fn screenspot_v2_report_with_a_missing_image() {
         "the missing image is reported per sample"
     );
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
-    let want = "## ScreenSpot-v2\n\n| Mobile Text | Mobile Icon | Desktop Text | Desktop Icon | Avg (sample-weighted) | Avg (cell mean) |\n|---|---|---|---|---|---|\n| 100.0 | 50.0 | 0.0 | – | 40.0 | 50.0 |\n\n5 samples, 2 correct (40.0%), 0 wrong format, 1 errors.\n";
+    let want = "## ScreenSpot-v2\n\n| Mobile Text | Mobile Icon | Desktop Text | Desktop Icon | Avg (sample-weighted) | Avg (cell mean) |\n|---|---|---|---|---|---|\n| 100.0 | 50.0 | 0.0 | – | 40.0 | 50.0 |\n\n5 samples, 2 correct (40.0%), 0 wrong format, 1 errors.\n\nPublished for gta1-7b: 92.4 (GTA1 paper (Yang et al., 2025), Tables: ScreenSpot-Pro, ScreenSpot-V2, OSWorld-G); measured here: 40.0 (-52.4).\n";
     assert_eq!(md, want);
+    // The published figure of the profile, next to the measured overall (ScreenSpot-v2 column of the paper).
+    assert_eq!(rep["paper"]["published"], 92.4);
+    assert_eq!(rep["paper"]["difference"], -52.4);
     let lines: Vec<Value> = std::fs::read_to_string(out.join("results.jsonl"))
         .unwrap()
         .lines()
@@ -184,7 +187,7 @@ fn screenspot_pro_table() {
     let out = out_dir("pro");
     local(&bench_dir().join("pro"), &out, &[]);
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
-    let want = "## ScreenSpot-Pro\n\n| Group | Text | Icon | Avg |\n|---|---|---|---|\n| Dev | 100.0 | 0.0 | 50.0 |\n| CAD | 0.0 | 100.0 | 33.3 |\n| **Overall** | 33.3 | 50.0 | 40.0 |\n\n5 samples, 2 correct (40.0%), 0 wrong format, 0 errors.\n";
+    let want = "## ScreenSpot-Pro\n\n| Group | Text | Icon | Avg |\n|---|---|---|---|\n| Dev | 100.0 | 0.0 | 50.0 |\n| CAD | 0.0 | 100.0 | 33.3 |\n| **Overall** | 33.3 | 50.0 | 40.0 |\n\n5 samples, 2 correct (40.0%), 0 wrong format, 0 errors.\n\nPublished for gta1-7b: 50.1 (GTA1 paper (Yang et al., 2025), Tables: ScreenSpot-Pro, ScreenSpot-V2, OSWorld-G); measured here: 40.0 (-10.1).\n";
     assert_eq!(md, want);
     let rep = read_json(&out.join("report.json"));
     assert_eq!(rep["slices"]["application"]["vscode"]["correct"], 1);
@@ -465,4 +468,29 @@ fn resume_into_a_foreign_run_is_refused() {
     let again = local(&bench_dir().join("v2"), &out, &["--resume"]);
     assert_eq!(again["overall"], first["overall"]);
     std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// The published figures the profiles carry (the GTA1 paper's tables), empty where no source gives one.
+#[test]
+fn profiles_carry_the_published_figures() {
+    use gta1::grounding::profile::Profile;
+    let p = |n: &str| Profile::load(n).unwrap().paper;
+    let g = p("gta1-7b");
+    assert_eq!(
+        (
+            g.screenspot_pro,
+            g.screenspot_v2,
+            g.osworld_g,
+            g.osworld_g_refined
+        ),
+        (Some(50.1), Some(92.4), Some(55.1), Some(67.7))
+    );
+    let q = p("qwen2.5-vl-72b");
+    assert_eq!(
+        (q.screenspot_v2, q.osworld_g, q.osworld_g_refined),
+        (Some(94.0), None, Some(62.2))
+    );
+    assert_eq!(p("ui-tars-1.5-7b").screenspot_pro, Some(42.0));
+    // The paper's GTA1-32B is another (OpenCUA-based) checkpoint: no figures are borrowed.
+    assert_eq!(p("gta1-32b"), Default::default());
 }

@@ -60,6 +60,8 @@ pub struct Sample {
 #[derive(Debug, Clone)]
 pub struct Dataset {
     pub format: Format,
+    /// OSWorld-G with the refined instructions (`OSWorld-G_refined.json`).
+    pub refined: bool,
     pub samples: Vec<Sample>,
 }
 
@@ -157,7 +159,12 @@ pub fn load(path: &Path, format: Option<Format>, images: Option<&Path>) -> Resul
         Format::ScreenspotPro => load_pro(path, images)?,
         Format::OsworldG => load_osworld(path, images)?,
     };
-    Ok(Dataset { format, samples })
+    let refined = format == Format::OsworldG && path.to_string_lossy().contains("refined");
+    Ok(Dataset {
+        format,
+        refined,
+        samples,
+    })
 }
 
 fn split_of(file: &Path) -> String {

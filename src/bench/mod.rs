@@ -223,6 +223,32 @@ impl Progress {
     }
 }
 
+fn profile_of(p: &Predictor) -> Profile {
+    match p {
+        Predictor::Local { profile, .. } => profile.clone(),
+        Predictor::Remote(r) => r.profile.clone(),
+    }
+}
+
+/// The profile's published figure for this dataset (OSWorld-G: refined or original instructions by the file).
+fn paper_comparison(ds: &Dataset, p: &Profile, measured: f64) -> Option<report::PaperComparison> {
+    let f = &p.paper;
+    let published = match ds.format {
+        dataset::Format::ScreenspotPro => f.screenspot_pro,
+        dataset::Format::ScreenspotV2 => f.screenspot_v2,
+        dataset::Format::OsworldG if ds.refined => f.osworld_g_refined,
+        dataset::Format::OsworldG => f.osworld_g,
+        dataset::Format::Screenspot => None,
+    }?;
+    Some(report::PaperComparison {
+        profile: p.name.clone(),
+        source: f.source.clone().unwrap_or_else(|| "published".into()),
+        published,
+        measured,
+        difference: ((measured - published) * 10.0).round() / 10.0,
+    })
+}
+
 /// What makes two runs the same run: `--resume` continues a run only when this matches (`OUT/run.json`).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RunManifest {
@@ -297,6 +323,7 @@ pub fn run(ds: &Dataset, backend: Predictor, opts: &BenchOptions) -> Result<repo
     let results_path = opts.out.join("results.jsonl");
     let manifest_path = opts.out.join("run.json");
     let manifest = RunManifest::of(ds, &backend, opts);
+    let profile = profile_of(&backend);
     let selected = select(ds, opts);
     if opts.resume && results_path.exists() {
         // Resuming into the results of another run would mix two runs' numbers in one report.
@@ -388,7 +415,8 @@ pub fn run(ds: &Dataset, backend: Predictor, opts: &BenchOptions) -> Result<repo
         .iter()
         .filter_map(|s| by_id.get(&s.id).cloned())
         .collect();
-    let rep = report::build(ds.format, &order);
+    let mut rep = report::build(ds.format, &order);
+    rep.paper = paper_comparison(ds, &profile, rep.overall.accuracy);
     let json = serde_json::to_string_pretty(&rep).expect("report serialises");
     std::fs::write(opts.out.join("report.json"), json)
         .map_err(|e| Error::io(opts.out.join("report.json"), e))?;

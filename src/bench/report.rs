@@ -58,6 +58,19 @@ pub struct Report {
     pub slices: BTreeMap<String, BTreeMap<String, Stats>>,
     /// OSWorld-G: overall over the non-refusal items.
     pub overall_without_refusal: Option<Stats>,
+    /// The profile's published figure for this benchmark, next to the measured overall.
+    #[serde(default)]
+    pub paper: Option<PaperComparison>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PaperComparison {
+    pub profile: String,
+    pub source: String,
+    pub published: f64,
+    pub measured: f64,
+    /// measured − published, in points.
+    pub difference: f64,
 }
 
 fn slice_keys(format: Format) -> &'static [&'static str] {
@@ -117,6 +130,7 @@ pub fn build(format: Format, results: &[SampleResult]) -> Report {
         overall,
         slices,
         overall_without_refusal: (format == Format::OsworldG).then_some(without_refusal),
+        paper: None,
     }
 }
 
@@ -141,6 +155,17 @@ fn ordered(present: Vec<String>, preferred: &[&str]) -> Vec<String> {
 
 /// The paper's table layout for the dataset's family.
 pub fn markdown(r: &Report) -> String {
+    let mut md = markdown_tables(r);
+    if let Some(p) = &r.paper {
+        md.push_str(&format!(
+            "\nPublished for {}: {:.1} ({}); measured here: {:.1} ({:+.1}).\n",
+            p.profile, p.published, p.source, p.measured, p.difference
+        ));
+    }
+    md
+}
+
+fn markdown_tables(r: &Report) -> String {
     let mut md = String::new();
     let o = &r.overall;
     let get = |dim: &str, key: &str| r.slices.get(dim).and_then(|m| m.get(key));

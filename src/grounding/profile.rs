@@ -82,6 +82,23 @@ struct ProfileFile {
     max_new_tokens: usize,
     #[serde(default)]
     temperature: f64,
+    #[serde(default)]
+    paper: PaperFigures,
+}
+
+/// Published accuracies of the profile's checkpoint (percent), shown next to measured ones by `gta1 bench`.
+/// Empty where no source gives the figure.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PaperFigures {
+    pub screenspot_pro: Option<f64>,
+    pub screenspot_v2: Option<f64>,
+    /// OSWorld-G with the original instructions.
+    pub osworld_g: Option<f64>,
+    /// OSWorld-G with the refined instructions.
+    pub osworld_g_refined: Option<f64>,
+    /// Where the figures come from.
+    pub source: Option<String>,
 }
 
 /// A loaded profile with its prompt texts resolved.
@@ -101,6 +118,7 @@ pub struct Profile {
     pub coordinates: CoordinateSpace,
     pub max_new_tokens: usize,
     pub temperature: f64,
+    pub paper: PaperFigures,
 }
 
 fn prompt_text(name: &str, base: Option<&Path>) -> Result<String> {
@@ -163,6 +181,7 @@ impl Profile {
             coordinates: f.coordinates,
             max_new_tokens: f.max_new_tokens,
             temperature: f.temperature,
+            paper: f.paper,
         })
     }
 
