@@ -383,7 +383,7 @@ fn bench(a: BenchArgs) -> CliResult<()> {
             &ds,
             Predictor::Local {
                 engine: &engine,
-                profile,
+                profile: Box::new(profile),
             },
             &opts,
         )

@@ -29,7 +29,7 @@ pub enum Predictor<'a> {
     /// The model in process, through the same engine (queue, image and prefix caches) as `gta1 serve`.
     Local {
         engine: &'a Engine,
-        profile: Profile,
+        profile: Box<Profile>,
     },
     Remote(Box<Remote>),
 }
@@ -225,7 +225,7 @@ impl Progress {
 
 fn profile_of(p: &Predictor) -> Profile {
     match p {
-        Predictor::Local { profile, .. } => profile.clone(),
+        Predictor::Local { profile, .. } => (**profile).clone(),
         Predictor::Remote(r) => r.profile.clone(),
     }
 }
