@@ -17,6 +17,9 @@ pub struct SamplingParams {
     pub repetition_penalty: f32,
     pub seed: u64,
     pub stop_ids: Vec<u32>,
+    /// Record each kept token's log-probability and this many top alternatives (OpenAI `logprobs`,
+    /// `top_logprobs`); None records nothing.
+    pub logprobs: Option<usize>,
 }
 
 impl Default for SamplingParams {
@@ -29,6 +32,7 @@ impl Default for SamplingParams {
             repetition_penalty: 1.0,
             seed: 0,
             stop_ids: vec![],
+            logprobs: None,
         }
     }
 }
@@ -63,10 +67,54 @@ pub enum FinishReason {
     Cancelled,
 }
 
+/// The log-probability of a generated token under the model's distribution at that step (the log-softmax of
+/// the model's logits, before repetition penalty and temperature), and the most likely alternatives.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TokenLogprob {
+    pub token: u32,
+    pub logprob: f32,
+    /// `(token, logprob)`, most likely first.
+    pub top: Vec<(u32, f32)>,
+}
+
 #[derive(Debug, Clone)]
 pub struct Generation {
     pub tokens: Vec<u32>,
     pub finish: FinishReason,
+    /// One entry per token of `tokens` when `SamplingParams::logprobs` is set.
+    pub logprobs: Vec<TokenLogprob>,
+}
+
+/// Log-softmax of `logits` at `token`, and the `k` most likely tokens with theirs.
+pub fn token_logprob(logits: &[f32], token: u32, k: usize) -> TokenLogprob {
+    let max = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let lse = max
+        + logits
+            .iter()
+            .map(|&x| ((x - max) as f64).exp())
+            .sum::<f64>()
+            .ln() as f32;
+    let mut top: Vec<(u32, f32)> = Vec::with_capacity(k);
+    if k > 0 {
+        let mut idx: Vec<u32> = (0..logits.len() as u32).collect();
+        let k = k.min(idx.len());
+        idx.select_nth_unstable_by(k - 1, |&a, &b| {
+            logits[b as usize].total_cmp(&logits[a as usize])
+        });
+        idx.truncate(k);
+        idx.sort_by(|&a, &b| logits[b as usize].total_cmp(&logits[a as usize]));
+        top = idx
+            .into_iter()
+            .map(|i| (i, logits[i as usize] - lse))
+            .collect();
+    }
+    TokenLogprob {
+        token,
+        logprob: logits
+            .get(token as usize)
+            .map_or(f32::NEG_INFINITY, |&x| x - lse),
+        top,
+    }
 }
 
 /// Generates from the logits of the last prompt position. `context` is the prompt's ids (for the repetition
@@ -84,7 +132,12 @@ pub fn generate(
     let mut seen: Vec<u32> = context.to_vec();
     let mut logits = first_logits;
     let mut finish = FinishReason::Length;
+    let mut logprobs = Vec::new();
     for step in 0..params.max_new_tokens {
+        let raw = match params.logprobs {
+            Some(_) => Some(logits.to_vec1::<f32>()?),
+            None => None,
+        };
         if params.repetition_penalty != 1.0 {
             logits = candle_transformers::utils::apply_repeat_penalty(
                 &logits,
@@ -99,6 +152,9 @@ pub fn generate(
         }
         tokens.push(tok);
         seen.push(tok);
+        if let (Some(raw), Some(k)) = (&raw, params.logprobs) {
+            logprobs.push(token_logprob(raw, tok, k));
+        }
         if !on_token(tok) {
             finish = FinishReason::Cancelled;
             break;
@@ -107,5 +163,9 @@ pub fn generate(
             logits = model.decode_step(tok, state)?;
         }
     }
-    Ok(Generation { tokens, finish })
+    Ok(Generation {
+        tokens,
+        finish,
+        logprobs,
+    })
 }

@@ -640,6 +640,7 @@ fn result_json(r: &GroundResult, g: &Grounder) -> serde_json::Value {
         "raw": r.raw,
         "profile": g.profile.name,
         "generated_tokens": r.generated_tokens,
+        "confidence": r.confidence,
         "timings_ms": r.timings,
         "error": if r.point.is_none() { Some("the answer contains no point") } else { None },
     })

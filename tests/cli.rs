@@ -361,6 +361,9 @@ fn every_backend_and_dtype_grounds_the_scripted_answer() {
         assert_eq!(out.status.code(), Some(0), "{backend}/{dtype}: {err}");
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         assert_eq!(v["raw"], expected.as_str(), "{backend}/{dtype}");
+        // The probability of the point's tokens.
+        let c = v["confidence"].as_f64().unwrap();
+        assert!(c > 0.0 && c <= 1.0, "{backend}/{dtype}: {c}");
         let logged = if backend == "candle" {
             "candle"
         } else {

@@ -198,3 +198,44 @@ fn scripted_checkpoint_says_its_answer() {
         .len();
     assert_eq!(r[0].generated_tokens, answer_tokens);
 }
+
+/// logprobs are the log-softmax of the model's logits at each step, and top alternatives are the largest ones.
+#[test]
+fn logprobs_are_the_log_softmax_of_the_logits() {
+    let f = fixture();
+    let params = SamplingParams {
+        max_new_tokens: 6,
+        logprobs: Some(5),
+        ..Default::default()
+    };
+    let out = run(&f, &params);
+    assert_eq!(out.logprobs.len(), out.tokens.len());
+    // Recompute each step's logits teacher-forced along the generated tokens.
+    let pre = f
+        .model
+        .prefill(&f.ids, Some(&f.vis), &f.grids, f.ids.len() + 8)
+        .unwrap();
+    let mut logits = f.model.last_logits(&pre).unwrap();
+    let mut state = pre.state;
+    for (k, lp) in out.logprobs.iter().enumerate() {
+        let ls = candle_nn::ops::log_softmax(&logits, 0)
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
+        assert_eq!(lp.token, out.tokens[k]);
+        assert!(
+            (lp.logprob - ls[lp.token as usize]).abs() < 1e-5,
+            "step {k}"
+        );
+        let mut order: Vec<usize> = (0..ls.len()).collect();
+        order.sort_by(|&a, &b| ls[b].total_cmp(&ls[a]));
+        assert_eq!(lp.top.len(), 5);
+        for (j, &(t, v)) in lp.top.iter().enumerate() {
+            assert_eq!(t as usize, order[j], "step {k} rank {j}");
+            assert!((v - ls[order[j]]).abs() < 1e-5);
+        }
+        // Greedy: the chosen token is the most likely one.
+        assert_eq!(lp.top[0].0, lp.token);
+        logits = f.model.decode_step(out.tokens[k], &mut state).unwrap();
+    }
+}

@@ -746,3 +746,58 @@ fn tiny_temperature_and_top_p_are_greedy() {
         assert_eq!(v["choices"][0]["message"]["content"], "(12,34)");
     }
 }
+
+/// `logprobs`/`top_logprobs` in the OpenAI shape; `/v1/ground`'s `confidence` is the probability of the
+/// point's tokens (here the whole answer "(12,34)"), i.e. exp of the sum of the chat logprobs.
+#[test]
+fn logprobs_and_confidence() {
+    let s = Server::start(&[]);
+    let mut r = gta1_request(&image_a());
+    r["logprobs"] = json!(true);
+    r["top_logprobs"] = json!(3);
+    let (st, v) = s.post("/v1/chat/completions", &r);
+    assert_eq!(st, 200, "{v}");
+    let content = v["choices"][0]["logprobs"]["content"].as_array().unwrap();
+    assert_eq!(
+        content.len() as u64,
+        v["usage"]["completion_tokens"].as_u64().unwrap()
+    );
+    let text: String = content
+        .iter()
+        .map(|e| e["token"].as_str().unwrap())
+        .collect();
+    assert_eq!(text, "(12,34)");
+    let mut sum = 0.0;
+    for e in content {
+        let lp = e["logprob"].as_f64().unwrap();
+        assert!(lp <= 0.0);
+        let top = e["top_logprobs"].as_array().unwrap();
+        assert_eq!(top.len(), 3);
+        // Greedy: the chosen token is the most likely.
+        assert_eq!(top[0]["token"], e["token"]);
+        assert!((top[0]["logprob"].as_f64().unwrap() - lp).abs() < 1e-6);
+        assert!(top[1]["logprob"].as_f64().unwrap() <= lp);
+        assert_eq!(
+            e["bytes"].as_array().unwrap().len(),
+            e["token"].as_str().unwrap().len()
+        );
+        sum += lp;
+    }
+    let (st, g) = s.post(
+        "/v1/ground",
+        &json!({"image": image_a(), "instruction": "the Save button", "max_pixels": 8847360}),
+    );
+    assert_eq!(st, 200, "{g}");
+    let c = g["results"][0]["confidence"].as_f64().unwrap();
+    assert!(c > 0.0 && c <= 1.0);
+    assert!((c - f64::exp(sum)).abs() < 1e-4, "{c} vs {}", f64::exp(sum));
+    // Without logprobs the field stays null; out-of-range and streaming requests are refused.
+    let (_, v) = s.post("/v1/chat/completions", &gta1_request(&image_a()));
+    assert!(v["choices"][0]["logprobs"].is_null());
+    r["top_logprobs"] = json!(21);
+    assert_eq!(s.post("/v1/chat/completions", &r).0, 400);
+    r["top_logprobs"] = json!(2);
+    r["stream"] = json!(true);
+    let (st, _, _) = s.post_raw("/v1/chat/completions", r.to_string().as_bytes(), None);
+    assert_eq!(st, 400);
+}

@@ -800,6 +800,7 @@ mod tests {
                 x,
                 y,
                 format: AnswerFormat::Paren,
+                span: (0, 0),
             },
             point: MappedPoint {
                 resized: Point { x, y },

@@ -69,6 +69,16 @@ pub struct Choice {
     pub text: String,
     pub finish_reason: &'static str,
     pub completion_tokens: usize,
+    /// Per generated token when the request asked for logprobs.
+    pub logprobs: Option<Vec<WireLogprob>>,
+}
+
+/// A token's text and log-probability, with the top alternatives: OpenAI's `logprobs.content` entries.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WireLogprob {
+    pub token: String,
+    pub logprob: f32,
+    pub top: Vec<(String, f32)>,
 }
 
 #[derive(Debug, Clone)]
@@ -454,6 +464,22 @@ fn run_chat(
             text,
             finish_reason,
             completion_tokens: out.tokens.len(),
+            logprobs: c.params.logprobs.map(|_| {
+                let text = |id: u32| {
+                    p.prompts
+                        .tokenizer()
+                        .decode(&[id], false)
+                        .unwrap_or_default()
+                };
+                out.logprobs
+                    .iter()
+                    .map(|l| WireLogprob {
+                        token: text(l.token),
+                        logprob: l.logprob,
+                        top: l.top.iter().map(|&(t, lp)| (text(t), lp)).collect(),
+                    })
+                    .collect()
+            }),
         });
     }
     times.total = start.elapsed().as_secs_f64() * 1e3;

@@ -33,6 +33,9 @@ pub struct GroundResult {
     pub prompt_text: String,
     pub input_ids: Vec<u32>,
     pub generated_tokens: usize,
+    /// The probability of the tokens that spell the point (the product of their token probabilities): a sure
+    /// click is near 1, a guess far below. None when the answer has no point.
+    pub confidence: Option<f64>,
     /// The size the model saw, and the screenshot's own size.
     pub resized: Size,
     pub original: Size,
@@ -142,6 +145,7 @@ impl Grounder {
             max_new_tokens: max_new,
             temperature: self.profile.temperature,
             stop_ids: p.stop_ids.clone(),
+            logprobs: Some(0),
             ..Default::default()
         };
         let out = p.generate(pre, &prompt.input_ids, &params, &mut t, |_| !cancelled())?;
@@ -156,8 +160,13 @@ impl Grounder {
             image.original,
             true,
         );
+        let confidence = match parsed {
+            Some(pp) => Some(self.point_confidence(&out, pp.span)?),
+            None => None,
+        };
         t.total = pipeline_ms(start);
         Ok(GroundResult {
+            confidence,
             instruction: instruction.to_string(),
             raw,
             parsed,
@@ -169,6 +178,24 @@ impl Grounder {
             original: image.original,
             timings: t,
         })
+    }
+
+    /// exp(Σ log p) over the generated tokens whose text overlaps `span` (bytes of the decoded answer).
+    fn point_confidence(
+        &self,
+        out: &crate::generate::Generation,
+        span: (usize, usize),
+    ) -> Result<f64> {
+        let mut sum = 0f64;
+        let mut prev = 0usize;
+        for (k, lp) in out.logprobs.iter().enumerate() {
+            let end = self.pipeline.decode(&out.tokens[..=k])?.len();
+            if end > prev && prev < span.1 && end > span.0 {
+                sum += lp.logprob as f64;
+            }
+            prev = end;
+        }
+        Ok(sum.exp())
     }
 
     /// Grounds several instructions against one screenshot (encoded once, its prompt prefix reused).

@@ -12,6 +12,8 @@ pub struct ParsedPoint {
     pub y: f64,
     /// Which format matched.
     pub format: AnswerFormat,
+    /// Byte range of the match in the answer (what the point's tokens are).
+    pub span: (usize, usize),
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -64,7 +66,8 @@ pub fn parse_point(answer: &str) -> Option<ParsedPoint> {
         let Some(c) = re.captures(answer) else {
             continue;
         };
-        let start = c.get(0).unwrap().start();
+        let whole = c.get(0).unwrap();
+        let start = whole.start();
         let nums: Option<Vec<f64>> = (1..c.len())
             .map(|i| c.get(i)?.as_str().parse::<f64>().ok())
             .collect();
@@ -80,6 +83,7 @@ pub fn parse_point(answer: &str) -> Option<ParsedPoint> {
             x,
             y,
             format: *format,
+            span: (whole.start(), whole.end()),
         };
         if best
             .as_ref()

@@ -276,6 +276,7 @@ fn sampling(
         repetition_penalty: 1.0,
         seed: seed.unwrap_or(0),
         stop_ids,
+        logprobs: None,
     })
 }
 
@@ -327,7 +328,7 @@ async fn chat_inner(
             ApiError::bad_request(format!("n must be between 1 and 8, got {n}")).param("n"),
         );
     }
-    let params = sampling(
+    let mut params = sampling(
         &s.cfg,
         req.max_completion_tokens.or(req.max_tokens),
         req.temperature,
@@ -336,6 +337,27 @@ async fn chat_inner(
         req.seed,
         s.engine_stop_ids(),
     )?;
+    match (req.logprobs.unwrap_or(false), req.top_logprobs) {
+        (_, Some(k)) if k > 20 => {
+            return Err(ApiError::bad_request(format!(
+                "top_logprobs must be between 0 and 20, got {k}"
+            ))
+            .param("top_logprobs"))
+        }
+        (false, Some(_)) => {
+            return Err(
+                ApiError::bad_request("top_logprobs needs `logprobs: true`").param("top_logprobs")
+            )
+        }
+        (true, _) if req.stream => {
+            return Err(ApiError::bad_request(
+                "logprobs are not available with stream yet: ask without `stream`",
+            )
+            .param("logprobs"))
+        }
+        (true, k) => params.logprobs = Some(k.unwrap_or(0)),
+        (false, None) => {}
+    }
     let images = fetch_images(&s.cfg, refs).await?;
     let job = ChatJob {
         messages,
@@ -369,7 +391,15 @@ async fn chat_inner(
         .iter()
         .enumerate()
         .map(|(i, c)| {
-            json!({"index": i, "message": {"role": "assistant", "content": c.text}, "logprobs": null,
+            let logprobs = c.logprobs.as_ref().map(|lps| {
+                let entry = |t: &str, lp: f32| json!({"token": t, "logprob": lp, "bytes": t.as_bytes()});
+                json!({"content": lps.iter().map(|l| {
+                    let mut e = entry(&l.token, l.logprob);
+                    e["top_logprobs"] = l.top.iter().map(|(t, lp)| entry(t, *lp)).collect();
+                    e
+                }).collect::<Vec<_>>()})
+            });
+            json!({"index": i, "message": {"role": "assistant", "content": c.text}, "logprobs": logprobs,
                    "finish_reason": c.finish_reason})
         })
         .collect();
@@ -579,6 +609,7 @@ async fn ground(State(s): State<AppState>, body: Result<Bytes, BytesRejection>) 
                     "point_resized": r.point.map(|p| json!({"x": p.resized.x, "y": p.resized.y})),
                     "parsed": r.parsed.map(|p| json!({"x": p.x, "y": p.y})),
                     "raw": r.raw,
+                    "confidence": r.confidence,
                     "error": if r.point.is_none() { Some("the answer contains no point") } else { None },
                     "timings_ms": r.timings,
                 })

@@ -21,6 +21,11 @@ pub struct ChatRequest {
     pub n: Option<usize>,
     #[serde(default)]
     pub stream: bool,
+    /// Per-token log-probabilities in the answer (`choices[i].logprobs.content`).
+    #[serde(default)]
+    pub logprobs: Option<bool>,
+    /// 0–20 most likely alternatives per token (needs `logprobs: true`).
+    pub top_logprobs: Option<usize>,
     /// `{"include_usage": true}`: the stream ends with a chunk carrying `usage` (and no choices), as OpenAI and
     /// vLLM send it.
     #[serde(default)]
