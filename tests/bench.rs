@@ -395,6 +395,29 @@ fn osworld_g_categories_in_the_released_shape() {
     ] {
         assert!(md.contains(row), "missing {row:?} in\n{md}");
     }
+    // The same counts in report.json; the repeated id counted once, the empty category absent.
+    let cats = &rep["slices"]["category"];
+    for (cat, total, correct) in [
+        ("text_matching", 1, 1),
+        ("layout_understanding", 1, 1),
+        ("refusal", 1, 0),
+        ("unclassified", 1, 0),
+    ] {
+        assert_eq!(cats[cat]["total"], total, "{cat}");
+        assert_eq!(cats[cat]["correct"], correct, "{cat}");
+    }
+    assert!(cats.get("fine_grained_manipulation").is_none());
+    // Per-item verdicts.
+    let verdicts: std::collections::BTreeMap<String, Value> =
+        std::fs::read_to_string(out.join("results.jsonl"))
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str::<Value>(l).unwrap())
+            .map(|r| (r["id"].as_str().unwrap().to_string(), r["verdict"].clone()))
+            .collect();
+    assert_eq!(verdicts["bbox_hit"], "correct");
+    assert_eq!(verdicts["polygon_miss"], "wrong");
+    assert_eq!(verdicts["refusal_1"], "wrong");
     std::fs::remove_dir_all(&out).unwrap();
 }
 
@@ -493,4 +516,22 @@ fn profiles_carry_the_published_figures() {
     assert_eq!(p("ui-tars-1.5-7b").screenspot_pro, Some(42.0));
     // The paper's GTA1-32B is another (OpenCUA-based) checkpoint: no figures are borrowed.
     assert_eq!(p("gta1-32b"), Default::default());
+}
+
+/// ScreenSpot-Pro on a mirror whose image files are half the `img_size` of the records: the point (native
+/// (23.34, 67.25) in the 2560×1440 file) is normalised by the file's size, the box by `img_size`: in the
+/// 5120×2880 frame the point is (46.7, 134.5), inside [40, 120, 60, 140] and outside [20, 60, 30, 70].
+#[test]
+fn screenspot_pro_boxes_are_read_in_their_img_size() {
+    let out = out_dir("pro-resized");
+    let rep = local(&bench_dir().join("pro-resized"), &out, &[]);
+    assert_eq!(rep["overall"]["total"], 2);
+    assert_eq!(rep["overall"]["correct"], 1);
+    let text = std::fs::read_to_string(out.join("results.jsonl")).unwrap();
+    for l in text.lines() {
+        let r: Value = serde_json::from_str(l).unwrap();
+        let want = r["id"] == "resized_hit";
+        assert_eq!(r["correct"], want, "{}", r["id"]);
+    }
+    std::fs::remove_dir_all(&out).unwrap();
 }
