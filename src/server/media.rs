@@ -52,32 +52,83 @@ pub fn decode_base64_image(s: &str) -> Result<Vec<u8>, ApiError> {
 /// True for loopback, private, link-local, CGNAT, multicast and other non-public addresses.
 pub fn is_private(ip: IpAddr) -> bool {
     match ip {
-        IpAddr::V4(v) => {
-            let o = v.octets();
-            v.is_private()
-                || v.is_loopback()
-                || v.is_link_local()
-                || v.is_broadcast()
-                || v.is_unspecified()
-                || v.is_multicast()
-                || v.is_documentation()
-                || (o[0] == 100 && (64..128).contains(&o[1]))
-                || o[0] == 0
-                || o[0] >= 240
-        }
+        IpAddr::V4(v) => NON_GLOBAL_V4.iter().any(|n| n.contains(&v)),
         IpAddr::V6(v) => {
-            if let Some(v4) = v.to_ipv4_mapped() {
-                return is_private(IpAddr::V4(v4));
+            // Addresses that carry an IPv4 address are judged by it too: IPv4-mapped (::ffff:a.b.c.d),
+            // IPv4-compatible (::a.b.c.d), NAT64 (64:ff9b::/96) and 6to4 (2002:AABB:CCDD::/48).
+            if let Some(v4) = embedded_v4(v) {
+                if is_private(IpAddr::V4(v4)) {
+                    return true;
+                }
             }
-            let s = v.segments();
-            v.is_loopback()
-                || v.is_unspecified()
-                || v.is_multicast()
-                || (s[0] & 0xfe00) == 0xfc00
-                || (s[0] & 0xffc0) == 0xfe80
+            NON_GLOBAL_V6.iter().any(|n| n.contains(&v))
         }
     }
 }
+
+fn embedded_v4(v: std::net::Ipv6Addr) -> Option<std::net::Ipv4Addr> {
+    let s = v.segments();
+    let low =
+        |a: u16, b: u16| std::net::Ipv4Addr::new((a >> 8) as u8, a as u8, (b >> 8) as u8, b as u8);
+    if let Some(m) = v.to_ipv4_mapped() {
+        return Some(m);
+    }
+    if s[..6] == [0; 6] {
+        return Some(low(s[6], s[7])); // IPv4-compatible (deprecated, still routable by some stacks)
+    }
+    if s[..6] == [0x64, 0xff9b, 0, 0, 0, 0] {
+        return Some(low(s[6], s[7])); // NAT64 well-known prefix
+    }
+    if s[0] == 0x2002 {
+        return Some(low(s[1], s[2])); // 6to4
+    }
+    None
+}
+
+/// The IANA special-purpose ranges that are not globally reachable (RFC 6890 and its updates), IPv4.
+static NON_GLOBAL_V4: std::sync::LazyLock<Vec<ipnet::Ipv4Net>> = std::sync::LazyLock::new(|| {
+    [
+        "0.0.0.0/8",       // "this network"
+        "10.0.0.0/8",      // private
+        "100.64.0.0/10",   // shared address space (CGN)
+        "127.0.0.0/8",     // loopback
+        "169.254.0.0/16",  // link local (cloud metadata)
+        "172.16.0.0/12",   // private
+        "192.0.0.0/24",    // IETF protocol assignments
+        "192.0.2.0/24",    // documentation
+        "192.88.99.0/24",  // 6to4 relay anycast (deprecated)
+        "192.168.0.0/16",  // private
+        "198.18.0.0/15",   // benchmarking
+        "198.51.100.0/24", // documentation
+        "203.0.113.0/24",  // documentation
+        "224.0.0.0/4",     // multicast
+        "240.0.0.0/4",     // reserved, and 255.255.255.255 broadcast
+    ]
+    .iter()
+    .map(|n| n.parse().expect("valid IPv4 network"))
+    .collect()
+});
+
+/// The same for IPv6.
+static NON_GLOBAL_V6: std::sync::LazyLock<Vec<ipnet::Ipv6Net>> = std::sync::LazyLock::new(|| {
+    [
+        "::/128",         // unspecified
+        "::1/128",        // loopback
+        "::ffff:0:0/96",  // IPv4-mapped (judged by the embedded address as well)
+        "64:ff9b:1::/48", // local-use NAT64
+        "100::/64",       // discard only
+        "2001:db8::/32",  // documentation
+        "2001:2::/48",    // benchmarking
+        "2001:10::/28",   // ORCHID (deprecated)
+        "fc00::/7",       // unique local
+        "fe80::/10",      // link local
+        "fec0::/10",      // site local (deprecated)
+        "ff00::/8",       // multicast
+    ]
+    .iter()
+    .map(|n| n.parse().expect("valid IPv6 network"))
+    .collect()
+});
 
 /// A resolver that refuses hosts resolving to non-public addresses (applied to every redirect as well).
 struct PublicOnly;
@@ -196,7 +247,36 @@ mod tests {
         ] {
             assert!(is_private(ip.parse().unwrap()), "{ip}");
         }
-        for ip in ["8.8.8.8", "1.1.1.1", "2606:4700::1111"] {
+        // Ranges a hand-written check missed: NAT64, 6to4 and IPv4-compatible forms of private IPv4
+        // addresses, site-local, documentation, benchmarking and IETF protocol assignments.
+        for ip in [
+            "64:ff9b::7f00:1",    // NAT64 of 127.0.0.1
+            "64:ff9b::a9fe:a9fe", // NAT64 of 169.254.169.254
+            "2002:7f00:1::1",     // 6to4 of 127.0.0.1
+            "2002:c0a8:101::1",   // 6to4 of 192.168.1.1
+            "::127.0.0.1",        // IPv4-compatible
+            "::10.0.0.1",
+            "fec0::1",
+            "2001:db8::1",
+            "198.18.0.1",
+            "198.19.255.255",
+            "192.0.0.8",
+            "192.0.2.1",
+            "255.255.255.255",
+            "224.0.0.1",
+            "ff02::1",
+        ] {
+            assert!(is_private(ip.parse().unwrap()), "{ip}");
+        }
+        // Public addresses, including the public IPv4 behind NAT64 and 6to4 forms.
+        for ip in [
+            "8.8.8.8",
+            "1.1.1.1",
+            "2606:4700::1111",
+            "64:ff9b::808:808",
+            "2002:808:808::1",
+            "198.20.0.1",
+        ] {
             assert!(!is_private(ip.parse().unwrap()), "{ip}");
         }
     }
