@@ -17,3 +17,6 @@ pub mod prompt;
 pub mod server;
 
 pub use error::{Error, Result};
+
+#[cfg(test)]
+mod test_util;

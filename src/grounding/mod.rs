@@ -86,10 +86,11 @@ impl Grounder {
         compute: &Compute,
         caches: CacheConfig,
     ) -> Result<Self> {
-        let config = crate::model::config::ModelConfig::from_file(dir.join("config.json"))?;
-        profile.check_architecture(&config, dir)?;
+        // Checked before the weights load; the config files are read once.
+        let files = crate::model::config::CheckpointFiles::open(dir)?;
+        profile.check_architecture(&files.config, dir)?;
         Ok(Self {
-            pipeline: Pipeline::load(dir, compute, caches)?,
+            pipeline: Pipeline::from_files(dir, files, compute, caches)?,
             profile,
         })
     }

@@ -8,7 +8,7 @@ use candle_core::{DType, Device, Result, Storage, Tensor};
 use rayon::prelude::*;
 
 /// Values the kernels compute in f32 and store in their own type, rounding as a cast from f32 does.
-trait Elem: Copy + Send + Sync + candle_core::WithDType {
+pub(crate) trait Elem: Copy + Send + Sync + candle_core::WithDType {
     fn f(self) -> f32;
     fn from_f(v: f32) -> Self;
 }
@@ -251,34 +251,10 @@ pub fn rotary_qk(qkv: &Tensor, cos: &Tensor, sin: &Tensor) -> Option<Result<(Ten
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_util::{max_abs, max_diff};
 
     fn rand(shape: &[usize], seed: u64) -> Tensor {
-        let n: usize = shape.iter().product();
-        let mut x = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-        let v: Vec<f32> = (0..n)
-            .map(|_| {
-                x ^= x << 13;
-                x ^= x >> 7;
-                x ^= x << 17;
-                (x % 20000) as f32 / 1000.0 - 10.0
-            })
-            .collect();
-        Tensor::from_vec(v, shape, &Device::Cpu).unwrap()
-    }
-
-    fn max_diff(a: &Tensor, b: &Tensor) -> f32 {
-        let a = a.to_dtype(DType::F32).unwrap();
-        let b = b.to_dtype(DType::F32).unwrap();
-        (a - b)
-            .unwrap()
-            .abs()
-            .unwrap()
-            .flatten_all()
-            .unwrap()
-            .max(0)
-            .unwrap()
-            .to_scalar()
-            .unwrap()
+        crate::test_util::rand(shape, seed, 10)
     }
 
     /// The unfused reference: normalise in f32, cast, multiply by the weight in the input dtype.
@@ -362,17 +338,7 @@ mod tests {
             let u = gu.narrow(1, 33, 33).unwrap();
             let want = (g * u).unwrap();
             // Relative to the largest value: bf16 keeps 8 bits, and candle's bf16 SiLU rounds differently.
-            let scale: f32 = want
-                .to_dtype(DType::F32)
-                .unwrap()
-                .abs()
-                .unwrap()
-                .flatten_all()
-                .unwrap()
-                .max(0)
-                .unwrap()
-                .to_scalar()
-                .unwrap();
+            let scale = max_abs(&want);
             let d = max_diff(&got, &want) / scale;
             let tol = if dt == DType::F32 { 1e-6 } else { 1.0 / 128.0 };
             assert!(d <= tol, "{dt:?}: {d}");

@@ -1,11 +1,12 @@
-//! Row softmax over the last dimension, in place, for f32 attention scores.
+//! Row softmax over the last dimension for f32 attention scores, with the division left to the caller.
 //!
-//! candle's `softmax_last_dim` calls the scalar `expf` once per score and allocates its output; a full-attention
-//! vision block on a 1080p screenshot computes 16 × 10,764² ≈ 1.9 G of them, which made softmax a third of
-//! that block's time. This version reuses the score buffer and uses a branch-free exponential that the
-//! compiler vectorises (Cody–Waite range reduction and the Cephes `expf` polynomial, within 2 ulp of `expf`).
+//! candle's `softmax_last_dim` calls the scalar `expf` once per score and allocates an f32 output; a
+//! full-attention vision block on a 1080p screenshot computes 16 × 10,764² ≈ 1.9 G of them. This version uses a
+//! branch-free exponential that the compiler vectorises (Cody–Waite range reduction and the Cephes `expf`
+//! polynomial, within 2 ulp of `expf`) and writes the weights straight in the value dtype.
 
-use candle_core::{CpuStorage, DType, InplaceOp1, Layout, Result, Tensor};
+use super::fused::Elem;
+use candle_core::{CpuStorage, DType, Result, Tensor};
 use rayon::prelude::*;
 
 /// `exp(x)`, for the `x ≤ 0` softmax feeds it (any finite x below 88 works); 0 below −87.3 and for −∞.
@@ -40,108 +41,15 @@ pub(crate) fn exp_nonpositive(x: f32) -> f32 {
     exp_f32(x)
 }
 
-#[inline(always)]
-fn softmax_row_impl(row: &mut [f32]) {
-    let mut max = f32::NEG_INFINITY;
-    for &v in row.iter() {
-        max = if v > max { v } else { max };
-    }
-    if max == f32::NEG_INFINITY {
-        // A fully masked row: the reference gives NaN; nothing here produces one, keep zeros.
-        row.fill(0.0);
-        return;
-    }
-    // Eight partial sums so the reduction vectorises under strict IEEE semantics.
-    let mut lanes = [0f32; 8];
-    let mut chunks = row.chunks_exact_mut(8);
-    for c in &mut chunks {
-        for (l, v) in lanes.iter_mut().zip(c.iter_mut()) {
-            *v = exp_f32(*v - max);
-            *l += *v;
-        }
-    }
-    let mut sum: f32 = lanes.iter().sum();
-    for v in chunks.into_remainder() {
-        *v = exp_f32(*v - max);
-        sum += *v;
-    }
-    for v in row.iter_mut() {
-        *v /= sum;
-    }
-}
-
-/// The same code compiled for AVX-512, where the exponential vectorises 16-wide; chosen at run time.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn softmax_row_avx512(row: &mut [f32]) {
-    softmax_row_impl(row)
-}
-
-/// The same code compiled for AVX2+FMA, where the exponential vectorises 8-wide; chosen at run time.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn softmax_row_avx2(row: &mut [f32]) {
-    softmax_row_impl(row)
-}
-
-fn softmax_row(row: &mut [f32]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports the features the function was compiled for.
-            return unsafe { softmax_row_avx512(row) };
-        }
-        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
-            // SAFETY: the CPU supports the features the function was compiled for.
-            return unsafe { softmax_row_avx2(row) };
-        }
-    }
-    softmax_row_impl(row)
-}
-
-struct SoftmaxInPlace;
-
-impl InplaceOp1 for SoftmaxInPlace {
-    fn name(&self) -> &'static str {
-        "gta1-softmax-in-place"
-    }
-
-    fn cpu_fwd(&self, storage: &mut CpuStorage, layout: &Layout) -> Result<()> {
-        let CpuStorage::F32(data) = storage else {
-            candle_core::bail!("in-place softmax expects f32 scores");
-        };
-        let Some((start, end)) = layout.contiguous_offsets() else {
-            candle_core::bail!("in-place softmax expects contiguous scores");
-        };
-        let n = *layout.dims().last().unwrap_or(&1);
-        data[start..end]
-            .par_chunks_mut(n.max(1))
-            .for_each(softmax_row);
-        Ok(())
-    }
-}
-
-/// Softmax over the last dimension of `scores`, computed in f32 and returned in `out_dtype`. The f32 buffer is
-/// overwritten: pass a tensor nobody else reads.
-pub fn softmax_last_dim(scores: &Tensor, out_dtype: DType) -> Result<Tensor> {
-    let s = if scores.dtype() == DType::F32 && scores.is_contiguous() {
-        scores.clone()
-    } else {
-        scores.to_dtype(DType::F32)?.contiguous()?
-    };
-    s.inplace_op1(&SoftmaxInPlace)?;
-    s.to_dtype(out_dtype)
-}
-
 /// Row max, then `exp(x − max)` written to `out` (as `T`) while summing; returns the row sum.
 #[inline(always)]
-fn exp_row_impl<T: ExpOut>(row: &[f32], out: &mut [T]) -> f32 {
+fn exp_row_impl<T: Elem>(row: &[f32], out: &mut [T]) -> f32 {
     let mut max = f32::NEG_INFINITY;
     for &v in row.iter() {
         max = if v > max { v } else { max };
     }
     if max == f32::NEG_INFINITY {
-        out.iter_mut().for_each(|o| *o = T::from_exp(0.0));
+        out.iter_mut().for_each(|o| *o = T::from_f(0.0));
         return 0.0;
     }
     let mut lanes = [0f32; 16];
@@ -149,76 +57,34 @@ fn exp_row_impl<T: ExpOut>(row: &[f32], out: &mut [T]) -> f32 {
     let mut oc = out.chunks_exact_mut(16);
     for (r, o) in (&mut rc).zip(&mut oc) {
         for i in 0..16 {
-            let e = T::round(exp_f32(r[i] - max));
-            o[i] = T::from_exp(e);
-            lanes[i] += e;
+            // The sum is of the values as stored.
+            let e = T::from_f(exp_f32(r[i] - max));
+            o[i] = e;
+            lanes[i] += e.f();
         }
     }
     let mut sum: f32 = lanes.iter().sum();
     for (r, o) in rc.remainder().iter().zip(oc.into_remainder()) {
-        let e = T::round(exp_f32(*r - max));
-        *o = T::from_exp(e);
-        sum += e;
+        let e = T::from_f(exp_f32(*r - max));
+        *o = e;
+        sum += e.f();
     }
     sum
 }
 
-/// Element types the unnormalised exponentials are written in.
-trait ExpOut: Copy + Send + Sync + candle_core::WithDType {
-    /// The value as it will be stored (so the sum is of exactly the stored values).
-    fn round(e: f32) -> f32;
-    fn from_exp(e: f32) -> Self;
-}
-
-impl ExpOut for f32 {
-    #[inline(always)]
-    fn round(e: f32) -> f32 {
-        e
-    }
-    #[inline(always)]
-    fn from_exp(e: f32) -> Self {
-        e
-    }
-}
-
-impl ExpOut for half::bf16 {
-    /// Round to nearest even on the bit pattern: exponentials are finite and ≥ 0, so no NaN case, and the
-    /// integer arithmetic vectorises (half's own conversion does not).
-    #[inline(always)]
-    fn round(e: f32) -> f32 {
-        let b = e.to_bits();
-        f32::from_bits((b + 0x7FFF + ((b >> 16) & 1)) & 0xFFFF_0000)
-    }
-    #[inline(always)]
-    fn from_exp(e: f32) -> Self {
-        half::bf16::from_bits((e.to_bits() >> 16) as u16)
-    }
-}
-
-impl ExpOut for half::f16 {
-    #[inline(always)]
-    fn round(e: f32) -> f32 {
-        half::f16::from_f32(e).to_f32()
-    }
-    #[inline(always)]
-    fn from_exp(e: f32) -> Self {
-        half::f16::from_f32(e)
-    }
-}
-
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn exp_row_avx512<T: ExpOut>(row: &[f32], out: &mut [T]) -> f32 {
+unsafe fn exp_row_avx512<T: Elem>(row: &[f32], out: &mut [T]) -> f32 {
     exp_row_impl(row, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn exp_row_avx2<T: ExpOut>(row: &[f32], out: &mut [T]) -> f32 {
+unsafe fn exp_row_avx2<T: Elem>(row: &[f32], out: &mut [T]) -> f32 {
     exp_row_impl(row, out)
 }
 
-fn exp_row<T: ExpOut>(row: &[f32], out: &mut [T]) -> f32 {
+fn exp_row<T: Elem>(row: &[f32], out: &mut [T]) -> f32 {
     #[cfg(target_arch = "x86_64")]
     {
         if std::is_x86_feature_detected!("avx512f") {
@@ -241,14 +107,14 @@ pub struct Causal {
     pub first: usize,
 }
 
-fn exp_rows_typed<T: ExpOut>(
+fn exp_rows_typed<T: Elem>(
     data: &[f32],
     n: usize,
     shape: &[usize],
     causal: Option<Causal>,
 ) -> Result<(Tensor, Tensor)> {
     let rows = data.len() / n.max(1);
-    let mut out: Vec<T> = vec![T::from_exp(0.0); data.len()];
+    let mut out: Vec<T> = vec![T::from_f(0.0); data.len()];
     let mut inv = vec![0f32; rows];
     data.par_chunks(n.max(1))
         .zip(out.par_chunks_mut(n.max(1)))
@@ -332,29 +198,6 @@ mod tests {
     }
 
     #[test]
-    fn matches_candle_softmax() {
-        let mut v: Vec<f32> = (0..7 * 133)
-            .map(|i| ((i * 7919) % 1000) as f32 / 37.0 - 13.0)
-            .collect();
-        v[5] = f32::NEG_INFINITY;
-        v[140] = f32::NEG_INFINITY;
-        let t = Tensor::from_vec(v, (7, 133), &Device::Cpu).unwrap();
-        let want = candle_nn::ops::softmax_last_dim(&t).unwrap();
-        let got = softmax_last_dim(&t.copy().unwrap(), DType::F32).unwrap();
-        let d: f32 = (want - got)
-            .unwrap()
-            .abs()
-            .unwrap()
-            .flatten_all()
-            .unwrap()
-            .max(0)
-            .unwrap()
-            .to_scalar()
-            .unwrap();
-        assert!(d < 1e-7, "{d}");
-    }
-
-    #[test]
     fn exp_rows_times_inverse_sum_is_softmax() {
         let v: Vec<f32> = (0..5 * 37)
             .map(|i| ((i * 7919) % 1000) as f32 / 37.0 - 13.0)
@@ -362,20 +205,23 @@ mod tests {
         let mut v2 = v.clone();
         v2[37..74].fill(f32::NEG_INFINITY); // a fully masked row
         let t = Tensor::from_vec(v2, (5, 37), &Device::Cpu).unwrap();
-        let want = softmax_last_dim(&t.copy().unwrap(), DType::F32).unwrap();
+        // candle's softmax of the unmasked rows; the fully masked row must come out as zeros (candle: NaN).
+        let full =
+            candle_nn::ops::softmax_last_dim(&Tensor::from_vec(v, (5, 37), &Device::Cpu).unwrap())
+                .unwrap();
+        let want = Tensor::cat(
+            &[
+                full.narrow(0, 0, 1).unwrap(),
+                Tensor::zeros((1, 37), DType::F32, &Device::Cpu).unwrap(),
+                full.narrow(0, 2, 3).unwrap(),
+            ],
+            0,
+        )
+        .unwrap();
         for dt in [DType::F32, DType::BF16] {
             let (e, inv) = exp_rows(&t, dt).unwrap();
             let got = e.to_dtype(DType::F32).unwrap().broadcast_mul(&inv).unwrap();
-            let d: f32 = (&want - &got)
-                .unwrap()
-                .abs()
-                .unwrap()
-                .flatten_all()
-                .unwrap()
-                .max(0)
-                .unwrap()
-                .to_scalar()
-                .unwrap();
+            let d = crate::test_util::max_diff(&want, &got);
             let tol = if dt == DType::F32 { 1e-7 } else { 4e-3 };
             assert!(d < tol, "{dt:?}: {d}");
             // Rows sum to one (zero for the masked row).
@@ -388,7 +234,7 @@ mod tests {
         // bf16 rounding is round-to-nearest-even, as half's.
         for x in [0.1f32, 0.333_333_3, 0.999_99, 1.0, 3.0e-5, 0.0] {
             assert_eq!(
-                <half::bf16 as ExpOut>::from_exp(<half::bf16 as ExpOut>::round(x)),
+                <half::bf16 as Elem>::from_f(x),
                 half::bf16::from_f32(x),
                 "{x}"
             );

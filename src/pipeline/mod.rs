@@ -77,19 +77,6 @@ pub struct Timings {
     pub cache: CacheUse,
 }
 
-impl Timings {
-    /// Adds the stages of `other` (the second instruction on one screenshot, the second choice of `n`).
-    pub fn add(&mut self, other: &Timings) {
-        self.preprocess += other.preprocess;
-        self.vision += other.vision;
-        self.prefill += other.prefill;
-        self.decode += other.decode;
-        self.cache.images_cached += other.cache.images_cached;
-        self.cache.images_encoded += other.cache.images_encoded;
-        self.cache.prefix_tokens += other.cache.prefix_tokens;
-    }
-}
-
 /// What a request got from the caches.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
 pub struct CacheUse {
@@ -127,7 +114,16 @@ pub struct Pipeline {
 impl Pipeline {
     /// Loads a checkpoint directory.
     pub fn load(dir: &Path, compute: &Compute, caches: CacheConfig) -> Result<Self> {
-        let files = CheckpointFiles::open(dir)?;
+        Self::from_files(dir, CheckpointFiles::open(dir)?, compute, caches)
+    }
+
+    /// Loads the weights of `dir` whose config files were already read as `files`.
+    pub fn from_files(
+        dir: &Path,
+        files: CheckpointFiles,
+        compute: &Compute,
+        caches: CacheConfig,
+    ) -> Result<Self> {
         let model = Qwen25VL::load(dir, &files.config, compute)?;
         let prompts = PromptBuilder::from_dir(dir, files.config.image_token_id)?;
         Ok(Self {

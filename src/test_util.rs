@@ -1,0 +1,39 @@
+//! Helpers the unit tests of several modules share (compiled for tests only).
+
+use candle_core::{DType, Device, Tensor};
+
+/// A reproducible f32 tensor with values spread over [−amplitude, amplitude) in steps of 1/1000 (xorshift).
+pub fn rand(shape: &[usize], seed: u64, amplitude: u64) -> Tensor {
+    let n: usize = shape.iter().product();
+    let mut x = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let v: Vec<f32> = (0..n)
+        .map(|_| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x % (2000 * amplitude)) as f32 / 1000.0 - amplitude as f32
+        })
+        .collect();
+    Tensor::from_vec(v, shape, &Device::Cpu).unwrap()
+}
+
+/// The largest absolute value of `t` (any float dtype).
+pub fn max_abs(t: &Tensor) -> f32 {
+    t.to_dtype(DType::F32)
+        .unwrap()
+        .abs()
+        .unwrap()
+        .flatten_all()
+        .unwrap()
+        .max(0)
+        .unwrap()
+        .to_scalar()
+        .unwrap()
+}
+
+/// max |a − b| over all elements.
+pub fn max_diff(a: &Tensor, b: &Tensor) -> f32 {
+    let a = a.to_dtype(DType::F32).unwrap();
+    let b = b.to_dtype(DType::F32).unwrap();
+    max_abs(&(a - b).unwrap())
+}
