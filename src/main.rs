@@ -120,12 +120,41 @@ struct ServeArgs {
     /// Optional cap on max_tokens; by default any value that fits the context is accepted, as vLLM does.
     #[arg(long, env = "GTA1_MAX_NEW_TOKENS_LIMIT")]
     max_new_tokens_limit: Option<usize>,
-    /// Seconds (decimals allowed) before a request is cancelled (504).
+    /// Seconds (decimals allowed) from admission to the answer, image downloads included; then 504 and the
+    /// job is cancelled.
     #[arg(long, env = "GTA1_REQUEST_TIMEOUT", default_value_t = 600.0)]
     request_timeout: f64,
-    /// Allow http(s) image URLs (private addresses are always refused).
+    /// Seconds a client has to send a request's line and headers; also the longest an idle keep-alive
+    /// connection stays open.
+    #[arg(long, env = "GTA1_HEADER_READ_TIMEOUT", default_value_t = 30.0)]
+    header_read_timeout: f64,
+    /// Seconds a client has to send the whole request body (408 after).
+    #[arg(long, env = "GTA1_BODY_READ_TIMEOUT", default_value_t = 60.0)]
+    body_read_timeout: f64,
+    /// Seconds a response may wait for the client to read it; then the connection is closed and its request
+    /// cancelled (a stream that is never read cannot hold the server).
+    #[arg(long, env = "GTA1_WRITE_TIMEOUT", default_value_t = 30.0)]
+    write_timeout: f64,
+    /// Connections open at once; more wait in the listen backlog.
+    #[arg(long, env = "GTA1_MAX_CONNECTIONS", default_value_t = 1024)]
+    max_connections: usize,
+    /// Images in one request (400 beyond), checked before any is fetched.
+    #[arg(long, env = "GTA1_MAX_IMAGES_PER_REQUEST", default_value_t = 8)]
+    max_images_per_request: usize,
+    /// Bytes of all images of one request together (400 beyond).
+    #[arg(long, env = "GTA1_MAX_TOTAL_IMAGE_BYTES", default_value_t = 64 * 1024 * 1024)]
+    max_total_image_bytes: usize,
+    /// Largest `max_pixels` a request may ask for (400 beyond); default: the larger of the profile's
+    /// max_pixels and Qwen2.5-VL's 12,845,056.
+    #[arg(long, env = "GTA1_MAX_PIXELS_LIMIT")]
+    max_pixels_limit: Option<usize>,
+    /// Allow http(s) image URLs (private addresses are refused unless --allow-private-image-hosts).
     #[arg(long, env = "GTA1_ALLOW_REMOTE_IMAGES")]
     allow_remote_images: bool,
+    /// With --allow-remote-images, also fetch from private, loopback and link-local addresses (an intranet
+    /// image host). Any client can then make the server request internal URLs.
+    #[arg(long, env = "GTA1_ALLOW_PRIVATE_IMAGE_HOSTS")]
+    allow_private_image_hosts: bool,
     /// Allow local image paths under this directory.
     #[arg(long, env = "GTA1_ALLOWED_LOCAL_MEDIA_PATH")]
     allowed_local_media_path: Option<PathBuf>,
@@ -425,6 +454,7 @@ fn bench(a: BenchArgs) -> CliResult<()> {
 
 fn serve(args: ServeArgs) -> CliResult<()> {
     use gta1::engine::Engine;
+    use gta1::server::listen::{self, ConnectionLimits};
     use gta1::server::{media::MediaPolicy, router, AppState, ServerConfig};
     let compute = args.compute.resolve()?;
     let profile = pick_profile(args.profile.as_deref(), &args.model)?;
@@ -449,6 +479,10 @@ fn serve(args: ServeArgs) -> CliResult<()> {
         image_entries: args.image_cache_size,
         prefix_bytes: args.prefix_cache_mb.saturating_mul(1 << 20),
     };
+    // Qwen2.5-VL's own default budget (16,384 visual tokens), so clients written for it are not refused.
+    let max_pixels_limit = args
+        .max_pixels_limit
+        .unwrap_or(profile.max_pixels.max(12_845_056));
     let mut grounder = Grounder::load(&dir, profile, &compute, caches).map_err(classify)?;
     grounder.pipeline.processor.max_decoded_pixels = args.max_image_pixels;
     // /v1/models shows a local checkpoint by its directory's name, not its path on this machine.
@@ -467,16 +501,23 @@ fn serve(args: ServeArgs) -> CliResult<()> {
         default_max_tokens: args
             .default_max_tokens
             .min(args.max_new_tokens_limit.unwrap_or(usize::MAX)),
-        request_timeout: std::time::Duration::try_from_secs_f64(args.request_timeout)
-            .ok()
-            .filter(|d| !d.is_zero())
-            .ok_or_else(|| usage("--request-timeout must be a positive number of seconds"))?,
+        request_timeout: seconds("--request-timeout", args.request_timeout)?,
+        body_read_timeout: seconds("--body-read-timeout", args.body_read_timeout)?,
+        max_images_per_request: args.max_images_per_request,
+        max_total_image_bytes: args.max_total_image_bytes,
+        max_pixels_limit,
         media: MediaPolicy {
             allow_remote: args.allow_remote_images,
+            allow_private_hosts: args.allow_private_image_hosts,
             allowed_local_dir: args.allowed_local_media_path.clone(),
             max_bytes: args.max_body_bytes,
             fetch_timeout: std::time::Duration::from_secs(30),
         },
+    };
+    let limits = ConnectionLimits {
+        max_connections: args.max_connections.max(1),
+        header_read_timeout: seconds("--header-read-timeout", args.header_read_timeout)?,
+        write_timeout: seconds("--write-timeout", args.write_timeout)?,
     };
     let app = router(AppState {
         engine: engine.clone(),
@@ -493,16 +534,26 @@ fn serve(args: ServeArgs) -> CliResult<()> {
         });
         eprintln!("gta1 listening on http://{local}");
         tracing::info!(%local, "listening");
-        axum::serve(listener, app)
-            .with_graceful_shutdown(shutdown_signal())
-            .await
-            .map_err(|e| (EXIT_FAILURE, e.to_string()))
-    })?;
+        let open = engine.metrics.open_connections.clone();
+        listen::serve(listener, app, limits, open, shutdown_signal()).await;
+    });
     tracing::info!("shut down cleanly");
     Ok(())
 }
 
-/// Resolves on SIGINT or SIGTERM; axum then stops accepting and lets in-flight requests finish.
+/// A positive number of seconds (decimals allowed) from a flag.
+fn seconds(flag: &str, v: f64) -> CliResult<std::time::Duration> {
+    std::time::Duration::try_from_secs_f64(v)
+        .ok()
+        .filter(|d| !d.is_zero())
+        .ok_or_else(|| {
+            usage(format!(
+                "{flag} must be a positive number of seconds, got {v}"
+            ))
+        })
+}
+
+/// Resolves on SIGINT or SIGTERM; the server then stops accepting and lets in-flight requests finish.
 async fn shutdown_signal() {
     let ctrl_c = async {
         let _ = tokio::signal::ctrl_c().await;

@@ -148,3 +148,41 @@ fn a_prompt_longer_than_the_context_is_refused_before_the_vision_tower() {
     use std::sync::atomic::Ordering::Relaxed;
     assert_eq!(stats.image_misses.load(Relaxed), 0, "no image was encoded");
 }
+
+/// A cancelled or timed-out request frees the worker within one layer: the pipeline asks its `cancelled`
+/// check before every vision block and every decoder layer, and stops with `Error::Cancelled` at the first
+/// yes, wherever in the prefill that falls.
+#[test]
+fn a_cancelled_prefill_stops_within_one_layer() {
+    use std::cell::Cell;
+    let g = grounder("tiny-f32", Backend::Candle, NO_CACHE);
+    let cfg = &g.pipeline.model.config;
+    let (blocks, layers) = (cfg.vision.depth, cfg.text.num_hidden_layers);
+    let img = std::fs::read(fixtures().join("image_a.png")).unwrap();
+    let opts = GroundOptions {
+        max_new_tokens: Some(2),
+        ..Default::default()
+    };
+    let image = g.pipeline.inspect(&img, g.budget(&opts)).unwrap();
+    // How often an uncancelled call asks: at least once per block and per layer.
+    let asked = Cell::new(0usize);
+    g.ground_one(&image, &img, "Save", &opts, &|| {
+        asked.set(asked.get() + 1);
+        false
+    })
+    .unwrap();
+    assert!(asked.get() >= blocks + layers, "asked {} times", asked.get());
+    // Saying yes at any one of those points stops the call there (one more look on the way out at most).
+    for stop_at in 1..=asked.get() {
+        let n = Cell::new(0usize);
+        let r = g.ground_one(&image, &img, "Save", &opts, &|| {
+            n.set(n.get() + 1);
+            n.get() >= stop_at
+        });
+        assert!(
+            matches!(r, Err(gta1::error::Error::Cancelled)),
+            "stop at {stop_at}: {r:?}"
+        );
+        assert!(n.get() <= stop_at + 1, "went on after a yes at {stop_at}: asked {}", n.get());
+    }
+}

@@ -3,49 +3,11 @@
 
 mod common;
 
-use base64::Engine as _;
-use common::server::Server;
+use common::server::*;
 use common::*;
 use serde_json::{json, Value};
 use std::process::Command;
 use std::time::{Duration, Instant};
-
-fn data_url(bytes: &[u8], mime: &str) -> String {
-    format!(
-        "data:{mime};base64,{}",
-        base64::engine::general_purpose::STANDARD.encode(bytes)
-    )
-}
-
-fn image_a() -> String {
-    data_url(
-        &std::fs::read(fixtures().join("image_a.png")).unwrap(),
-        "image/png",
-    )
-}
-
-fn png(w: u32, h: u32) -> Vec<u8> {
-    let mut out = Vec::new();
-    image::RgbImage::from_pixel(w, h, image::Rgb([200, 30, 60]))
-        .write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png)
-        .unwrap();
-    out
-}
-
-const LOCATOR_140X224: &str = "You are an expert UI element locator. Given a GUI image and a user's element description, provide the coordinates of the specified element as a single (x,y) point. The image resolution is height 140 and width 224. For elements with area, return the center point.\n\nOutput the coordinate pair exactly:\n(x,y)";
-
-/// Exactly what GTA1's agent sends: system prompt with the resized size, text then image_url.
-fn gta1_request(image: &str) -> Value {
-    json!({
-        "model": "sk-some-client-sends-its-key-here",
-        "messages": [
-            {"role": "system", "content": LOCATOR_140X224},
-            {"role": "user", "content": [
-                {"type": "text", "text": "the Save button"},
-                {"type": "image_url", "image_url": {"url": image}}]}],
-        "max_tokens": 100, "temperature": 0, "n": 1,
-    })
-}
 
 #[test]
 fn every_endpoint() {
@@ -455,19 +417,6 @@ fn sigterm_finishes_in_flight_requests() {
     assert!(status.success(), "exit status {status:?}");
 }
 
-fn metric(s: &Server, name: &str) -> f64 {
-    let text = ureq::get(&s.url("/metrics"))
-        .call()
-        .unwrap()
-        .into_string()
-        .unwrap();
-    text.lines()
-        .find(|l| l.starts_with(name) && l[name.len()..].starts_with(' '))
-        .and_then(|l| l.split_whitespace().nth(1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(0.0)
-}
-
 #[test]
 fn a_client_that_disconnects_cancels_its_generation() {
     // tiny-f32 never emits a stop token, so only cancellation can end this early.
@@ -661,7 +610,7 @@ fn a_ground_request_whose_client_left_stops_between_instructions() {
 /// the context is a 400 on /v1/ground too.
 #[test]
 fn over_the_context_is_refused_before_any_vision_pass() {
-    let s = Server::start(&[]);
+    let s = Server::start(&["--max-images-per-request", "16"]);
     let big = data_url(&png(1000, 1000), "image/png");
     let mut parts = vec![json!({"type": "text", "text": "the Save button"})];
     for _ in 0..10 {

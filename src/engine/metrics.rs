@@ -17,6 +17,13 @@ pub struct Metrics {
     pub generated_tokens: Histogram,
     pub queue_depth: IntGauge,
     pub running: IntGauge,
+    /// TCP connections the server holds open (bounded by `--max-connections`).
+    pub open_connections: IntGauge,
+    /// Requests admitted and not finished (queued, fetching images or running), bounded by
+    /// `--max-concurrent-requests`.
+    pub admitted: IntGauge,
+    /// Bumped by every API request and job: tells the memory releaser whether the server has been quiet.
+    pub activity: std::sync::atomic::AtomicU64,
     pub image_cache_hits: prometheus::IntCounter,
     pub image_cache_misses: prometheus::IntCounter,
     pub prefix_cache_hits: prometheus::IntCounter,
@@ -93,6 +100,17 @@ impl Metrics {
                 .expect("valid gauge"),
             running: IntGauge::new("gta1_in_flight", "Jobs running on the model")
                 .expect("valid gauge"),
+            open_connections: IntGauge::new(
+                "gta1_open_connections",
+                "TCP connections held open by the server",
+            )
+            .expect("valid gauge"),
+            admitted: IntGauge::new(
+                "gta1_admitted_requests",
+                "Requests admitted and not finished: queued, fetching images or running",
+            )
+            .expect("valid gauge"),
+            activity: Default::default(),
             image_cache_hits: counter(
                 "gta1_image_cache_hits_total",
                 "Screenshots whose vision encoding was reused",
@@ -138,6 +156,8 @@ impl Metrics {
         }
         r.register(Box::new(m.queue_depth.clone())).unwrap();
         r.register(Box::new(m.running.clone())).unwrap();
+        r.register(Box::new(m.open_connections.clone())).unwrap();
+        r.register(Box::new(m.admitted.clone())).unwrap();
         for c in [
             &m.image_cache_hits,
             &m.image_cache_misses,

@@ -89,15 +89,49 @@ pub struct ChatOutput {
     pub timings: Timings,
 }
 
-/// Streamed to the handler while a chat job runs.
+/// New text of choice `index`, streamed while a chat job runs.
 #[derive(Debug)]
-pub enum ChatEvent {
-    /// New text of choice `index`.
-    Delta {
-        index: usize,
-        text: String,
-    },
-    Done(Result<ChatOutput, EngineError>),
+pub struct Delta {
+    pub index: usize,
+    pub text: String,
+}
+
+/// How many deltas wait for a slow stream before the worker starts merging them (it never waits).
+const DELTA_BUFFER: usize = 256;
+
+/// What the handler holds while its chat job runs. Dropping it cancels the job at the next layer or token.
+pub struct ChatHandle {
+    /// Text as it is generated, when the job was submitted for streaming. The worker never blocks on it: when
+    /// the buffer is full, new text waits in the worker and goes out merged with the next delta, and the final
+    /// answer in `done` holds every choice's full text, so a reader that fell behind can send the rest.
+    pub deltas: Option<mpsc::Receiver<Delta>>,
+    pub done: oneshot::Receiver<Result<ChatOutput, EngineError>>,
+}
+
+/// The worker's end of a [`ChatHandle`].
+struct ChatReply {
+    deltas: Option<mpsc::Sender<Delta>>,
+    done: oneshot::Sender<Result<ChatOutput, EngineError>>,
+}
+
+impl ChatReply {
+    /// The handler dropped its end: the client left or the request timed out.
+    fn cancelled(&self) -> bool {
+        self.done.is_closed()
+    }
+}
+
+/// A place in the queue, taken before any work for the request (image downloads included), so a burst is
+/// refused with 429 before it costs anything. Dropping it gives the place back.
+pub struct Admission {
+    _permit: OwnedSemaphorePermit,
+    gauge: prometheus::IntGauge,
+}
+
+impl Drop for Admission {
+    fn drop(&mut self) {
+        self.gauge.dec();
+    }
 }
 
 pub struct GroundJob {
@@ -117,7 +151,7 @@ pub struct ImageSizes {
 }
 
 enum Work {
-    Chat(ChatJob, mpsc::Sender<ChatEvent>),
+    Chat(ChatJob, ChatReply),
     Ground(GroundJob, oneshot::Sender<GroundOutput>),
     Warmup(oneshot::Sender<Result<(), EngineError>>),
 }
@@ -125,7 +159,7 @@ enum Work {
 struct Job {
     work: Work,
     enqueued: Instant,
-    _permit: Option<OwnedSemaphorePermit>,
+    _admission: Option<Admission>,
 }
 
 /// Handle to the worker. Cheap to clone.
@@ -157,6 +191,11 @@ impl Engine {
             .name("gta1-model".into())
             .spawn(move || worker(grounder, rx, m))
             .expect("spawn the model thread");
+        let m = metrics.clone();
+        std::thread::Builder::new()
+            .name("gta1-memory".into())
+            .spawn(move || release_memory_when_quiet(&m))
+            .expect("spawn the memory thread");
         Self {
             tx,
             permits: Arc::new(Semaphore::new(max_concurrent)),
@@ -180,17 +219,25 @@ impl Engine {
         self.send(Job {
             work: Work::Warmup(tx),
             enqueued: Instant::now(),
-            _permit: None,
+            _admission: None,
         })?;
         rx.await.map_err(|_| EngineError::Unavailable)??;
         self.ready.store(true, Ordering::Release);
         Ok(())
     }
 
-    fn admit(&self) -> Result<OwnedSemaphorePermit, EngineError> {
+    /// A place in the queue, or [`EngineError::Overloaded`] (429) when `max_concurrent` requests are in.
+    pub fn admit(&self) -> Result<Admission, EngineError> {
         self.permits
             .clone()
             .try_acquire_owned()
+            .map(|p| {
+                self.metrics.admitted.inc();
+                Admission {
+                    _permit: p,
+                    gauge: self.metrics.admitted.clone(),
+                }
+            })
             .map_err(|_| EngineError::Overloaded(self.max_concurrent))
     }
 
@@ -202,26 +249,47 @@ impl Engine {
         })
     }
 
-    /// Submits a chat job; events arrive on the returned receiver. Dropping it cancels the job.
-    pub fn chat(&self, job: ChatJob) -> Result<mpsc::Receiver<ChatEvent>, EngineError> {
-        let permit = self.admit()?;
-        let (tx, rx) = mpsc::channel(256);
+    /// Submits an admitted chat job; with `stream` its text also arrives as it is generated.
+    pub fn chat(
+        &self,
+        admission: Admission,
+        job: ChatJob,
+        stream: bool,
+    ) -> Result<ChatHandle, EngineError> {
+        let (delta_tx, delta_rx) = match stream {
+            true => {
+                let (tx, rx) = mpsc::channel(DELTA_BUFFER);
+                (Some(tx), Some(rx))
+            }
+            false => (None, None),
+        };
+        let (done_tx, done_rx) = oneshot::channel();
+        let reply = ChatReply {
+            deltas: delta_tx,
+            done: done_tx,
+        };
         self.send(Job {
-            work: Work::Chat(job, tx),
+            work: Work::Chat(job, reply),
             enqueued: Instant::now(),
-            _permit: Some(permit),
+            _admission: Some(admission),
         })?;
-        Ok(rx)
+        Ok(ChatHandle {
+            deltas: delta_rx,
+            done: done_rx,
+        })
     }
 
-    /// Submits a grounding job.
-    pub fn ground(&self, job: GroundJob) -> Result<oneshot::Receiver<GroundOutput>, EngineError> {
-        let permit = self.admit()?;
+    /// Submits an admitted grounding job. Dropping the receiver cancels it.
+    pub fn ground(
+        &self,
+        admission: Admission,
+        job: GroundJob,
+    ) -> Result<oneshot::Receiver<GroundOutput>, EngineError> {
         let (tx, rx) = oneshot::channel();
         self.send(Job {
             work: Work::Ground(job, tx),
             enqueued: Instant::now(),
-            _permit: Some(permit),
+            _admission: Some(admission),
         })?;
         Ok(rx)
     }
@@ -240,7 +308,7 @@ impl Engine {
         self.send(Job {
             work: Work::Ground(job, tx),
             enqueued: Instant::now(),
-            _permit: None,
+            _admission: None,
         })?;
         rx.blocking_recv().map_err(|_| EngineError::Unavailable)?
     }
@@ -254,14 +322,16 @@ fn worker(g: Grounder, rx: std::sync::mpsc::Receiver<Job>, metrics: Arc<Metrics>
         metrics.running.inc();
         // A panic inside the model must not take the server down: it fails this job only.
         let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match job.work {
-            Work::Chat(c, tx) => {
-                if tx.is_closed() {
+            Work::Chat(c, reply) => {
+                if reply.cancelled() {
                     return;
                 }
-                let r = run_chat(&g, &c, &tx, queued * 1e3, &metrics);
+                let r = run_chat(&g, &c, &reply, queued * 1e3, &metrics);
                 // Counters first: a client that reads /metrics after its answer sees its own request.
                 metrics.sync_caches(&g.pipeline);
-                let _ = tx.blocking_send(ChatEvent::Done(r));
+                let ChatReply { deltas, done } = reply;
+                drop(deltas); // ends the stream of deltas before the answer arrives
+                let _ = done.send(r);
             }
             Work::Ground(j, tx) => {
                 if tx.is_closed() {
@@ -282,6 +352,31 @@ fn worker(g: Grounder, rx: std::sync::mpsc::Receiver<Job>, metrics: Arc<Metrics>
         }
         metrics.sync_caches(&g.pipeline);
         metrics.running.dec();
+        metrics.activity.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+/// Once the server has been quiet for a second after some work (nothing admitted, no request seen), hands
+/// the allocator's free memory back to the system: after a burst of large requests glibc otherwise keeps
+/// the peak's pages, and the process never returns to its idle size.
+fn release_memory_when_quiet(metrics: &Metrics) {
+    use std::sync::atomic::Ordering::Relaxed;
+    let mut seen = metrics.activity.load(Relaxed);
+    let mut worked = false;
+    loop {
+        std::thread::sleep(std::time::Duration::from_secs(1));
+        let now = metrics.activity.load(Relaxed);
+        if now != seen {
+            seen = now;
+            worked = true;
+        } else if worked && metrics.admitted.get() == 0 && metrics.running.get() == 0 {
+            worked = false;
+            // SAFETY: malloc_trim only returns free pages; it is safe to call at any time from any thread.
+            #[cfg(all(target_os = "linux", target_env = "gnu"))]
+            unsafe {
+                libc::malloc_trim(0);
+            }
+        }
     }
 }
 
@@ -357,10 +452,34 @@ fn safe_prefix_len(text: &str, stop: &[String]) -> usize {
     end
 }
 
+/// Sends `text[*sent..end]` of choice `index` if the stream has room, advancing `sent`; when it has none the
+/// text stays for the next call (the worker never waits on a client). `false` when the reader is gone.
+fn offer(reply: &ChatReply, index: usize, text: &str, sent: &mut usize, end: usize) -> bool {
+    use mpsc::error::TrySendError;
+    let Some(deltas) = &reply.deltas else {
+        return !reply.cancelled();
+    };
+    if end <= *sent {
+        return true;
+    }
+    let delta = Delta {
+        index,
+        text: text[*sent..end].to_string(),
+    };
+    match deltas.try_send(delta) {
+        Ok(()) => {
+            *sent = end;
+            true
+        }
+        Err(TrySendError::Full(_)) => true,
+        Err(TrySendError::Closed(_)) => false,
+    }
+}
+
 fn run_chat(
     g: &Grounder,
     c: &ChatJob,
-    tx: &mpsc::Sender<ChatEvent>,
+    reply: &ChatReply,
     queue_ms: f64,
     metrics: &Metrics,
 ) -> Result<ChatOutput, EngineError> {
@@ -402,7 +521,7 @@ fn run_chat(
             &pairs,
             c.params.max_new_tokens,
             &mut times,
-            &|| tx.is_closed(),
+            &|| reply.cancelled(),
         )?;
         let mut params = c.params.clone();
         params.seed = c.params.seed.wrapping_add(index as u64);
@@ -426,33 +545,23 @@ fn run_chat(
             } else {
                 safe_prefix_len(&text, &c.stop)
             };
-            if end > sent {
-                if tx
-                    .blocking_send(ChatEvent::Delta {
-                        index,
-                        text: text[sent..end].to_string(),
-                    })
-                    .is_err()
-                {
-                    disconnected = true;
-                    return false;
-                }
-                sent = end;
+            if !offer(reply, index, &text, &mut sent, end) {
+                disconnected = true;
+                return false;
             }
-            !stopped_by_string && !tx.is_closed()
+            !stopped_by_string && !reply.cancelled()
         })?;
         metrics.generated_tokens.observe(out.tokens.len() as f64);
-        if disconnected || (tx.is_closed() && !stopped_by_string) {
+        if disconnected || (reply.cancelled() && !stopped_by_string) {
             return Err(Error::Cancelled.into());
         }
         if !stopped_by_string {
             text = p.decode(&out.tokens)?;
         }
-        if text.len() > sent {
-            let _ = tx.blocking_send(ChatEvent::Delta {
-                index,
-                text: text[sent..].to_string(),
-            });
+        // The rest of this choice now if there is room; otherwise the handler sends it from the answer.
+        let end = text.len();
+        if text.get(sent..).is_some() {
+            offer(reply, index, &text, &mut sent, end);
         }
         let finish_reason = match out.finish {
             _ if stopped_by_string => "stop",

@@ -155,7 +155,19 @@ impl Qwen25VL {
 
     /// Vision tower on the rows of all images: `[Σ t·h·w/4, hidden]`, in `<|image_pad|>` order.
     pub fn encode_images(&self, pixel_values: &Tensor, grids: &[[usize; 3]]) -> Result<Tensor> {
-        Ok(self.vision.forward(pixel_values, grids)?)
+        self.encode_images_until(pixel_values, grids, &|| false)
+    }
+
+    /// [`Self::encode_images`] that asks `stop` before each vision block: [`Error::Cancelled`] once it says yes.
+    pub fn encode_images_until(
+        &self,
+        pixel_values: &Tensor,
+        grids: &[[usize; 3]],
+        stop: &dyn Fn() -> bool,
+    ) -> Result<Tensor> {
+        self.vision
+            .forward_until(pixel_values, grids, stop)?
+            .ok_or(Error::Cancelled)
     }
 
     /// 3-axis positions of a prompt (spec §4.4).
@@ -213,12 +225,13 @@ impl Qwen25VL {
         grids: &[[usize; 3]],
         capacity: usize,
     ) -> Result<Prefill> {
-        self.prefill_from(input_ids, image_embeds, grids, capacity, None)
+        self.prefill_from(input_ids, image_embeds, grids, capacity, None, &|| false)
     }
 
     /// [`Self::prefill`] reusing the keys and values of the first `reuse` tokens from `prefix` (which must hold
     /// those very tokens, images included): only the rest of the prompt is run. `image_embeds` may be `None`
-    /// when every image token lies in the reused part. `hidden` covers the new rows only.
+    /// when every image token lies in the reused part. `hidden` covers the new rows only. `stop` is asked before
+    /// each decoder layer: [`Error::Cancelled`] once it says yes.
     pub fn prefill_from(
         &self,
         input_ids: &[u32],
@@ -226,6 +239,7 @@ impl Qwen25VL {
         grids: &[[usize; 3]],
         capacity: usize,
         prefix: Option<(&PrefixKv, usize)>,
+        stop: &dyn Fn() -> bool,
     ) -> Result<Prefill> {
         let reuse = prefix.map_or(0, |(p, n)| n.min(p.len()));
         if reuse >= input_ids.len() && !input_ids.is_empty() {
@@ -264,13 +278,17 @@ impl Qwen25VL {
                 c.append(&k.narrow(0, 0, reuse)?, &v.narrow(0, 0, reuse)?)?;
             }
         }
-        let hidden = self.text.forward(
-            &x,
-            &positions.t[reuse..],
-            &positions.h[reuse..],
-            &positions.w[reuse..],
-            &mut cache,
-        )?;
+        let hidden = self
+            .text
+            .forward_until(
+                &x,
+                &positions.t[reuse..],
+                &positions.h[reuse..],
+                &positions.w[reuse..],
+                &mut cache,
+                stop,
+            )?
+            .ok_or(Error::Cancelled)?;
         Ok(Prefill {
             state: DecodeState {
                 cache,

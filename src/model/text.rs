@@ -228,13 +228,31 @@ impl TextModel {
         w: &[i64],
         cache: &mut TextCache,
     ) -> Result<Tensor> {
+        let out = self.forward_until(x, t, h, w, cache, &|| false)?;
+        Ok(out.expect("never interrupted"))
+    }
+
+    /// [`Self::forward`] that asks `stop` before each layer and returns `None` once it says yes (the cache is
+    /// then unusable): a cancelled prefill frees the worker within one layer.
+    pub fn forward_until(
+        &self,
+        x: &Tensor,
+        t: &[i64],
+        h: &[i64],
+        w: &[i64],
+        cache: &mut TextCache,
+        stop: &dyn Fn() -> bool,
+    ) -> Result<Option<Tensor>> {
         cache.reserve(x.dim(0)?)?;
         let (cos, sin) = self.rope.cos_sin(t, h, w)?;
         let mut x = x.clone();
         for (layer, c) in self.layers.iter().zip(cache.layers.iter_mut()) {
+            if stop() {
+                return Ok(None);
+            }
             x = layer.forward(&x, &cos, &sin, c)?;
         }
-        self.norm.forward(&x)
+        self.norm.forward(&x).map(Some)
     }
 
     /// `hidden [S, hidden]` → logits `[S, vocab]` in the model dtype.

@@ -276,6 +276,18 @@ impl VisionTower {
     /// Full forward: `pixel_values [N, patch_dim]` (f32) of images with `grids` → `[N/4, out_hidden]`, rows in
     /// row-major merged order per image, images in order.
     pub fn forward(&self, pixel_values: &Tensor, grids: &[[usize; 3]]) -> Result<Tensor> {
+        let out = self.forward_until(pixel_values, grids, &|| false)?;
+        Ok(out.expect("never interrupted"))
+    }
+
+    /// [`Self::forward`] that asks `stop` before each block and returns `None` once it says yes: a cancelled
+    /// request leaves the worker within one block instead of finishing a pass of many seconds.
+    pub fn forward_until(
+        &self,
+        pixel_values: &Tensor,
+        grids: &[[usize; 3]],
+        stop: &dyn Fn() -> bool,
+    ) -> Result<Option<Tensor>> {
         let expected: usize = grids.iter().map(|g| g[0] * g[1] * g[2]).sum();
         let (n, dim) = pixel_values.dims2()?;
         if n != expected || dim != self.cfg.patch_dim() {
@@ -294,6 +306,9 @@ impl VisionTower {
         let (cos, sin) = self.rotary(grids, &layout)?;
         let mut x = self.embed(pixel_values, &layout)?;
         for (i, block) in self.blocks.iter().enumerate() {
+            if stop() {
+                return Ok(None);
+            }
             let cu = if self.cfg.fullatt_block_indexes.contains(&i) {
                 &layout.cu_seqlens
             } else {
@@ -303,7 +318,7 @@ impl VisionTower {
         }
         let merged = self.merger.forward(&x)?;
         let rev = index_tensor(&layout.reverse_index(), &self.device)?;
-        merged.index_select(&rev, 0)
+        merged.index_select(&rev, 0).map(Some)
     }
 }
 

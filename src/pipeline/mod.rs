@@ -193,8 +193,15 @@ impl Pipeline {
         Ok(())
     }
 
-    /// The vision encoding of one image, from the cache or computed (timed into `t`).
-    fn encode(&self, image: &ImageRef, bytes: &[u8], t: &mut Timings) -> Result<Tensor> {
+    /// The vision encoding of one image, from the cache or computed (timed into `t`); `cancelled` is asked
+    /// before each vision block.
+    fn encode(
+        &self,
+        image: &ImageRef,
+        bytes: &[u8],
+        t: &mut Timings,
+        cancelled: &dyn Fn() -> bool,
+    ) -> Result<Tensor> {
         use std::sync::atomic::Ordering::Relaxed;
         if let Some(hit) = self
             .images
@@ -224,7 +231,9 @@ impl Pipeline {
             (rows, input.pixel_values.len() / rows),
             self.model.device(),
         )?;
-        let embeds = self.model.encode_images(&pv, &[input.grid_thw])?;
+        let embeds = self
+            .model
+            .encode_images_until(&pv, &[input.grid_thw], cancelled)?;
         t.vision += ms(start);
         t.cache.images_encoded += 1;
         if let Some(c) = self.images.lock().expect("image cache").as_mut() {
@@ -235,8 +244,9 @@ impl Pipeline {
 
     /// Runs the prompt, reusing the keys and values of the longest cached prefix of it (image identity
     /// included) and encoding only the images whose tokens are not covered by that prefix. `images` pairs each
-    /// image of the prompt with its bytes, in order. `cancelled` is asked between images; when it says yes the
-    /// prefill stops with [`Error::Cancelled`]. The prompt's keys and values are then cached for later prompts.
+    /// image of the prompt with its bytes, in order. `cancelled` is asked before each vision block and each
+    /// decoder layer; when it says yes the prefill stops with [`Error::Cancelled`], so a timed-out request frees
+    /// the worker within one layer. The prompt's keys and values are then cached for later prompts.
     pub fn prefill(
         &self,
         prompt: &EncodedPrompt,
@@ -276,7 +286,7 @@ impl Pipeline {
                 if cancelled() {
                     return Err(Error::Cancelled);
                 }
-                parts.push(self.encode(r, bytes, t)?);
+                parts.push(self.encode(r, bytes, t, cancelled)?);
             }
             // Images never attend to each other, so per-image encodings concatenate to the batched result.
             Some(Tensor::cat(&parts, 0)?)
@@ -296,6 +306,7 @@ impl Pipeline {
             // Room for the first new tokens; the cache grows if the answer is longer.
             ids.len() + max_new_tokens.min(256),
             entry.as_deref().map(|e| (&e.kv, reuse)),
+            cancelled,
         )?;
         let mut cache = self.prefixes.lock().expect("prefix cache");
         if cache.enabled() {

@@ -1,6 +1,6 @@
 //! Turning an image reference from a request into bytes: data URLs and bare base64 always; http(s) URLs only
-//! when enabled (size, time and redirect caps, private address ranges refused); local files only under an
-//! allow-listed directory.
+//! when enabled (size, time and redirect caps, private address ranges refused, every redirect target judged
+//! like the first URL); local regular files only under an allow-listed directory.
 
 use super::error::ApiError;
 use base64::Engine as _;
@@ -12,10 +12,17 @@ use std::time::Duration;
 #[derive(Debug, Clone)]
 pub struct MediaPolicy {
     pub allow_remote: bool,
+    /// Also fetch from private, loopback and link-local addresses (an intranet image host). Off by default:
+    /// with it, any client can make the server request internal URLs.
+    pub allow_private_hosts: bool,
     pub allowed_local_dir: Option<PathBuf>,
+    /// Largest single image, in bytes.
     pub max_bytes: usize,
     pub fetch_timeout: Duration,
 }
+
+/// Redirects followed per image URL; one more is refused.
+pub const MAX_REDIRECTS: usize = 3;
 
 /// Decodes a `data:image/...;base64,` URL or bare base64.
 pub fn decode_base64_image(s: &str) -> Result<Vec<u8>, ApiError> {
@@ -130,13 +137,16 @@ static NON_GLOBAL_V6: std::sync::LazyLock<Vec<ipnet::Ipv6Net>> = std::sync::Lazy
     .collect()
 });
 
-/// A resolver that refuses hosts resolving to non-public addresses (applied to every redirect as well).
-struct PublicOnly;
+/// A resolver that refuses hosts resolving to non-public addresses (so a DNS name pointing inside is refused
+/// at connect time, whatever the URL's text looks like).
+struct PublicOnly {
+    allow_private: bool,
+}
 
 impl ureq::Resolver for PublicOnly {
     fn resolve(&self, netloc: &str) -> std::io::Result<Vec<SocketAddr>> {
         let addrs: Vec<SocketAddr> = netloc.to_socket_addrs()?.collect();
-        if addrs.is_empty() || addrs.iter().any(|a| is_private(a.ip())) {
+        if addrs.is_empty() || (!self.allow_private && addrs.iter().any(|a| is_private(a.ip()))) {
             return Err(std::io::Error::new(
                 std::io::ErrorKind::PermissionDenied,
                 "private address refused",
@@ -147,8 +157,34 @@ impl ureq::Resolver for PublicOnly {
 }
 
 impl MediaPolicy {
+    /// Resolves every image reference of a request, in order, refusing once their bytes together pass
+    /// `max_total` (blocking: call from a blocking task).
+    pub fn fetch_all(&self, refs: &[String], max_total: usize) -> Result<Vec<Vec<u8>>, ApiError> {
+        let mut total = 0usize;
+        let mut out = Vec::with_capacity(refs.len());
+        for (k, r) in refs.iter().enumerate() {
+            let room = max_total.saturating_sub(total);
+            let bytes = self.fetch_within(r, self.max_bytes.min(room))?;
+            total += bytes.len();
+            if total > max_total {
+                return Err(ApiError::bad_request(format!(
+                    "the request's images add up to more than {max_total} bytes (image {} passes it): send \
+                     fewer or smaller (JPEG) images, or raise --max-total-image-bytes",
+                    k + 1
+                )));
+            }
+            out.push(bytes);
+        }
+        Ok(out)
+    }
+
     /// Resolves one image reference to its bytes (blocking: call from a blocking task).
     pub fn fetch(&self, url: &str) -> Result<Vec<u8>, ApiError> {
+        self.fetch_within(url, self.max_bytes)
+    }
+
+    /// [`Self::fetch`] reading at most `limit` + 1 bytes of a remote or local image.
+    fn fetch_within(&self, url: &str, limit: usize) -> Result<Vec<u8>, ApiError> {
         let url = url.trim();
         if url.is_empty() {
             return Err(ApiError::bad_request("empty image URL"));
@@ -157,18 +193,20 @@ impl MediaPolicy {
             return decode_base64_image(url);
         }
         if url.starts_with("http://") || url.starts_with("https://") {
-            return self.fetch_remote(url);
+            return self.fetch_remote(url, limit);
         }
         if let Some(path) = url
             .strip_prefix("file://")
             .or_else(|| url.starts_with('/').then_some(url))
         {
-            return self.read_local(path);
+            return self.read_local(path, limit);
         }
         decode_base64_image(url)
     }
 
-    fn fetch_remote(&self, url: &str) -> Result<Vec<u8>, ApiError> {
+    /// GETs an http(s) image, following up to [`MAX_REDIRECTS`] redirects by hand so that each target is
+    /// checked like the first URL (scheme, private addresses) before it is requested.
+    fn fetch_remote(&self, url: &str, limit: usize) -> Result<Vec<u8>, ApiError> {
         if !self.allow_remote {
             return Err(ApiError::bad_request(
                 "remote image URLs are disabled on this server: send the image as a data URL \
@@ -176,17 +214,49 @@ impl MediaPolicy {
             ));
         }
         let agent = ureq::AgentBuilder::new()
-            .resolver(PublicOnly)
-            .redirects(3)
+            .resolver(PublicOnly {
+                allow_private: self.allow_private_hosts,
+            })
+            .redirects(0)
             .timeout(self.fetch_timeout)
             .build();
-        let resp = agent
-            .get(url)
-            .call()
-            .map_err(|e| ApiError::bad_request(format!("cannot fetch the image at {url}: {e}")))?;
+        let first = url;
+        let mut url = url::Url::parse(url)
+            .map_err(|e| ApiError::bad_request(format!("invalid image URL {first}: {e}")))?;
+        let mut redirects = 0;
+        let resp = loop {
+            if !matches!(url.scheme(), "http" | "https") {
+                return Err(ApiError::bad_request(format!(
+                    "the image URL {first} redirects to {url}: only http and https image URLs are fetched"
+                )));
+            }
+            let resp = agent.get(url.as_str()).call().map_err(|e| {
+                ApiError::bad_request(format!("cannot fetch the image at {url}: {e}"))
+            })?;
+            if !(300..400).contains(&resp.status()) {
+                break resp;
+            }
+            redirects += 1;
+            if redirects > MAX_REDIRECTS {
+                return Err(ApiError::bad_request(format!(
+                    "the image URL {first} redirects more than {MAX_REDIRECTS} times"
+                )));
+            }
+            let location = resp.header("location").ok_or_else(|| {
+                ApiError::bad_request(format!(
+                    "the image URL {url} answered {} without a Location",
+                    resp.status()
+                ))
+            })?;
+            url = url.join(location).map_err(|e| {
+                ApiError::bad_request(format!(
+                    "the image URL {url} redirects to an invalid URL: {e}"
+                ))
+            })?;
+        };
         let mut buf = Vec::new();
         resp.into_reader()
-            .take(self.max_bytes as u64 + 1)
+            .take(limit as u64 + 1)
             .read_to_end(&mut buf)
             .map_err(|e| ApiError::bad_request(format!("cannot read the image at {url}: {e}")))?;
         if buf.len() > self.max_bytes {
@@ -198,31 +268,55 @@ impl MediaPolicy {
         Ok(buf)
     }
 
-    fn read_local(&self, path: &str) -> Result<Vec<u8>, ApiError> {
+    /// Reads a regular file under the allowed directory. The file is opened without blocking (a FIFO or
+    /// device cannot hang the request) and checked to be a regular file through the opened handle. A path
+    /// that does not exist and one outside the directory get the same message, so clients learn nothing
+    /// about files outside it.
+    fn read_local(&self, path: &str, limit: usize) -> Result<Vec<u8>, ApiError> {
         let Some(root) = &self.allowed_local_dir else {
             return Err(ApiError::bad_request(
                 "local image paths are disabled: start the server with --allowed-local-media-path DIR",
             ));
+        };
+        let not_here = || {
+            ApiError::bad_request(format!(
+                "{path} is not a readable image file under the allowed media directory"
+            ))
         };
         let root = root
             .canonicalize()
             .map_err(|e| ApiError::bad_request(format!("allowed media dir: {e}")))?;
         let p = std::path::Path::new(path)
             .canonicalize()
-            .map_err(|_| ApiError::bad_request(format!("no such image file: {path}")))?;
+            .map_err(|_| not_here())?;
         if !p.starts_with(&root) {
+            return Err(not_here());
+        }
+        let mut open = std::fs::OpenOptions::new();
+        open.read(true);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::OpenOptionsExt;
+            open.custom_flags(libc::O_NONBLOCK);
+        }
+        let file = open.open(&p).map_err(|_| not_here())?;
+        let meta = file.metadata().map_err(|_| not_here())?;
+        if !meta.is_file() {
             return Err(ApiError::bad_request(format!(
-                "{path} is outside the allowed media directory"
+                "{path} is not a regular file"
             )));
         }
-        let meta = std::fs::metadata(&p).map_err(|e| ApiError::bad_request(e.to_string()))?;
-        if meta.len() as usize > self.max_bytes {
+        if meta.len() > self.max_bytes as u64 {
             return Err(ApiError::bad_request(format!(
                 "{path} is larger than {} bytes",
                 self.max_bytes
             )));
         }
-        std::fs::read(&p).map_err(|e| ApiError::bad_request(format!("cannot read {path}: {e}")))
+        let mut buf = Vec::with_capacity((meta.len() as usize).min(limit + 1));
+        file.take(limit as u64 + 1)
+            .read_to_end(&mut buf)
+            .map_err(|e| ApiError::bad_request(format!("cannot read {path}: {e}")))?;
+        Ok(buf)
     }
 }
 
@@ -296,6 +390,7 @@ mod tests {
     fn remote_and_local_are_off_by_default() {
         let p = MediaPolicy {
             allow_remote: false,
+            allow_private_hosts: false,
             allowed_local_dir: None,
             max_bytes: 1 << 20,
             fetch_timeout: Duration::from_secs(1),
@@ -323,6 +418,6 @@ mod tests {
             .fetch("/etc/passwd")
             .unwrap_err()
             .message
-            .contains("outside"));
+            .contains("not a readable image file under the allowed media directory"));
     }
 }

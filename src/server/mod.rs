@@ -2,13 +2,14 @@
 //! [`Engine`](crate::engine::Engine); it never touches tensors.
 
 pub mod error;
+pub mod listen;
 pub mod media;
 pub mod openai;
 
-use crate::engine::{ChatEvent, ChatJob, ChatOutput, Engine, EngineError, GroundJob};
+use crate::engine::{ChatHandle, ChatJob, ChatOutput, Engine, EngineError, GroundJob};
 use crate::generate::SamplingParams;
 use crate::grounding::GroundOptions;
-use axum::body::Bytes;
+use axum::body::{Body, Bytes};
 use axum::extract::{rejection::BytesRejection, MatchedPath, Request, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::middleware::{self, Next};
@@ -21,7 +22,8 @@ use media::MediaPolicy;
 use openai::{CallLlmRequest, ChatRequest, GroundRequest};
 use serde_json::json;
 use std::sync::Arc;
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use tokio::time::Instant;
 
 /// Limits and switches of the HTTP layer.
 #[derive(Debug, Clone)]
@@ -31,9 +33,22 @@ pub struct ServerConfig {
     /// Opt-in cap on max_tokens; without one, any value that fits the context is accepted (as vLLM does).
     pub max_new_tokens_limit: Option<usize>,
     pub default_max_tokens: usize,
+    /// From admission to the answer (image downloads included); then 504 and the job is cancelled.
     pub request_timeout: Duration,
+    /// The whole body must arrive within this time (408 after), so a stalled upload frees its connection.
+    pub body_read_timeout: Duration,
+    /// Images in one request (400 beyond), checked before any is fetched.
+    pub max_images_per_request: usize,
+    /// Bytes of all images of one request together, checked while they are fetched.
+    pub max_total_image_bytes: usize,
+    /// Largest `max_pixels` a request may ask for (400 beyond): the pixel budget bounds the vision pass's
+    /// time and memory.
+    pub max_pixels_limit: usize,
     pub media: MediaPolicy,
 }
+
+/// The smallest pixel budget that still gives one visual token (a 28×28 tile, spec §1).
+pub const MIN_PIXELS_BUDGET: usize = 28 * 28;
 
 #[derive(Clone)]
 pub struct AppState {
@@ -50,6 +65,8 @@ pub fn router(state: AppState) -> Router {
         .route("/v1/ground", post(ground))
         .route("/call_llm", post(call_llm))
         .route("/v1/models", get(models))
+        // Layers run outside in: the key is checked before a byte of the body is read.
+        .route_layer(middleware::from_fn_with_state(state.clone(), read_body))
         .route_layer(middleware::from_fn_with_state(state.clone(), auth));
     Router::new()
         .merge(api)
@@ -69,10 +86,6 @@ pub fn router(state: AppState) -> Router {
         .layer(axum::extract::DefaultBodyLimit::max(
             state.cfg.max_body_bytes,
         ))
-        .layer(middleware::from_fn_with_state(
-            state.clone(),
-            refuse_large_bodies,
-        ))
         .layer(middleware::from_fn_with_state(state.clone(), record))
         .with_state(state)
 }
@@ -89,9 +102,9 @@ async fn auth(State(s): State<AppState>, headers: HeaderMap, req: Request, next:
             .map(|(_, token)| token.trim());
         let ok = given.is_some_and(|g| bool::from(g.as_bytes().ct_eq(key.as_bytes())));
         if !ok {
-            // Read the body first so the client is not cut off mid-upload (it would see a broken pipe instead
-            // of the 401).
-            let _ = axum::body::to_bytes(req.into_body(), s.cfg.max_body_bytes).await;
+            // Answered before any of the body is read, which is then dropped as it arrives: an
+            // unauthenticated upload costs no memory, and its client still reads the 401.
+            discard_later(req.into_body(), &s.cfg);
             return ApiError::new(
                 StatusCode::UNAUTHORIZED,
                 "authentication_error",
@@ -103,36 +116,106 @@ async fn auth(State(s): State<AppState>, headers: HeaderMap, req: Request, next:
     next.run(req).await
 }
 
-/// A declared `Content-Length` above the limit gets its 413 after the upload is read (up to a cap), so the
-/// client sees the error message rather than a connection reset mid-upload.
-async fn refuse_large_bodies(State(s): State<AppState>, req: Request, next: Next) -> Response {
-    let declared = req
-        .headers()
+/// Reads and drops a body the server answered without, for at most `--body-read-timeout` and a few times
+/// `--max-body-bytes` (what nginx calls a lingering close): closing at once, with the client still
+/// uploading, resets the connection before the client has read the answer.
+fn discard_later(body: Body, cfg: &ServerConfig) {
+    use tokio_stream::StreamExt;
+    let cap = (cfg.max_body_bytes as u64).saturating_mul(4);
+    let within = cfg.body_read_timeout;
+    tokio::spawn(async move {
+        let mut data = body.into_data_stream();
+        let drain = async {
+            let mut seen = 0u64;
+            while let Some(Ok(chunk)) = data.next().await {
+                seen += chunk.len() as u64;
+                if seen > cap {
+                    break;
+                }
+            }
+        };
+        let _ = tokio::time::timeout(within, drain).await;
+    });
+}
+
+fn declared_length(headers: &HeaderMap) -> Option<u64> {
+    headers
         .get(header::CONTENT_LENGTH)
         .and_then(|v| v.to_str().ok())
-        .and_then(|v| v.parse::<u64>().ok());
-    match declared {
-        Some(n) if n > s.cfg.max_body_bytes as u64 => {
-            if n <= (s.cfg.max_body_bytes as u64)
-                .saturating_mul(4)
-                .max(64 << 20)
-            {
-                use tokio_stream::StreamExt;
-                let mut body = req.into_body().into_data_stream();
-                while let Some(Ok(_)) = body.next().await {}
+        .and_then(|v| v.trim().parse::<u64>().ok())
+}
+
+/// Marks a response sent before its request's body was read: the connection cannot be reused.
+fn closing(mut resp: Response, close: bool) -> Response {
+    if close {
+        resp.headers_mut().insert(
+            header::CONNECTION,
+            header::HeaderValue::from_static("close"),
+        );
+    }
+    resp
+}
+
+/// Reads the whole body within `--body-read-timeout` (408 after, connection closed) and within
+/// `--max-body-bytes` (413), before the handler runs. A declared length above the limit is refused at once,
+/// the upload dropped as it arrives.
+async fn read_body(State(s): State<AppState>, req: Request, next: Next) -> Response {
+    use tokio_stream::StreamExt;
+    let (parts, body) = req.into_parts();
+    // Memory is handed back only after a quiet second without API requests (health checks do not count).
+    s.engine
+        .metrics
+        .activity
+        .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let limit = s.cfg.max_body_bytes;
+    let declared = declared_length(&parts.headers);
+    let too_large = |n: Option<u64>| {
+        let size = n.map(|n| format!(" ({n} bytes)")).unwrap_or_default();
+        ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "invalid_request_error",
+            format!(
+                "the request body{size} is larger than the server's limit of {limit} bytes: send a smaller \
+                 (or JPEG) screenshot or raise --max-body-bytes"
+            ),
+        )
+    };
+    if let Some(n) = declared.filter(|&n| n > limit as u64) {
+        discard_later(body, &s.cfg);
+        return too_large(Some(n)).into_response();
+    }
+    let mut data = body.into_data_stream();
+    let read = async {
+        let mut buf = Vec::with_capacity(declared.unwrap_or(0) as usize);
+        while let Some(chunk) = data.next().await {
+            let chunk = chunk.map_err(|e| {
+                (
+                    ApiError::bad_request(format!("cannot read the request body: {e}")),
+                    true,
+                )
+            })?;
+            if buf.len() + chunk.len() > limit {
+                return Err((too_large(None), true));
             }
+            buf.extend_from_slice(&chunk);
+        }
+        Ok(buf)
+    };
+    match tokio::time::timeout(s.cfg.body_read_timeout, read).await {
+        Ok(Ok(buf)) => next.run(Request::from_parts(parts, Body::from(buf))).await,
+        Ok(Err((e, unread))) => closing(e.into_response(), unread),
+        Err(_) => closing(
             ApiError::new(
-                StatusCode::PAYLOAD_TOO_LARGE,
-                "invalid_request_error",
+                StatusCode::REQUEST_TIMEOUT,
+                "timeout",
                 format!(
-                    "the request body ({n} bytes) is larger than the server's limit of {} bytes: send a smaller \
-                     (or JPEG) screenshot or raise --max-body-bytes",
-                    s.cfg.max_body_bytes
+                    "the request body did not arrive within {:?} (--body-read-timeout); the connection is closed",
+                    s.cfg.body_read_timeout
                 ),
             )
-            .into_response()
-        }
-        _ => next.run(req).await,
+            .into_response(),
+            true,
+        ),
     }
 }
 
@@ -143,7 +226,7 @@ async fn record(State(s): State<AppState>, req: Request, next: Next) -> Response
         .get::<MatchedPath>()
         .map(|p| p.as_str().to_string())
         .unwrap_or_else(|| "other".into());
-    let start = Instant::now();
+    let start = std::time::Instant::now();
     let mut resp = next.run(req).await;
     let secs = start.elapsed().as_secs_f64();
     let m = &s.engine.metrics;
@@ -187,15 +270,62 @@ fn parse_body<T: serde::de::DeserializeOwned>(
     })
 }
 
-async fn fetch_images(cfg: &ServerConfig, refs: Vec<String>) -> Result<Vec<Vec<u8>>, ApiError> {
+/// Fetches a request's images (data URLs, allowed URLs and files) off the async threads, within the
+/// request's deadline and its total-bytes limit.
+async fn fetch_images(
+    cfg: &ServerConfig,
+    refs: Vec<String>,
+    deadline: Instant,
+) -> Result<Vec<Vec<u8>>, ApiError> {
+    if refs.is_empty() {
+        return Ok(Vec::new());
+    }
     let media = cfg.media.clone();
-    tokio::task::spawn_blocking(move || {
-        refs.iter()
-            .map(|u| media.fetch(u))
-            .collect::<Result<Vec<_>, _>>()
-    })
-    .await
-    .map_err(|e| ApiError::from(EngineError::Internal(e.to_string())))?
+    let total = cfg.max_total_image_bytes;
+    let fetch = tokio::task::spawn_blocking(move || media.fetch_all(&refs, total));
+    match tokio::time::timeout_at(deadline, fetch).await {
+        Ok(Ok(images)) => images,
+        Ok(Err(e)) => Err(ApiError::from(EngineError::Internal(e.to_string()))),
+        Err(_) => Err(timed_out(cfg)),
+    }
+}
+
+fn timed_out(cfg: &ServerConfig) -> ApiError {
+    ApiError::new(
+        StatusCode::GATEWAY_TIMEOUT,
+        "timeout",
+        format!(
+            "the request took longer than {:?} (--request-timeout); it was cancelled",
+            cfg.request_timeout
+        ),
+    )
+}
+
+/// Limits known from the request itself, checked before it is admitted or any image is fetched.
+fn check_images(
+    cfg: &ServerConfig,
+    refs: &[String],
+    max_pixels: Option<usize>,
+) -> Result<(), ApiError> {
+    if refs.len() > cfg.max_images_per_request {
+        return Err(ApiError::bad_request(format!(
+            "the request has {} images, above this server's limit of {} (--max-images-per-request)",
+            refs.len(),
+            cfg.max_images_per_request
+        ))
+        .param("messages"));
+    }
+    if let Some(p) = max_pixels {
+        if !(MIN_PIXELS_BUDGET..=cfg.max_pixels_limit).contains(&p) {
+            return Err(ApiError::bad_request(format!(
+                "max_pixels is {p}: it must be between {MIN_PIXELS_BUDGET} (one 28x28 tile) and this server's \
+                 limit of {} (--max-pixels-limit)",
+                cfg.max_pixels_limit
+            ))
+            .param("max_pixels"));
+        }
+    }
+    Ok(())
 }
 
 fn now() -> u64 {
@@ -280,30 +410,17 @@ fn sampling(
     })
 }
 
+/// The answer of a chat job, or 504 at the deadline (dropping the handle cancels the job).
 async fn collect(
     cfg: &ServerConfig,
-    mut rx: tokio::sync::mpsc::Receiver<ChatEvent>,
+    handle: ChatHandle,
+    deadline: Instant,
 ) -> Result<ChatOutput, ApiError> {
-    let wait = async {
-        while let Some(ev) = rx.recv().await {
-            if let ChatEvent::Done(r) = ev {
-                return r.map_err(ApiError::from);
-            }
-        }
-        Err(ApiError::from(EngineError::Unavailable))
-    };
-    tokio::time::timeout(cfg.request_timeout, wait)
-        .await
-        .unwrap_or_else(|_| {
-            Err(ApiError::new(
-                StatusCode::GATEWAY_TIMEOUT,
-                "timeout",
-                format!(
-                    "the request took longer than {:?}; it was cancelled",
-                    cfg.request_timeout
-                ),
-            ))
-        })
+    match tokio::time::timeout_at(deadline, handle.done).await {
+        Ok(Ok(r)) => r.map_err(ApiError::from),
+        Ok(Err(_)) => Err(ApiError::from(EngineError::Unavailable)),
+        Err(_) => Err(timed_out(cfg)),
+    }
 }
 
 async fn chat_completions(
@@ -335,7 +452,11 @@ async fn chat_inner(
         req.top_p,
         req.top_k,
         req.seed,
-        s.engine_stop_ids(),
+        if req.ignore_eos {
+            Vec::new()
+        } else {
+            s.engine_stop_ids()
+        },
     )?;
     match (req.logprobs.unwrap_or(false), req.top_logprobs) {
         (_, Some(k)) if k > 20 => {
@@ -358,7 +479,10 @@ async fn chat_inner(
         (true, k) => params.logprobs = Some(k.unwrap_or(0)),
         (false, None) => {}
     }
-    let images = fetch_images(&s.cfg, refs).await?;
+    check_images(&s.cfg, &refs, req.max_pixels)?;
+    let admission = s.engine.admit()?;
+    let deadline = Instant::now() + s.cfg.request_timeout;
+    let images = fetch_images(&s.cfg, refs, deadline).await?;
     let job = ChatJob {
         messages,
         images,
@@ -367,24 +491,17 @@ async fn chat_inner(
         stop: req.stop.map(|s| s.into_vec()).unwrap_or_default(),
         max_pixels: req.max_pixels,
     };
-    let rx = s.engine.chat(job)?;
+    let handle = s.engine.chat(admission, job, req.stream)?;
     let id = completion_id();
     let created = now();
     let model = req.model.unwrap_or_else(|| s.engine.model_name.to_string());
     let include_usage = req.stream_options.is_some_and(|o| o.include_usage);
     if req.stream {
-        return Ok(stream_response(
-            rx,
-            id,
-            created,
-            model,
-            n,
-            s.cfg.request_timeout,
-            include_usage,
-        )
-        .into_response());
+        return Ok(
+            stream_response(handle, id, created, model, n, deadline, include_usage).into_response(),
+        );
     }
-    let out = collect(&s.cfg, rx).await?;
+    let out = collect(&s.cfg, handle, deadline).await?;
     let completion: usize = out.choices.iter().map(|c| c.completion_tokens).sum();
     let choices: Vec<_> = out
         .choices
@@ -440,86 +557,126 @@ fn with_timings(mut resp: Response, out: &ChatOutput) -> Response {
     resp
 }
 
+/// Where a stream's events go: the response body, with the request's deadline on every send.
+struct Sink {
+    tx: tokio::sync::mpsc::Sender<Result<Event, std::convert::Infallible>>,
+    deadline: Instant,
+}
+
+impl Sink {
+    /// Sends one event; `false` when the client is gone or has not taken it by the deadline.
+    async fn send(&self, data: String) -> bool {
+        let ev = Ok(Event::default().data(data));
+        matches!(
+            tokio::time::timeout_at(self.deadline, self.tx.send(ev)).await,
+            Ok(Ok(()))
+        )
+    }
+
+    /// The last event of a stream that ran past its deadline, if the client still has room for it.
+    fn timed_out(&self) {
+        let e = json!({"error": {"message": "the request timed out and was cancelled", "type": "timeout",
+                                 "param": null, "code": 504}});
+        let _ = self.tx.try_send(Ok(Event::default().data(e.to_string())));
+    }
+}
+
+/// Server-sent events for a chat job. The task that feeds them waits on the client, never the model worker:
+/// deltas the client has not taken yet pile up in the worker as text and arrive merged. Each send has the
+/// request's deadline; a client that leaves (also while the job is queued) or stops reading ends the task,
+/// which drops the handle and so cancels the job.
 fn stream_response(
-    mut rx: tokio::sync::mpsc::Receiver<ChatEvent>,
+    mut handle: ChatHandle,
     id: String,
     created: u64,
     model: String,
     n: usize,
-    timeout: Duration,
+    deadline: Instant,
     include_usage: bool,
 ) -> impl IntoResponse {
-    let stream = async_stream(
-        move |tx: tokio::sync::mpsc::Sender<Result<Event, std::convert::Infallible>>| async move {
-            let chunk = |index: usize, delta: serde_json::Value, finish: Option<&str>| {
-                Event::default().data(
-                json!({"id": id, "object": "chat.completion.chunk", "created": created, "model": model,
-                       "choices": [{"index": index, "delta": delta, "logprobs": null, "finish_reason": finish}]})
-                .to_string(),
-            )
-            };
-            for i in 0..n {
-                if tx
-                    .send(Ok(chunk(
-                        i,
-                        json!({"role": "assistant", "content": ""}),
-                        None,
-                    )))
+    let stream = async_stream(move |tx| async move {
+        let sink = Sink { tx, deadline };
+        let chunk = |index: usize, delta: serde_json::Value, finish: Option<&str>| {
+            json!({"id": id, "object": "chat.completion.chunk", "created": created, "model": model,
+                   "choices": [{"index": index, "delta": delta, "logprobs": null, "finish_reason": finish}]})
+            .to_string()
+        };
+        for i in 0..n {
+            if !sink
+                .send(chunk(i, json!({"role": "assistant", "content": ""}), None))
+                .await
+            {
+                return;
+            }
+        }
+        // Bytes of each choice's text sent so far: the answer carries the rest.
+        let mut sent = vec![0usize; n];
+        if let Some(mut deltas) = handle.deltas.take() {
+            loop {
+                let delta = tokio::select! {
+                    d = deltas.recv() => d,
+                    _ = sink.tx.closed() => return,
+                    _ = tokio::time::sleep_until(deadline) => return sink.timed_out(),
+                };
+                let Some(d) = delta else { break };
+                sent[d.index] += d.text.len();
+                if !sink
+                    .send(chunk(d.index, json!({"content": d.text}), None))
                     .await
-                    .is_err()
                 {
                     return;
                 }
             }
-            let deadline = tokio::time::Instant::now() + timeout;
-            loop {
-                let ev = match tokio::time::timeout_at(deadline, rx.recv()).await {
-                    Ok(Some(ev)) => ev,
-                    Ok(None) => return,
-                    Err(_) => {
-                        let e = json!({"error": {"message": "the request timed out and was cancelled", "type": "timeout", "param": null, "code": 504}});
-                        let _ = tx.send(Ok(Event::default().data(e.to_string()))).await;
-                        break;
-                    }
-                };
-                match ev {
-                    ChatEvent::Delta { index, text } => {
-                        if tx
-                            .send(Ok(chunk(index, json!({"content": text}), None)))
-                            .await
-                            .is_err()
-                        {
-                            return; // client gone: dropping rx cancels the job
+        }
+        let done = tokio::select! {
+            r = &mut handle.done => r,
+            _ = sink.tx.closed() => return,
+            _ = tokio::time::sleep_until(deadline) => return sink.timed_out(),
+        };
+        match done {
+            Ok(Ok(out)) => {
+                for (i, c) in out.choices.iter().enumerate() {
+                    if let Some(rest) = c.text.get(sent[i]..).filter(|r| !r.is_empty()) {
+                        if !sink.send(chunk(i, json!({"content": rest}), None)).await {
+                            return;
                         }
                     }
-                    ChatEvent::Done(Ok(out)) => {
-                        for (i, c) in out.choices.iter().enumerate() {
-                            let _ = tx
-                                .send(Ok(chunk(i, json!({}), Some(c.finish_reason))))
-                                .await;
-                        }
-                        if include_usage {
-                            let completion: usize =
-                                out.choices.iter().map(|c| c.completion_tokens).sum();
-                            let usage = json!({"id": id, "object": "chat.completion.chunk", "created": created,
-                                "model": model, "choices": [],
-                                "usage": {"prompt_tokens": out.prompt_tokens, "completion_tokens": completion,
-                                          "total_tokens": out.prompt_tokens + completion}});
-                            let _ = tx.send(Ok(Event::default().data(usage.to_string()))).await;
-                        }
-                        break;
+                }
+                for (i, c) in out.choices.iter().enumerate() {
+                    if !sink.send(chunk(i, json!({}), Some(c.finish_reason))).await {
+                        return;
                     }
-                    ChatEvent::Done(Err(e)) => {
-                        let e = ApiError::from(e);
-                        let body = json!({"error": {"message": e.message, "type": e.kind, "param": null, "code": e.status.as_u16()}});
-                        let _ = tx.send(Ok(Event::default().data(body.to_string()))).await;
-                        break;
+                }
+                if include_usage {
+                    let completion: usize = out.choices.iter().map(|c| c.completion_tokens).sum();
+                    let usage = json!({"id": id, "object": "chat.completion.chunk", "created": created,
+                        "model": model, "choices": [],
+                        "usage": {"prompt_tokens": out.prompt_tokens, "completion_tokens": completion,
+                                  "total_tokens": out.prompt_tokens + completion}});
+                    if !sink.send(usage.to_string()).await {
+                        return;
                     }
                 }
             }
-            let _ = tx.send(Ok(Event::default().data("[DONE]"))).await;
-        },
-    );
+            Ok(Err(e)) => {
+                let e = ApiError::from(e);
+                let body = json!({"error": {"message": e.message, "type": e.kind, "param": null,
+                                            "code": e.status.as_u16()}});
+                if !sink.send(body.to_string()).await {
+                    return;
+                }
+            }
+            Err(_) => {
+                let e = ApiError::from(EngineError::Unavailable);
+                let body = json!({"error": {"message": e.message, "type": e.kind, "param": null,
+                                            "code": e.status.as_u16()}});
+                if !sink.send(body.to_string()).await {
+                    return;
+                }
+            }
+        }
+        sink.send("[DONE]".into()).await;
+    });
     Sse::new(stream).keep_alive(KeepAlive::default())
 }
 
@@ -549,7 +706,10 @@ async fn call_llm(State(s): State<AppState>, body: Result<Bytes, BytesRejection>
             None,
             s.engine_stop_ids(),
         )?;
-        let images = fetch_images(&s.cfg, refs).await?;
+        check_images(&s.cfg, &refs, None)?;
+        let admission = s.engine.admit()?;
+        let deadline = Instant::now() + s.cfg.request_timeout;
+        let images = fetch_images(&s.cfg, refs, deadline).await?;
         let job = ChatJob {
             messages,
             images,
@@ -558,7 +718,8 @@ async fn call_llm(State(s): State<AppState>, body: Result<Bytes, BytesRejection>
             stop: vec![],
             max_pixels: None,
         };
-        let out = collect(&s.cfg, s.engine.chat(job)?).await?;
+        let handle = s.engine.chat(admission, job, false)?;
+        let out = collect(&s.cfg, handle, deadline).await?;
         let c = &out.choices[0];
         Ok(Json(json!({"response": c.text, "error": "",
             "usage": {"prompt_tokens": out.prompt_tokens, "completion_tokens": c.completion_tokens,
@@ -589,15 +750,20 @@ async fn ground(State(s): State<AppState>, body: Result<Bytes, BytesRejection>) 
         if instructions.len() > 64 {
             return Err(ApiError::bad_request("at most 64 instructions per request").param("instructions"));
         }
-        let image = fetch_images(&s.cfg, vec![req.image]).await?.remove(0);
         if let Some(n) = req.max_new_tokens {
             check_max_tokens(&s.cfg, n, "max_new_tokens")?;
         }
+        let refs = vec![req.image];
+        check_images(&s.cfg, &refs, req.max_pixels)?;
+        let admission = s.engine.admit()?;
+        let deadline = Instant::now() + s.cfg.request_timeout;
+        let image = fetch_images(&s.cfg, refs, deadline).await?.remove(0);
         let opts = GroundOptions { max_pixels: req.max_pixels, max_new_tokens: req.max_new_tokens, ..Default::default() };
-        let rx = s.engine.ground(GroundJob { image, instructions, opts })?;
-        let out = tokio::time::timeout(s.cfg.request_timeout, rx)
+        let rx = s.engine.ground(admission, GroundJob { image, instructions, opts })?;
+        // At the deadline the receiver is dropped, which stops the job at its next layer or token.
+        let out = tokio::time::timeout_at(deadline, rx)
             .await
-            .map_err(|_| ApiError::new(StatusCode::GATEWAY_TIMEOUT, "timeout", "the request timed out"))?
+            .map_err(|_| timed_out(&s.cfg))?
             .map_err(|_| ApiError::from(EngineError::Unavailable))?;
         let (sizes, results) = out.map_err(ApiError::from)?;
         let items: Vec<_> = results

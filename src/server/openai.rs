@@ -32,6 +32,9 @@ pub struct ChatRequest {
     pub stream_options: Option<StreamOptions>,
     /// Extension: per-request pixel budget (the coordinate space follows it).
     pub max_pixels: Option<usize>,
+    /// vLLM's extension: generate through end-of-sequence tokens up to `max_tokens` (load tests).
+    #[serde(default)]
+    pub ignore_eos: bool,
 }
 
 #[derive(Debug, Default, Deserialize)]

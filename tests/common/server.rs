@@ -2,7 +2,8 @@
 #![allow(dead_code)]
 
 use super::fixtures;
-use serde_json::Value;
+use base64::Engine as _;
+use serde_json::{json, Value};
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -18,6 +19,10 @@ impl Server {
     }
 
     pub fn start_model(model: &str, extra: &[&str]) -> Server {
+        Self::start_with_env(model, extra, &[])
+    }
+
+    pub fn start_with_env(model: &str, extra: &[&str], env: &[(&str, &str)]) -> Server {
         let mut child = Command::new(env!("CARGO_BIN_EXE_gta1"))
             .args([
                 "serve",
@@ -32,6 +37,7 @@ impl Server {
             .arg(fixtures().join(model))
             .args(extra)
             .env("RUST_LOG", "warn")
+            .envs(env.iter().copied())
             .stderr(Stdio::piped())
             .spawn()
             .unwrap();
@@ -103,4 +109,55 @@ impl Drop for Server {
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
+}
+
+pub fn data_url(bytes: &[u8], mime: &str) -> String {
+    format!(
+        "data:{mime};base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(bytes)
+    )
+}
+
+pub fn image_a() -> String {
+    data_url(
+        &std::fs::read(fixtures().join("image_a.png")).unwrap(),
+        "image/png",
+    )
+}
+
+pub fn png(w: u32, h: u32) -> Vec<u8> {
+    let mut out = Vec::new();
+    image::RgbImage::from_pixel(w, h, image::Rgb([200, 30, 60]))
+        .write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png)
+        .unwrap();
+    out
+}
+
+pub const LOCATOR_140X224: &str = "You are an expert UI element locator. Given a GUI image and a user's element description, provide the coordinates of the specified element as a single (x,y) point. The image resolution is height 140 and width 224. For elements with area, return the center point.\n\nOutput the coordinate pair exactly:\n(x,y)";
+
+/// Exactly what GTA1's agent sends: system prompt with the resized size, text then image_url.
+pub fn gta1_request(image: &str) -> Value {
+    json!({
+        "model": "sk-some-client-sends-its-key-here",
+        "messages": [
+            {"role": "system", "content": LOCATOR_140X224},
+            {"role": "user", "content": [
+                {"type": "text", "text": "the Save button"},
+                {"type": "image_url", "image_url": {"url": image}}]}],
+        "max_tokens": 100, "temperature": 0, "n": 1,
+    })
+}
+
+/// A metric's value from /metrics (0 when absent).
+pub fn metric(s: &Server, name: &str) -> f64 {
+    let text = ureq::get(&s.url("/metrics"))
+        .call()
+        .unwrap()
+        .into_string()
+        .unwrap();
+    text.lines()
+        .find(|l| l.starts_with(name) && l[name.len()..].starts_with(' '))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0.0)
 }

@@ -1,0 +1,153 @@
+//! Accepting connections, with the limits `axum::serve` leaves open: a cap on open connections, a deadline
+//! for each request's headers, and a write timeout that closes a connection whose client stopped reading.
+//!
+//! hyper starts the header clock when it starts waiting for a request, the next request on a keep-alive
+//! connection included, so the same deadline closes idle keep-alive connections and slowloris clients alike.
+//! Reading the body has its own deadline (`ServerConfig::body_read_timeout`, enforced in the router).
+
+use axum::Router;
+use hyper_util::rt::{TokioIo, TokioTimer};
+use hyper_util::server::graceful::GracefulShutdown;
+use hyper_util::service::TowerToHyperService;
+use std::future::Future;
+use std::sync::Arc;
+use std::time::Duration;
+use tokio::net::TcpListener;
+use tokio::sync::Semaphore;
+use tokio_io_timeout::TimeoutStream;
+
+/// Per-connection limits of `gta1 serve`.
+#[derive(Debug, Clone)]
+pub struct ConnectionLimits {
+    /// Connections open at once; more wait in the listen backlog until one closes.
+    pub max_connections: usize,
+    /// Time to send a request's line and headers, and the longest a keep-alive connection may sit idle.
+    pub header_read_timeout: Duration,
+    /// The longest a response write may wait for the client to read; then the connection is closed (and a
+    /// request still running for it is cancelled).
+    pub write_timeout: Duration,
+}
+
+/// Serves `app` on `listener` until `shutdown` resolves; then stops accepting, lets every request in flight
+/// finish and closes idle connections. `open` counts the connections held.
+pub async fn serve(
+    listener: TcpListener,
+    app: Router,
+    limits: ConnectionLimits,
+    open: prometheus::IntGauge,
+    shutdown: impl Future<Output = ()>,
+) {
+    let slots = Arc::new(Semaphore::new(limits.max_connections.max(1)));
+    let graceful = GracefulShutdown::new();
+    let mut http = hyper::server::conn::http1::Builder::new();
+    http.timer(TokioTimer::new())
+        .header_read_timeout(limits.header_read_timeout);
+    tokio::pin!(shutdown);
+    loop {
+        let slot = tokio::select! {
+            slot = slots.clone().acquire_owned() => slot.expect("the semaphore is never closed"),
+            _ = &mut shutdown => break,
+        };
+        let tcp = tokio::select! {
+            accepted = listener.accept() => match accepted {
+                Ok((tcp, _)) => tcp,
+                Err(e) => {
+                    // Out of file descriptors and the like: wait a little instead of spinning.
+                    tracing::warn!(error = %e, "accept failed");
+                    tokio::time::sleep(Duration::from_millis(100)).await;
+                    continue;
+                }
+            },
+            _ = &mut shutdown => break,
+        };
+        let _ = tcp.set_nodelay(true);
+        let mut io = TimeoutStream::new(tcp);
+        io.set_write_timeout(Some(limits.write_timeout));
+        let conn = http.serve_connection(
+            TokioIo::new(Box::pin(io)),
+            TowerToHyperService::new(app.clone()),
+        );
+        let conn = graceful.watch(conn);
+        let open = open.clone();
+        open.inc();
+        tokio::spawn(async move {
+            if let Err(e) = conn.await {
+                tracing::debug!(error = %e, "connection closed with an error");
+            }
+            open.dec();
+            drop(slot);
+        });
+    }
+    drop(listener);
+    graceful.shutdown().await;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use axum::body::{Body, Bytes};
+    use axum::routing::get;
+    use std::io::{Read, Write};
+
+    /// A client that stops reading an endless response is disconnected once a write has waited longer than
+    /// the write timeout (the kernel buffers fill first); without the timeout this read would never end.
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_client_that_stops_reading_is_disconnected() {
+        let app = Router::new().route(
+            "/endless",
+            get(|| async {
+                let chunk = Bytes::from(vec![b'x'; 1 << 16]);
+                let chunks = std::iter::repeat(chunk).map(Ok::<_, std::convert::Infallible>);
+                Body::from_stream(tokio_stream::iter(chunks))
+            }),
+        );
+        let listener = TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let addr = listener.local_addr().unwrap();
+        let limits = ConnectionLimits {
+            max_connections: 4,
+            header_read_timeout: Duration::from_secs(5),
+            write_timeout: Duration::from_millis(500),
+        };
+        let open = prometheus::IntGauge::new("open", "open").unwrap();
+        tokio::spawn(serve(
+            listener,
+            app,
+            limits,
+            open.clone(),
+            std::future::pending(),
+        ));
+        let read = tokio::task::spawn_blocking(move || {
+            let mut c = std::net::TcpStream::connect(addr).unwrap();
+            c.write_all(b"GET /endless HTTP/1.1\r\nhost: x\r\n\r\n")
+                .unwrap();
+            std::thread::sleep(Duration::from_secs(2));
+            c.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+            let start = std::time::Instant::now();
+            let mut buf = vec![0u8; 1 << 16];
+            let mut total = 0usize;
+            loop {
+                match c.read(&mut buf) {
+                    Ok(0) => break,
+                    Ok(n) => total += n,
+                    Err(e) if e.kind() == std::io::ErrorKind::ConnectionReset => break,
+                    Err(e) => panic!("stalled without closing: {e}"),
+                }
+                assert!(
+                    start.elapsed() < Duration::from_secs(10),
+                    "never disconnected ({total} bytes)"
+                );
+            }
+            total
+        });
+        let total = read.await.unwrap();
+        assert!(total > 0);
+        let start = std::time::Instant::now();
+        while open.get() != 0 {
+            assert!(
+                start.elapsed() < Duration::from_secs(2),
+                "the connection is still counted"
+            );
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+    }
+}
