@@ -672,7 +672,13 @@ fn a_timed_out_request_frees_the_worker() {
     r["ignore_eos"] = json!(true);
     let (st, v) = s.post("/v1/chat/completions", &r);
     assert_eq!(st, 504, "{v}");
-    assert!(v["error"]["message"].as_str().unwrap().contains("--request-timeout"), "{v}");
+    assert!(
+        v["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("--request-timeout"),
+        "{v}"
+    );
     let t = Instant::now();
     let (st, v) = chat(&s, 2);
     assert_eq!(st, 200, "{v}");

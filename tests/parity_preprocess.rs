@@ -5,7 +5,8 @@ mod common;
 
 use common::*;
 use gta1::model::config::PreprocessorConfig;
-use gta1::preprocess::{decode_image, to_rgb, ImageProcessor, PixelBudget};
+use gta1::preprocess::{decode_rgb, image_size, ImageProcessor, PixelBudget};
+use sha2::{Digest, Sha256};
 
 fn processor() -> ImageProcessor {
     ImageProcessor::new(PreprocessorConfig {
@@ -28,34 +29,12 @@ fn every_color_mode_matches_pil_exactly() {
         }
         let file = e["file"].as_str().unwrap();
         let bytes = std::fs::read(dir.join(file)).unwrap();
-        let rgb = to_rgb(&decode_image(&bytes, 1 << 30).unwrap()).unwrap();
+        let rgb = decode_rgb(&bytes, 1 << 30).unwrap();
         let want_decoded = refs[&format!("{key}:decoded")]
             .flatten_all()
             .unwrap()
             .to_vec1::<u8>()
             .unwrap();
-        if file.ends_with(".jpg") {
-            // JPEG decoders (libjpeg-turbo in PIL, zune-jpeg here) may differ by a level on some pixels.
-            let worst = rgb
-                .data
-                .iter()
-                .zip(&want_decoded)
-                .map(|(a, b)| a.abs_diff(*b))
-                .max()
-                .unwrap();
-            let mean: f64 = rgb
-                .data
-                .iter()
-                .zip(&want_decoded)
-                .map(|(a, b)| a.abs_diff(*b) as f64)
-                .sum::<f64>()
-                / rgb.data.len() as f64;
-            assert!(
-                worst <= 8 && mean < 0.5,
-                "{key}: JPEG decode differs by up to {worst} (mean {mean})"
-            );
-            continue;
-        }
         assert_eq!(
             rgb.data, want_decoded,
             "{key}: decoded RGB differs from PIL convert('RGB')"
@@ -150,6 +129,79 @@ fn garbage_and_truncated_images_are_errors_not_panics() {
         .unwrap();
     assert_eq!(p.process_bytes(&one, budget).unwrap().grid_thw, [1, 4, 4]);
     // Above the decoded-pixel cap: refused from the header alone.
-    let e = decode_image(&png, 100).unwrap_err();
+    let e = decode_rgb(&png, 100).unwrap_err();
     assert!(e.to_string().contains("above the limit"), "{e}");
+    // JPEG too: garbage after the magic, truncation, the pixel cap.
+    let jpg = std::fs::read(fixtures().join("jpeg/baseline_420.jpg")).unwrap();
+    for cut in [3, 30, jpg.len() / 2, jpg.len() - 2] {
+        assert!(
+            p.process_bytes(&jpg[..cut], budget).is_err(),
+            "JPEG truncated at {cut}"
+        );
+    }
+    let mut junk = jpg[..4].to_vec();
+    junk.extend(std::iter::repeat_n(0xA5u8, 500));
+    assert!(p.process_bytes(&junk, budget).is_err());
+    assert!(decode_rgb(&jpg, 100)
+        .unwrap_err()
+        .to_string()
+        .contains("above the limit"));
+    assert!(image_size(&jpg, 100)
+        .unwrap_err()
+        .to_string()
+        .contains("above the limit"));
+}
+
+/// JPEG screenshots in every layout agents send decode to exactly the pixels transformers' `load_image`
+/// gives (Pillow with libjpeg-turbo, EXIF orientation applied, then RGB), and process to identical
+/// pixel_values; the header-only size agrees with the decoded, upright one.
+#[test]
+fn jpeg_decodes_exactly_as_the_reference() {
+    let dir = fixtures().join("jpeg");
+    let entries = read_json(&dir.join("reference.json"));
+    let p = processor();
+    let mut checked = 0;
+    for (file, e) in entries.as_object().unwrap() {
+        if file.starts_with('_') {
+            continue;
+        }
+        let bytes = std::fs::read(dir.join(file)).unwrap();
+        let rgb = decode_rgb(&bytes, 1 << 30).unwrap();
+        let size = [rgb.width as u64, rgb.height as u64];
+        let want: Vec<u64> = e["size"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .collect();
+        assert_eq!(size.to_vec(), want, "{file}: size");
+        assert_eq!(
+            image_size(&bytes, 1 << 30).unwrap(),
+            (rgb.width, rgb.height),
+            "{file}: header size"
+        );
+        assert_eq!(
+            format!("{:x}", Sha256::digest(&rgb.data)),
+            e["decoded_sha256"].as_str().unwrap(),
+            "{file}: decoded RGB differs from Pillow ({} mode, orientation {})",
+            e["mode"],
+            e["exif_orientation"]
+        );
+        let out = p.process(&rgb, p.default_budget()).unwrap();
+        let grid: Vec<u64> = out.grid_thw.iter().map(|&g| g as u64).collect();
+        let want_grid: Vec<u64> = e["grid_thw"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .collect();
+        assert_eq!(grid, want_grid, "{file}: grid");
+        assert_eq!(
+            sha256_f32(&out.pixel_values),
+            e["pixel_values_sha256"].as_str().unwrap(),
+            "{file}: pixel_values"
+        );
+        checked += 1;
+    }
+    assert_eq!(checked, 12);
 }

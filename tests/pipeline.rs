@@ -171,7 +171,11 @@ fn a_cancelled_prefill_stops_within_one_layer() {
         false
     })
     .unwrap();
-    assert!(asked.get() >= blocks + layers, "asked {} times", asked.get());
+    assert!(
+        asked.get() >= blocks + layers,
+        "asked {} times",
+        asked.get()
+    );
     // Saying yes at any one of those points stops the call there (one more look on the way out at most).
     for stop_at in 1..=asked.get() {
         let n = Cell::new(0usize);
@@ -183,6 +187,10 @@ fn a_cancelled_prefill_stops_within_one_layer() {
             matches!(r, Err(gta1::error::Error::Cancelled)),
             "stop at {stop_at}: {r:?}"
         );
-        assert!(n.get() <= stop_at + 1, "went on after a yes at {stop_at}: asked {}", n.get());
+        assert!(
+            n.get() <= stop_at + 1,
+            "went on after a yes at {stop_at}: asked {}",
+            n.get()
+        );
     }
 }

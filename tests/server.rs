@@ -750,3 +750,26 @@ fn logprobs_and_confidence() {
     let (st, _, _) = s.post_raw("/v1/chat/completions", r.to_string().as_bytes(), None);
     assert_eq!(st, 400);
 }
+
+/// A JPEG with an EXIF orientation tag is served upright, as transformers' `load_image` loads it: sizes and
+/// the returned point are in the rotated (displayed) image's pixels.
+#[test]
+fn jpeg_screenshots_are_served_upright() {
+    let s = Server::start(&[]);
+    let jpg = std::fs::read(fixtures().join("jpeg/exif_orientation_6.jpg")).unwrap();
+    let (st, v) = s.post(
+        "/v1/ground",
+        &json!({"image": data_url(&jpg, "image/jpeg"), "instruction": "the Save button"}),
+    );
+    assert_eq!(st, 200, "{v}");
+    // Stored 203x117, tagged "rotate 90°": the image the model sees is 117 wide, 203 high.
+    assert_eq!(v["original"], json!({"width": 117, "height": 203}), "{v}");
+    assert_eq!(v["results"][0]["raw"], "(12,34)");
+    let (w, h) = (
+        v["resized"]["width"].as_f64().unwrap(),
+        v["resized"]["height"].as_f64().unwrap(),
+    );
+    assert!(h > w, "{v}");
+    let x = v["results"][0]["x"].as_f64().unwrap();
+    assert!((x - 12.0 * 117.0 / w).abs() < 1e-6, "{v}");
+}

@@ -708,10 +708,19 @@ fn write_gallery(samples: &[Sample], results: &[SampleResult], dir: &Path) -> Re
         if r.correct || s.id != r.id {
             continue;
         }
-        let Ok(img) = image::open(&s.image) else {
+        let Ok(rgb) = std::fs::read(&s.image)
+            .map_err(|e| Error::io(&s.image, e))
+            .and_then(|b| {
+                crate::preprocess::decode_rgb(&b, crate::preprocess::DEFAULT_MAX_DECODED_PIXELS)
+            })
+        else {
             continue;
         };
-        let mut img = img.to_rgb8();
+        let Some(mut img) =
+            image::RgbImage::from_raw(rgb.width as u32, rgb.height as u32, rgb.data)
+        else {
+            continue;
+        };
         let (w, h) = (img.width() as i64, img.height() as i64);
         let mut put = |x: i64, y: i64, c: [u8; 3]| {
             if x >= 0 && y >= 0 && x < w && y < h {

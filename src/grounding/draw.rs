@@ -8,9 +8,11 @@ use std::path::Path;
 /// Writes the screenshot with each point marked by a crosshair and a circle: a dark outline under a bright
 /// red stroke, visible on light and dark UIs.
 pub fn draw(screenshot: &[u8], points: &[Point], out: &Path) -> Result<()> {
-    let img =
-        crate::preprocess::decode_image(screenshot, crate::preprocess::DEFAULT_MAX_DECODED_PIXELS)?;
-    let mut img = img.to_rgb8();
+    // Decoded as the model saw it (upright), so the points land where the model meant.
+    let rgb =
+        crate::preprocess::decode_rgb(screenshot, crate::preprocess::DEFAULT_MAX_DECODED_PIXELS)?;
+    let mut img = image::RgbImage::from_raw(rgb.width as u32, rgb.height as u32, rgb.data)
+        .ok_or_else(|| Error::Internal("decoded image has the wrong size".into()))?;
     let (w, h) = (img.width() as i64, img.height() as i64);
     let radius = ((w.min(h) as f64) / 60.0).clamp(8.0, 40.0);
     let mut put = |x: i64, y: i64, c: [u8; 3]| {

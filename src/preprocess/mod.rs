@@ -1,15 +1,17 @@
 //! Screenshot bytes → `pixel_values [N, 1176]` and `image_grid_thw`, exactly as the transformers slow (PIL)
 //! image processor computes them (spec §1).
 
+mod decode;
 mod patches;
 mod resize;
 mod smart_resize;
 
+pub use decode::{decode_rgb, image_size};
 pub use patches::{patchify, Normalizer};
 pub use resize::{resize_bicubic, RgbImage};
 pub use smart_resize::{smart_resize, MAX_ASPECT_RATIO};
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::model::config::PreprocessorConfig;
 use image::DynamicImage;
 
@@ -44,57 +46,6 @@ impl ImageInput {
 pub struct Size {
     pub width: usize,
     pub height: usize,
-}
-
-/// Width and height of PNG, JPEG or WebP bytes from the header alone, refusing images above `max_pixels`.
-pub fn image_size(bytes: &[u8], max_pixels: u64) -> Result<(usize, usize)> {
-    let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
-        .with_guessed_format()
-        .map_err(|e| Error::Image(format!("cannot read image bytes: {e}")))?;
-    if reader.format().is_none() {
-        return Err(Error::Image(
-            "unrecognised image format: send a PNG, JPEG or WebP file".into(),
-        ));
-    }
-    let (w, h) = reader
-        .into_dimensions()
-        .map_err(|e| Error::Image(format!("cannot read image header: {e}")))?;
-    if (w as u64) * (h as u64) > max_pixels {
-        return Err(Error::Image(format!(
-            "image is {w}x{h} = {} pixels, above the limit of {max_pixels}; downscale it first",
-            w as u64 * h as u64
-        )));
-    }
-    Ok((w as usize, h as usize))
-}
-
-/// Decodes PNG, JPEG or WebP bytes, refusing images above `max_pixels` before decoding the pixel data.
-pub fn decode_image(bytes: &[u8], max_pixels: u64) -> Result<DynamicImage> {
-    let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
-        .with_guessed_format()
-        .map_err(|e| Error::Image(format!("cannot read image bytes: {e}")))?;
-    if reader.format().is_none() {
-        return Err(Error::Image(
-            "unrecognised image format: send a PNG, JPEG or WebP file".into(),
-        ));
-    }
-    let mut limits = image::Limits::default();
-    limits.max_alloc = Some(max_pixels.saturating_mul(16).max(1 << 20));
-    let mut reader = reader;
-    reader.limits(limits);
-    // One decoder: its header gives the size, checked before any pixel data is decoded.
-    let decoder = reader
-        .into_decoder()
-        .map_err(|e| Error::Image(format!("cannot read image header: {e}")))?;
-    let (w, h) = image::ImageDecoder::dimensions(&decoder);
-    if (w as u64) * (h as u64) > max_pixels {
-        return Err(Error::Image(format!(
-            "image is {w}x{h} = {} pixels, above the limit of {max_pixels}; downscale it first",
-            w as u64 * h as u64
-        )));
-    }
-    DynamicImage::from_decoder(decoder)
-        .map_err(|e| Error::Image(format!("cannot decode image: {e}")))
 }
 
 /// transformers' `convert_to_rgb` (5.x, PIL path): images with transparency are composited onto white with
@@ -236,9 +187,8 @@ impl ImageProcessor {
         })
     }
 
-    /// Decodes and processes encoded image bytes.
+    /// Decodes (as the reference loads images, [`decode_rgb`]) and processes encoded image bytes.
     pub fn process_bytes(&self, bytes: &[u8], budget: PixelBudget) -> Result<ImageInput> {
-        let img = decode_image(bytes, self.max_decoded_pixels)?;
-        self.process(&to_rgb(&img)?, budget)
+        self.process(&decode_rgb(bytes, self.max_decoded_pixels)?, budget)
     }
 }

@@ -1,0 +1,269 @@
+//! Encoded image bytes → the RGB pixels transformers' `load_image` gives (spec §1.2): Pillow's decoder, then
+//! `ImageOps.exif_transpose` (the EXIF orientation tag is applied, so the model sees, and coordinates refer
+//! to, the upright image a viewer shows), then `convert("RGB")`.
+//!
+//! JPEG is decoded by libjpeg-turbo, the library inside Pillow, with Pillow's settings (accurate integer
+//! IDCT, fancy upsampling, block smoothing; 4-channel files read as Adobe-inverted CMYK and converted with
+//! Pillow's `cmyk2rgb`), so the pixels are identical to the reference rather than close. PNG and WebP go
+//! through the `image` crate, whose output for them is already identical.
+
+use super::{to_rgb, RgbImage};
+use crate::error::{Error, Result};
+use image::metadata::Orientation;
+use image::{DynamicImage, ImageDecoder, ImageFormat};
+
+const UNKNOWN_FORMAT: &str = "unrecognised image format: send a PNG, JPEG or WebP file";
+
+fn too_many(w: u64, h: u64, max_pixels: u64) -> Error {
+    Error::Image(format!(
+        "image is {w}x{h} = {} pixels, above the limit of {max_pixels}; downscale it first",
+        w * h
+    ))
+}
+
+fn format_of(bytes: &[u8]) -> Result<ImageFormat> {
+    image::guess_format(bytes).map_err(|_| Error::Image(UNKNOWN_FORMAT.into()))
+}
+
+/// Width and height of the upright image (orientation tag applied) from the header alone, refusing images
+/// above `max_pixels` before any pixel is decoded.
+pub fn image_size(bytes: &[u8], max_pixels: u64) -> Result<(usize, usize)> {
+    let (w, h, orientation) = match format_of(bytes)? {
+        ImageFormat::Jpeg => {
+            let header = jpeg::header(bytes)?;
+            (header.width, header.height, header.orientation)
+        }
+        _ => {
+            let mut decoder = other::decoder(bytes, max_pixels)?;
+            let (w, h) = decoder.dimensions();
+            (w as usize, h as usize, other::orientation(&mut decoder))
+        }
+    };
+    if (w as u64) * (h as u64) > max_pixels {
+        return Err(too_many(w as u64, h as u64, max_pixels));
+    }
+    Ok(upright_size(w, h, orientation))
+}
+
+/// Decodes PNG, JPEG or WebP bytes into upright RGB exactly as the reference loads them, refusing images
+/// above `max_pixels` from their header.
+pub fn decode_rgb(bytes: &[u8], max_pixels: u64) -> Result<RgbImage> {
+    let (rgb, orientation) = match format_of(bytes)? {
+        ImageFormat::Jpeg => {
+            let header = jpeg::header(bytes)?;
+            if (header.width as u64) * (header.height as u64) > max_pixels {
+                return Err(too_many(
+                    header.width as u64,
+                    header.height as u64,
+                    max_pixels,
+                ));
+            }
+            (jpeg::decode(bytes, &header)?, header.orientation)
+        }
+        _ => {
+            let mut decoder = other::decoder(bytes, max_pixels)?;
+            let (w, h) = decoder.dimensions();
+            if (w as u64) * (h as u64) > max_pixels {
+                return Err(too_many(w as u64, h as u64, max_pixels));
+            }
+            let orientation = other::orientation(&mut decoder);
+            let img = DynamicImage::from_decoder(decoder)
+                .map_err(|e| Error::Image(format!("cannot decode image: {e}")))?;
+            (to_rgb(&img)?, orientation)
+        }
+    };
+    Ok(apply_orientation(rgb, orientation))
+}
+
+fn swaps_sides(o: Orientation) -> bool {
+    matches!(
+        o,
+        Orientation::Rotate90
+            | Orientation::Rotate270
+            | Orientation::Rotate90FlipH
+            | Orientation::Rotate270FlipH
+    )
+}
+
+fn upright_size(w: usize, h: usize, o: Orientation) -> (usize, usize) {
+    if swaps_sides(o) {
+        (h, w)
+    } else {
+        (w, h)
+    }
+}
+
+/// `ImageOps.exif_transpose`: the same eight EXIF orientations, as the `image` crate defines them.
+fn apply_orientation(rgb: RgbImage, o: Orientation) -> RgbImage {
+    if o == Orientation::NoTransforms {
+        return rgb;
+    }
+    let RgbImage {
+        width,
+        height,
+        data,
+    } = rgb;
+    let buf = image::RgbImage::from_raw(width as u32, height as u32, data)
+        .expect("an RgbImage holds width·height·3 bytes");
+    let mut img = DynamicImage::ImageRgb8(buf);
+    img.apply_orientation(o);
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    RgbImage {
+        width: w,
+        height: h,
+        data: img.into_rgb8().into_raw(),
+    }
+}
+
+/// PNG and WebP through the `image` crate.
+mod other {
+    use super::*;
+
+    pub(super) fn decoder(bytes: &[u8], max_pixels: u64) -> Result<impl ImageDecoder + '_> {
+        let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|e| Error::Image(format!("cannot read image bytes: {e}")))?;
+        if reader.format().is_none() {
+            return Err(Error::Image(UNKNOWN_FORMAT.into()));
+        }
+        let mut limits = image::Limits::default();
+        limits.max_alloc = Some(max_pixels.saturating_mul(16).max(1 << 20));
+        reader.limits(limits);
+        reader
+            .into_decoder()
+            .map_err(|e| Error::Image(format!("cannot read image header: {e}")))
+    }
+
+    /// The EXIF orientation, or none when the file has no (valid) tag, as Pillow treats it.
+    pub(super) fn orientation(decoder: &mut impl ImageDecoder) -> Orientation {
+        decoder.orientation().unwrap_or(Orientation::NoTransforms)
+    }
+}
+
+/// JPEG through libjpeg-turbo (the TurboJPEG API; its defaults are Pillow's decoding settings).
+mod jpeg {
+    use super::*;
+
+    pub(super) struct Header {
+        pub width: usize,
+        pub height: usize,
+        pub orientation: Orientation,
+        /// Four components (CMYK or YCCK): Pillow reads them as Adobe-inverted CMYK.
+        pub cmyk: bool,
+    }
+
+    pub(super) fn header(bytes: &[u8]) -> Result<Header> {
+        let h = turbojpeg::read_header(bytes)
+            .map_err(|e| Error::Image(format!("cannot read JPEG header: {e}")))?;
+        let cmyk = matches!(
+            h.colorspace,
+            turbojpeg::Colorspace::CMYK | turbojpeg::Colorspace::YCCK
+        );
+        Ok(Header {
+            width: h.width,
+            height: h.height,
+            orientation: exif_orientation(bytes),
+            cmyk,
+        })
+    }
+
+    pub(super) fn decode(bytes: &[u8], header: &Header) -> Result<RgbImage> {
+        let fail = |e: turbojpeg::Error| Error::Image(format!("cannot decode JPEG: {e}"));
+        let (width, height) = (header.width, header.height);
+        if !header.cmyk {
+            // Grey files come out replicated, as Pillow's L → RGB conversion does.
+            let img = turbojpeg::decompress(bytes, turbojpeg::PixelFormat::RGB).map_err(fail)?;
+            return Ok(RgbImage {
+                width,
+                height,
+                data: packed(img, 3),
+            });
+        }
+        let img = turbojpeg::decompress(bytes, turbojpeg::PixelFormat::CMYK).map_err(fail)?;
+        let data = packed(img, 4)
+            .chunks_exact(4)
+            .flat_map(|p| cmyk_inverted_to_rgb([p[0], p[1], p[2], p[3]]))
+            .collect();
+        Ok(RgbImage {
+            width,
+            height,
+            data,
+        })
+    }
+
+    /// Rows without padding (TurboJPEG's pitch may exceed width·channels).
+    fn packed(img: turbojpeg::Image<Vec<u8>>, channels: usize) -> Vec<u8> {
+        let row = img.width * channels;
+        if img.pitch == row {
+            return img.pixels;
+        }
+        img.pixels
+            .chunks(img.pitch)
+            .take(img.height)
+            .flat_map(|r| &r[..row])
+            .copied()
+            .collect()
+    }
+
+    /// Pillow's `CMYK;I` unpacking (each component inverted, the Adobe convention it assumes for every
+    /// 4-channel JPEG) followed by `cmyk2rgb` from `Convert.c`, in its integer steps.
+    pub(super) fn cmyk_inverted_to_rgb(raw: [u8; 4]) -> [u8; 3] {
+        let [c, m, y, k] = raw.map(|v| 255 - v as i32);
+        let nk = 255 - k;
+        let muldiv255 = |a: i32, b: i32| {
+            let t = a * b + 128;
+            ((t >> 8) + t) >> 8
+        };
+        let channel = |v: i32| (nk - muldiv255(v, nk)).clamp(0, 255) as u8;
+        [channel(c), channel(m), channel(y)]
+    }
+
+    /// The orientation tag of the first APP1 `Exif` segment before the image data, as Pillow's `getexif`
+    /// reads it; none when absent or invalid.
+    fn exif_orientation(bytes: &[u8]) -> Orientation {
+        let mut i = 2; // after SOI
+        while i + 4 <= bytes.len() {
+            if bytes[i] != 0xFF {
+                break;
+            }
+            let marker = bytes[i + 1];
+            if marker == 0xFF {
+                i += 1; // fill byte
+                continue;
+            }
+            if marker == 0xDA || marker == 0xD9 {
+                break; // start of scan / end of image: no metadata after this
+            }
+            if (0xD0..=0xD7).contains(&marker) || marker == 0x01 {
+                i += 2;
+                continue;
+            }
+            let len = u16::from_be_bytes([bytes[i + 2], bytes[i + 3]]) as usize;
+            let Some(segment) = bytes.get(i + 4..i + 2 + len) else {
+                break;
+            };
+            if marker == 0xE1 {
+                if let Some(tiff) = segment.strip_prefix(b"Exif\0\0") {
+                    return Orientation::from_exif_chunk(tiff).unwrap_or(Orientation::NoTransforms);
+                }
+            }
+            i += 2 + len;
+        }
+        Orientation::NoTransforms
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::jpeg::cmyk_inverted_to_rgb;
+
+    #[test]
+    fn cmyk_follows_pillow_integer_steps() {
+        // Raw (inverted) samples: 255 = no ink, 0 = full ink.
+        assert_eq!(cmyk_inverted_to_rgb([255, 255, 255, 255]), [255, 255, 255]);
+        assert_eq!(cmyk_inverted_to_rgb([255, 255, 255, 0]), [0, 0, 0]);
+        assert_eq!(cmyk_inverted_to_rgb([0, 255, 255, 255]), [0, 255, 255]);
+        // c = 100, k = 50 (inverted 155, 205): nk = 205, 205 - 100·205/255 ≈ 124.6 → Pillow's rounding: 125.
+        assert_eq!(cmyk_inverted_to_rgb([155, 255, 255, 205])[0], 125);
+    }
+}
