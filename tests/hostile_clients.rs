@@ -62,9 +62,9 @@ fn chat(s: &Server, max_tokens: usize) -> (u16, serde_json::Value) {
 }
 
 /// Item 1: a stream whose client never reads must not hold the model worker: the worker never waits on a
-/// client (text it cannot hand over is merged into later deltas), other requests are served, and the
-/// stalled connection is closed (by the write timeout once the socket buffers are full, or by the idle
-/// timeout once the answer is written). `listen`'s unit test covers the write timeout on its own.
+/// client (text it cannot hand over is merged into later deltas), the connection's unsent bytes are bounded,
+/// so its writes soon wait, the write timeout closes it and its job is cancelled, and other requests are
+/// served meanwhile. `listen`'s unit test covers the write timeout on its own.
 #[test]
 fn a_stream_that_is_never_read_does_not_freeze_the_server() {
     let s = Server::start_model(

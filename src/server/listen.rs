@@ -28,6 +28,35 @@ pub struct ConnectionLimits {
     pub write_timeout: Duration,
 }
 
+/// Bytes a connection may have written but not yet sent before a write waits (Linux `TCP_NOTSENT_LOWAT`).
+/// Without it the kernel grows a socket's send buffer to megabytes for a client that does not read, so a
+/// stalled stream would never make a write wait and the write timeout would not fire.
+const UNSENT_BYTES: libc::c_int = 256 * 1024;
+
+#[cfg(target_os = "linux")]
+fn limit_unsent_bytes(tcp: &tokio::net::TcpStream) {
+    use std::os::fd::AsRawFd;
+    // SAFETY: a plain setsockopt on a socket this function borrows, with a pointer to a local int.
+    let rc = unsafe {
+        libc::setsockopt(
+            tcp.as_raw_fd(),
+            libc::IPPROTO_TCP,
+            libc::TCP_NOTSENT_LOWAT,
+            (&UNSENT_BYTES as *const libc::c_int).cast(),
+            std::mem::size_of::<libc::c_int>() as libc::socklen_t,
+        )
+    };
+    if rc != 0 {
+        tracing::debug!(
+            "TCP_NOTSENT_LOWAT not set: {}",
+            std::io::Error::last_os_error()
+        );
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+fn limit_unsent_bytes(_: &tokio::net::TcpStream) {}
+
 /// Serves `app` on `listener` until `shutdown` resolves; then stops accepting, lets every request in flight
 /// finish and closes idle connections. `open` counts the connections held.
 pub async fn serve(
@@ -61,6 +90,7 @@ pub async fn serve(
             _ = &mut shutdown => break,
         };
         let _ = tcp.set_nodelay(true);
+        limit_unsent_bytes(&tcp);
         let mut io = TimeoutStream::new(tcp);
         io.set_write_timeout(Some(limits.write_timeout));
         let conn = http.serve_connection(
