@@ -535,3 +535,36 @@ fn screenspot_pro_boxes_are_read_in_their_img_size() {
     }
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+/// A mistyped endpoint fails the run at once with exit 2 and a message naming it, instead of every sample
+/// failing after its retries; dropped connections during a run are retried like 429/5xx.
+#[test]
+fn an_unreachable_endpoint_is_refused_before_the_run() {
+    // A port that was just free: nothing listens there.
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let out = out_dir("unreachable");
+    let t = std::time::Instant::now();
+    let o = gta1_bench(
+        &bench_dir().join("pro"),
+        &out,
+        &["--endpoint", &format!("http://127.0.0.1:{port}/v1")],
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("cannot reach the endpoint"), "{err}");
+    assert!(
+        t.elapsed() < std::time::Duration::from_secs(10),
+        "{:?}",
+        t.elapsed()
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -601,6 +601,12 @@ fn remote_sample(
                     r.into_string().unwrap_or_default()
                 ))
             }
+            // A dropped connection (a server that closed an idle keep-alive socket, restarted, or is
+            // briefly unreachable) is retried with the same backoff; the sample fails only after it.
+            Err(ureq::Error::Transport(_)) if backoff < Duration::from_secs(30) => {
+                std::thread::sleep(backoff);
+                backoff *= 2;
+            }
             Err(e) => return Err(format!("{endpoint}: {e}")),
         }
     };
@@ -654,11 +660,26 @@ fn run_remote(
             "remote mode needs at least one --endpoint".into(),
         ));
     }
-    let next = Mutex::new(0usize);
-    let failure: Mutex<Option<Error>> = Mutex::new(None);
     let agent = ureq::AgentBuilder::new()
         .timeout(Duration::from_secs(600))
         .build();
+    // A mistyped endpoint fails the run at once, not each sample after its retries: any HTTP answer to
+    // GET /v1/models (even 404 or 401) shows a server is there.
+    for endpoint in endpoints {
+        let url = format!(
+            "{}/v1/models",
+            endpoint.trim_end_matches('/').trim_end_matches("/v1")
+        );
+        if let Err(ureq::Error::Transport(t)) =
+            agent.get(&url).timeout(Duration::from_secs(10)).call()
+        {
+            return Err(Error::Input(format!(
+                "cannot reach the endpoint {endpoint}: {t}; is the server running, and is the URL right?"
+            )));
+        }
+    }
+    let next = Mutex::new(0usize);
+    let failure: Mutex<Option<Error>> = Mutex::new(None);
     std::thread::scope(|scope| {
         // `concurrency` workers per endpoint; each worker takes the next sample (round-robin over endpoints).
         for w in 0..endpoints.len() * concurrency {
