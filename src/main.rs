@@ -454,25 +454,17 @@ fn bench(a: BenchArgs) -> CliResult<()> {
 
 fn serve(args: ServeArgs) -> CliResult<()> {
     use gta1::engine::Engine;
-    use gta1::server::listen::{self, ConnectionLimits};
-    use gta1::server::{media::MediaPolicy, router, AppState, ServerConfig};
+    use gta1::server::listen::{ConnectionLimits, Listening};
+    use gta1::server::{media::MediaPolicy, AppState, ServerConfig};
     let compute = args.compute.resolve()?;
     let profile = pick_profile(args.profile.as_deref(), &args.model)?;
     if args.max_concurrent_requests == 0 {
         return Err(usage("--max-concurrent-requests must be at least 1"));
     }
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .map_err(|e| (EXIT_FAILURE, e.to_string()))?;
+    // Bound before the model loads: a port in use fails at once, not after minutes of loading.
     let addr = format!("{}:{}", args.host, args.port);
-    let listener = rt
-        .block_on(tokio::net::TcpListener::bind(&addr))
-        .map_err(|e| usage(format!("cannot listen on {addr}: {e}")))?;
-    let local = listener
-        .local_addr()
-        .map_err(|e| (EXIT_FAILURE, e.to_string()))?;
+    let listening =
+        Listening::bind(&addr).map_err(|e| usage(format!("cannot listen on {addr}: {e}")))?;
     let dir = resolve_model(&args.model, args.revision.as_deref()).map_err(classify)?;
     tracing::info!(model = %dir.display(), profile = %profile.name, "loading");
     let caches = CacheConfig {
@@ -519,24 +511,13 @@ fn serve(args: ServeArgs) -> CliResult<()> {
         header_read_timeout: seconds("--header-read-timeout", args.header_read_timeout)?,
         write_timeout: seconds("--write-timeout", args.write_timeout)?,
     };
-    let app = router(AppState {
-        engine: engine.clone(),
+    let state = AppState {
+        engine,
         cfg: std::sync::Arc::new(cfg),
-    });
-    rt.block_on(async move {
-        // Readiness: /health answers 503 until one forward pass has run.
-        let warm = engine.clone();
-        tokio::spawn(async move {
-            match warm.warm_up().await {
-                Ok(()) => tracing::info!("model warmed up; ready"),
-                Err(e) => tracing::error!("warm-up failed: {e}"),
-            }
-        });
-        eprintln!("gta1 listening on http://{local}");
-        tracing::info!(%local, "listening");
-        let open = engine.metrics.open_connections.clone();
-        listen::serve(listener, app, limits, open, shutdown_signal()).await;
-    });
+    };
+    listening
+        .serve(state, limits)
+        .map_err(|e| (EXIT_FAILURE, e.to_string()))?;
     tracing::info!("shut down cleanly");
     Ok(())
 }
@@ -551,27 +532,6 @@ fn seconds(flag: &str, v: f64) -> CliResult<std::time::Duration> {
                 "{flag} must be a positive number of seconds, got {v}"
             ))
         })
-}
-
-/// Resolves on SIGINT or SIGTERM; the server then stops accepting and lets in-flight requests finish.
-async fn shutdown_signal() {
-    let ctrl_c = async {
-        let _ = tokio::signal::ctrl_c().await;
-    };
-    #[cfg(unix)]
-    let term = async {
-        if let Ok(mut s) = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
-        {
-            s.recv().await;
-        }
-    };
-    #[cfg(not(unix))]
-    let term = std::future::pending::<()>();
-    tokio::select! {
-        _ = ctrl_c => {},
-        _ = term => {},
-    }
-    tracing::info!("shutdown signal: finishing in-flight requests");
 }
 
 fn ground(args: GroundArgs) -> CliResult<u8> {

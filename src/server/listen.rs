@@ -1,4 +1,4 @@
-//! Accepting connections, with the limits `axum::serve` leaves open: a cap on open connections, a deadline
+//! Binding, accepting and shutting down, with the limits `axum::serve` leaves open: a cap on open connections, a deadline
 //! for each request's headers, and a write timeout that closes a connection whose client stopped reading.
 //!
 //! hyper starts the header clock when it starts waiting for a request, the next request on a keep-alive
@@ -56,6 +56,68 @@ fn limit_unsent_bytes(tcp: &tokio::net::TcpStream) {
 
 #[cfg(not(target_os = "linux"))]
 fn limit_unsent_bytes(_: &tokio::net::TcpStream) {}
+
+/// A bound listener and the runtime that will serve it. Binding comes first so that a port in use fails
+/// before the model loads.
+pub struct Listening {
+    runtime: tokio::runtime::Runtime,
+    listener: TcpListener,
+}
+
+impl Listening {
+    pub fn bind(addr: &str) -> std::io::Result<Self> {
+        let runtime = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .enable_all()
+            .build()?;
+        let listener = runtime.block_on(TcpListener::bind(addr))?;
+        Ok(Self { runtime, listener })
+    }
+
+    /// Serves the router of `state` until SIGINT or SIGTERM, warming the model up meanwhile (`/health` is
+    /// 503 until a first forward pass has run). Prints `gta1 listening on http://ADDR` once accepting.
+    pub fn serve(self, state: super::AppState, limits: ConnectionLimits) -> std::io::Result<()> {
+        let local = self.listener.local_addr()?;
+        let engine = state.engine.clone();
+        let app = super::router(state);
+        let listener = self.listener;
+        self.runtime.block_on(async move {
+            let warm = engine.clone();
+            tokio::spawn(async move {
+                match warm.warm_up().await {
+                    Ok(()) => tracing::info!("model warmed up; ready"),
+                    Err(e) => tracing::error!("warm-up failed: {e}"),
+                }
+            });
+            eprintln!("gta1 listening on http://{local}");
+            tracing::info!(%local, "listening");
+            let open = engine.metrics.open_connections.clone();
+            serve(listener, app, limits, open, shutdown_signal()).await;
+        });
+        Ok(())
+    }
+}
+
+/// Resolves on SIGINT or SIGTERM; the server then stops accepting and lets in-flight requests finish.
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        if let Ok(mut s) = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+        {
+            s.recv().await;
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {},
+        _ = term => {},
+    }
+    tracing::info!("shutdown signal: finishing in-flight requests");
+}
 
 /// Serves `app` on `listener` until `shutdown` resolves; then stops accepting, lets every request in flight
 /// finish and closes idle connections. `open` counts the connections held.
