@@ -21,6 +21,7 @@ use gta1::model::vision::{VisionBlock, WindowLayout};
 use gta1::preprocess::{ImageProcessor, PixelBudget};
 
 fn preprocess(c: &mut Criterion) {
+    setup();
     let p = ImageProcessor::new(PreprocessorConfig {
         min_pixels: 3136,
         max_pixels: 12_845_056,
@@ -42,6 +43,7 @@ fn preprocess(c: &mut Criterion) {
 }
 
 fn vision_block(c: &mut Criterion) {
+    setup();
     let cfg = config_7b();
     let block = with_random_weights(|vb, be| VisionBlock::load(vb.pp("blocks.0"), &cfg.vision, be));
     let grids = [[1, 78, 138]]; // 1920×1080 → 1932×1092 → 78×138 patches
@@ -67,6 +69,7 @@ fn vision_block(c: &mut Criterion) {
 }
 
 fn decode_step(c: &mut Criterion) {
+    setup();
     let mut cfg = config_7b().text;
     cfg.num_hidden_layers = 1;
     cfg.vocab_size = 1024; // the LM head is timed separately in model_shapes.rs
@@ -109,6 +112,16 @@ fn decode_step(c: &mut Criterion) {
 }
 
 /// Every available backend × dtype, named for the report.
+/// Thread pools as `gta1` itself sets them (`--threads`), before oneDNN loads: without it OpenMP's idle
+/// threads spin (OMP_WAIT_POLICY active) against the rayon threads of the element-wise passes, which made the
+/// attention cases here about 1.8× slower than in the real binary.
+fn setup() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        gta1::backend::configure_threads(None);
+    });
+}
+
 fn configs() -> Vec<(String, Backend, DType)> {
     Backend::available()
         .into_iter()
@@ -123,6 +136,7 @@ fn configs() -> Vec<(String, Backend, DType)> {
 /// One product through the `Linear` seam: the vision MLP shape (10,764 × 1,280 → 3,420) and a decode step of
 /// the 7B MLP (1 × 3,584 → 18,944), on each backend and dtype.
 fn linear(c: &mut Criterion) {
+    setup();
     let mut g = c.benchmark_group("linear");
     g.sample_size(10);
     for (m, k, n) in [(10764usize, 1280usize, 3420usize), (1, 3584, 18944)] {
@@ -141,6 +155,7 @@ fn linear(c: &mut Criterion) {
 /// Full attention of a 1080p screenshot's vision block (16 heads × 10,764 × 80) and a 2,800-token causal
 /// prefill of the 7B decoder (28 query heads over 4 KV heads × 128), on each backend and dtype.
 fn attention_ops(c: &mut Criterion) {
+    setup();
     let mut g = c.benchmark_group("attention");
     g.sample_size(10);
     for (name, backend, dtype) in configs() {
