@@ -12,67 +12,78 @@ use crate::error::{Error, Result};
 use image::metadata::Orientation;
 use image::{DynamicImage, ImageDecoder, ImageFormat};
 
-const UNKNOWN_FORMAT: &str = "unrecognised image format: send a PNG, JPEG or WebP file";
-
-fn too_many(w: u64, h: u64, max_pixels: u64) -> Error {
-    Error::Image(format!(
-        "image is {w}x{h} = {} pixels, above the limit of {max_pixels}; downscale it first",
-        w * h
-    ))
+/// An image whose header has been read and whose size is within the limit.
+struct Opened<'a> {
+    source: Source<'a>,
+    width: usize,
+    height: usize,
+    orientation: Orientation,
 }
 
-fn format_of(bytes: &[u8]) -> Result<ImageFormat> {
-    image::guess_format(bytes).map_err(|_| Error::Image(UNKNOWN_FORMAT.into()))
+enum Source<'a> {
+    Jpeg(jpeg::Header),
+    Other(Box<dyn ImageDecoder + 'a>),
+}
+
+/// Reads the header of PNG, JPEG or WebP bytes and refuses images above `max_pixels` before any pixel is
+/// decoded.
+fn open(bytes: &[u8], max_pixels: u64) -> Result<Opened<'_>> {
+    let format = image::guess_format(bytes).map_err(|_| {
+        Error::Image("unrecognised image format: send a PNG, JPEG or WebP file".into())
+    })?;
+    let opened = match format {
+        ImageFormat::Jpeg => {
+            let header = jpeg::header(bytes)?;
+            Opened {
+                width: header.width,
+                height: header.height,
+                orientation: header.orientation,
+                source: Source::Jpeg(header),
+            }
+        }
+        _ => {
+            let mut decoder = other::decoder(bytes, format, max_pixels)?;
+            let (w, h) = decoder.dimensions();
+            // No (valid) tag: no transpose, as Pillow treats it.
+            let orientation = decoder.orientation().unwrap_or(Orientation::NoTransforms);
+            Opened {
+                width: w as usize,
+                height: h as usize,
+                orientation,
+                source: Source::Other(Box::new(decoder)),
+            }
+        }
+    };
+    let (w, h) = (opened.width as u64, opened.height as u64);
+    if w * h > max_pixels {
+        return Err(Error::Image(format!(
+            "image is {w}x{h} = {} pixels, above the limit of {max_pixels}; downscale it first",
+            w * h
+        )));
+    }
+    Ok(opened)
 }
 
 /// Width and height of the upright image (orientation tag applied) from the header alone, refusing images
 /// above `max_pixels` before any pixel is decoded.
 pub fn image_size(bytes: &[u8], max_pixels: u64) -> Result<(usize, usize)> {
-    let (w, h, orientation) = match format_of(bytes)? {
-        ImageFormat::Jpeg => {
-            let header = jpeg::header(bytes)?;
-            (header.width, header.height, header.orientation)
-        }
-        _ => {
-            let mut decoder = other::decoder(bytes, max_pixels)?;
-            let (w, h) = decoder.dimensions();
-            (w as usize, h as usize, other::orientation(&mut decoder))
-        }
-    };
-    if (w as u64) * (h as u64) > max_pixels {
-        return Err(too_many(w as u64, h as u64, max_pixels));
-    }
-    Ok(upright_size(w, h, orientation))
+    let o = open(bytes, max_pixels)?;
+    Ok(upright_size(o.width, o.height, o.orientation))
 }
 
 /// Decodes PNG, JPEG or WebP bytes into upright RGB exactly as the reference loads them, refusing images
 /// above `max_pixels` from their header.
 pub fn decode_rgb(bytes: &[u8], max_pixels: u64) -> Result<RgbImage> {
-    let (rgb, orientation) = match format_of(bytes)? {
-        ImageFormat::Jpeg => {
-            let header = jpeg::header(bytes)?;
-            if (header.width as u64) * (header.height as u64) > max_pixels {
-                return Err(too_many(
-                    header.width as u64,
-                    header.height as u64,
-                    max_pixels,
-                ));
-            }
-            (jpeg::decode(bytes, &header)?, header.orientation)
-        }
-        _ => {
-            let mut decoder = other::decoder(bytes, max_pixels)?;
-            let (w, h) = decoder.dimensions();
-            if (w as u64) * (h as u64) > max_pixels {
-                return Err(too_many(w as u64, h as u64, max_pixels));
-            }
-            let orientation = other::orientation(&mut decoder);
+    let o = open(bytes, max_pixels)?;
+    let rgb = match o.source {
+        Source::Jpeg(header) => jpeg::decode(bytes, &header)?,
+        Source::Other(decoder) => {
             let img = DynamicImage::from_decoder(decoder)
                 .map_err(|e| Error::Image(format!("cannot decode image: {e}")))?;
-            (to_rgb(&img)?, orientation)
+            to_rgb(&img)?
         }
     };
-    Ok(apply_orientation(rgb, orientation))
+    Ok(apply_orientation(rgb, o.orientation))
 }
 
 fn swaps_sides(o: Orientation) -> bool {
@@ -119,24 +130,18 @@ fn apply_orientation(rgb: RgbImage, o: Orientation) -> RgbImage {
 mod other {
     use super::*;
 
-    pub(super) fn decoder(bytes: &[u8], max_pixels: u64) -> Result<impl ImageDecoder + '_> {
-        let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
-            .with_guessed_format()
-            .map_err(|e| Error::Image(format!("cannot read image bytes: {e}")))?;
-        if reader.format().is_none() {
-            return Err(Error::Image(UNKNOWN_FORMAT.into()));
-        }
+    pub(super) fn decoder(
+        bytes: &[u8],
+        format: ImageFormat,
+        max_pixels: u64,
+    ) -> Result<impl ImageDecoder + '_> {
+        let mut reader = image::ImageReader::with_format(std::io::Cursor::new(bytes), format);
         let mut limits = image::Limits::default();
         limits.max_alloc = Some(max_pixels.saturating_mul(16).max(1 << 20));
         reader.limits(limits);
         reader
             .into_decoder()
             .map_err(|e| Error::Image(format!("cannot read image header: {e}")))
-    }
-
-    /// The EXIF orientation, or none when the file has no (valid) tag, as Pillow treats it.
-    pub(super) fn orientation(decoder: &mut impl ImageDecoder) -> Orientation {
-        decoder.orientation().unwrap_or(Orientation::NoTransforms)
     }
 }
 
