@@ -99,6 +99,13 @@ fn every_endpoint() {
     assert!(body.contains("\"error\""));
 }
 
+/// The `data:` payloads of a server-sent-events body, in order.
+fn sse_events(body: &str) -> Vec<&str> {
+    body.lines()
+        .filter_map(|l| l.strip_prefix("data: "))
+        .collect()
+}
+
 #[test]
 fn streaming_sends_chunks_then_done() {
     let s = Server::start(&[]);
@@ -106,10 +113,7 @@ fn streaming_sends_chunks_then_done() {
     r["stream"] = json!(true);
     let (st, _, body) = s.post_raw("/v1/chat/completions", r.to_string().as_bytes(), None);
     assert_eq!(st, 200);
-    let events: Vec<&str> = body
-        .lines()
-        .filter_map(|l| l.strip_prefix("data: "))
-        .collect();
+    let events = sse_events(&body);
     assert_eq!(events.last(), Some(&"[DONE]"));
     let mut text = String::new();
     let mut finish = None;
@@ -134,10 +138,7 @@ fn streaming_sends_chunks_then_done() {
     r["stream_options"] = json!({"include_usage": true});
     let (st, _, body) = s.post_raw("/v1/chat/completions", r.to_string().as_bytes(), None);
     assert_eq!(st, 200);
-    let events: Vec<&str> = body
-        .lines()
-        .filter_map(|l| l.strip_prefix("data: "))
-        .collect();
+    let events = sse_events(&body);
     assert_eq!(events.last(), Some(&"[DONE]"));
     let last: Value = serde_json::from_str(events[events.len() - 2]).unwrap();
     assert_eq!(last["choices"], json!([]));

@@ -342,15 +342,17 @@ fn worker(g: Grounder, rx: std::sync::mpsc::Receiver<Job>, metrics: Arc<Metrics>
                 let _ = tx.send(r);
             }
             Work::Warmup(tx) => {
-                let _ = tx.send(warm_up(&g));
+                let r = warm_up(&g);
+                metrics.sync_caches(&g.pipeline);
+                let _ = tx.send(r);
             }
         }));
         if outcome.is_err() {
             tracing::error!(
                 "a request panicked in the model worker; it failed, the server goes on"
             );
+            metrics.sync_caches(&g.pipeline);
         }
-        metrics.sync_caches(&g.pipeline);
         metrics.running.dec();
         metrics.activity.fetch_add(1, Ordering::Relaxed);
     }

@@ -164,7 +164,7 @@ impl MediaPolicy {
         let mut out = Vec::with_capacity(refs.len());
         for (k, r) in refs.iter().enumerate() {
             let room = max_total.saturating_sub(total);
-            let bytes = self.fetch_within(r, self.max_bytes.min(room))?;
+            let bytes = self.fetch_one(r, self.max_bytes.min(room))?;
             total += bytes.len();
             if total > max_total {
                 return Err(ApiError::bad_request(format!(
@@ -178,13 +178,8 @@ impl MediaPolicy {
         Ok(out)
     }
 
-    /// Resolves one image reference to its bytes (blocking: call from a blocking task).
-    pub fn fetch(&self, url: &str) -> Result<Vec<u8>, ApiError> {
-        self.fetch_within(url, self.max_bytes)
-    }
-
-    /// [`Self::fetch`] reading at most `limit` + 1 bytes of a remote or local image.
-    fn fetch_within(&self, url: &str, limit: usize) -> Result<Vec<u8>, ApiError> {
+    /// Resolves one image reference to its bytes, reading at most `limit` + 1 bytes of a remote or local image.
+    fn fetch_one(&self, url: &str, limit: usize) -> Result<Vec<u8>, ApiError> {
         let url = url.trim();
         if url.is_empty() {
             return Err(ApiError::bad_request("empty image URL"));
@@ -386,6 +381,12 @@ mod tests {
         assert!(decode_base64_image("data:image/png;base64,%%%").is_err());
     }
 
+    /// One reference through the request path.
+    fn fetch(p: &MediaPolicy, url: &str) -> Result<Vec<u8>, ApiError> {
+        p.fetch_all(&[url.to_string()], usize::MAX)
+            .map(|mut v| v.remove(0))
+    }
+
     #[test]
     fn remote_and_local_are_off_by_default() {
         let p = MediaPolicy {
@@ -395,13 +396,11 @@ mod tests {
             max_bytes: 1 << 20,
             fetch_timeout: Duration::from_secs(1),
         };
-        assert!(p
-            .fetch("http://example.com/a.png")
+        assert!(fetch(&p, "http://example.com/a.png")
             .unwrap_err()
             .message
             .contains("--allow-remote-images"));
-        assert!(p
-            .fetch("file:///etc/passwd")
+        assert!(fetch(&p, "file:///etc/passwd")
             .unwrap_err()
             .message
             .contains("--allowed-local-media-path"));
@@ -409,13 +408,12 @@ mod tests {
             allow_remote: true,
             ..p.clone()
         };
-        assert!(on.fetch("http://127.0.0.1:1/a.png").is_err());
+        assert!(fetch(&on, "http://127.0.0.1:1/a.png").is_err());
         let local = MediaPolicy {
             allowed_local_dir: Some(std::env::temp_dir()),
             ..p
         };
-        assert!(local
-            .fetch("/etc/passwd")
+        assert!(fetch(&local, "/etc/passwd")
             .unwrap_err()
             .message
             .contains("not a readable image file under the allowed media directory"));

@@ -6,7 +6,7 @@ pub mod listen;
 pub mod media;
 pub mod openai;
 
-use crate::engine::{ChatHandle, ChatJob, ChatOutput, Engine, EngineError, GroundJob};
+use crate::engine::{Admission, ChatHandle, ChatJob, ChatOutput, Engine, EngineError, GroundJob};
 use crate::generate::SamplingParams;
 use crate::grounding::GroundOptions;
 use axum::body::{Body, Bytes};
@@ -146,13 +146,11 @@ fn declared_length(headers: &HeaderMap) -> Option<u64> {
 }
 
 /// Marks a response sent before its request's body was read: the connection cannot be reused.
-fn closing(mut resp: Response, close: bool) -> Response {
-    if close {
-        resp.headers_mut().insert(
-            header::CONNECTION,
-            header::HeaderValue::from_static("close"),
-        );
-    }
+fn closing(mut resp: Response) -> Response {
+    resp.headers_mut().insert(
+        header::CONNECTION,
+        header::HeaderValue::from_static("close"),
+    );
     resp
 }
 
@@ -188,14 +186,10 @@ async fn read_body(State(s): State<AppState>, req: Request, next: Next) -> Respo
     let read = async {
         let mut buf = Vec::with_capacity(declared.unwrap_or(0) as usize);
         while let Some(chunk) = data.next().await {
-            let chunk = chunk.map_err(|e| {
-                (
-                    ApiError::bad_request(format!("cannot read the request body: {e}")),
-                    true,
-                )
-            })?;
+            let chunk = chunk
+                .map_err(|e| ApiError::bad_request(format!("cannot read the request body: {e}")))?;
             if buf.len() + chunk.len() > limit {
-                return Err((too_large(None), true));
+                return Err(too_large(None));
             }
             buf.extend_from_slice(&chunk);
         }
@@ -203,7 +197,7 @@ async fn read_body(State(s): State<AppState>, req: Request, next: Next) -> Respo
     };
     match tokio::time::timeout(s.cfg.body_read_timeout, read).await {
         Ok(Ok(buf)) => next.run(Request::from_parts(parts, Body::from(buf))).await,
-        Ok(Err((e, unread))) => closing(e.into_response(), unread),
+        Ok(Err(e)) => closing(e.into_response()),
         Err(_) => closing(
             ApiError::new(
                 StatusCode::REQUEST_TIMEOUT,
@@ -214,7 +208,6 @@ async fn read_body(State(s): State<AppState>, req: Request, next: Next) -> Respo
                 ),
             )
             .into_response(),
-            true,
         ),
     }
 }
@@ -299,6 +292,20 @@ fn timed_out(cfg: &ServerConfig) -> ApiError {
             cfg.request_timeout
         ),
     )
+}
+
+/// The order every request with images follows: the limits the request shows, then a place in the queue
+/// (429 when full), then its images, fetched within the deadline that starts at admission.
+async fn admit_with_images(
+    s: &AppState,
+    refs: Vec<String>,
+    max_pixels: Option<usize>,
+) -> Result<(Admission, Instant, Vec<Vec<u8>>), ApiError> {
+    check_images(&s.cfg, &refs, max_pixels)?;
+    let admission = s.engine.admit()?;
+    let deadline = Instant::now() + s.cfg.request_timeout;
+    let images = fetch_images(&s.cfg, refs, deadline).await?;
+    Ok((admission, deadline, images))
 }
 
 /// Limits known from the request itself, checked before it is admitted or any image is fetched.
@@ -479,10 +486,7 @@ async fn chat_inner(
         (true, k) => params.logprobs = Some(k.unwrap_or(0)),
         (false, None) => {}
     }
-    check_images(&s.cfg, &refs, req.max_pixels)?;
-    let admission = s.engine.admit()?;
-    let deadline = Instant::now() + s.cfg.request_timeout;
-    let images = fetch_images(&s.cfg, refs, deadline).await?;
+    let (admission, deadline, images) = admit_with_images(&s, refs, req.max_pixels).await?;
     let job = ChatJob {
         messages,
         images,
@@ -575,9 +579,14 @@ impl Sink {
 
     /// The last event of a stream that ran past its deadline, if the client still has room for it.
     fn timed_out(&self) {
-        let e = json!({"error": {"message": "the request timed out and was cancelled", "type": "timeout",
-                                 "param": null, "code": 504}});
-        let _ = self.tx.try_send(Ok(Event::default().data(e.to_string())));
+        let e = ApiError::new(
+            StatusCode::GATEWAY_TIMEOUT,
+            "timeout",
+            "the request timed out and was cancelled",
+        );
+        let _ = self
+            .tx
+            .try_send(Ok(Event::default().data(e.body().to_string())));
     }
 }
 
@@ -659,18 +668,13 @@ fn stream_response(
                 }
             }
             Ok(Err(e)) => {
-                let e = ApiError::from(e);
-                let body = json!({"error": {"message": e.message, "type": e.kind, "param": null,
-                                            "code": e.status.as_u16()}});
-                if !sink.send(body.to_string()).await {
+                if !sink.send(ApiError::from(e).body().to_string()).await {
                     return;
                 }
             }
             Err(_) => {
                 let e = ApiError::from(EngineError::Unavailable);
-                let body = json!({"error": {"message": e.message, "type": e.kind, "param": null,
-                                            "code": e.status.as_u16()}});
-                if !sink.send(body.to_string()).await {
+                if !sink.send(e.body().to_string()).await {
                     return;
                 }
             }
@@ -706,10 +710,7 @@ async fn call_llm(State(s): State<AppState>, body: Result<Bytes, BytesRejection>
             None,
             s.engine_stop_ids(),
         )?;
-        check_images(&s.cfg, &refs, None)?;
-        let admission = s.engine.admit()?;
-        let deadline = Instant::now() + s.cfg.request_timeout;
-        let images = fetch_images(&s.cfg, refs, deadline).await?;
+        let (admission, deadline, images) = admit_with_images(&s, refs, None).await?;
         let job = ChatJob {
             messages,
             images,
@@ -753,11 +754,9 @@ async fn ground(State(s): State<AppState>, body: Result<Bytes, BytesRejection>) 
         if let Some(n) = req.max_new_tokens {
             check_max_tokens(&s.cfg, n, "max_new_tokens")?;
         }
-        let refs = vec![req.image];
-        check_images(&s.cfg, &refs, req.max_pixels)?;
-        let admission = s.engine.admit()?;
-        let deadline = Instant::now() + s.cfg.request_timeout;
-        let image = fetch_images(&s.cfg, refs, deadline).await?.remove(0);
+        let (admission, deadline, mut images) =
+            admit_with_images(&s, vec![req.image], req.max_pixels).await?;
+        let image = images.remove(0);
         let opts = GroundOptions { max_pixels: req.max_pixels, max_new_tokens: req.max_new_tokens, ..Default::default() };
         let rx = s.engine.ground(admission, GroundJob { image, instructions, opts })?;
         // At the deadline the receiver is dropped, which stops the job at its next layer or token.
