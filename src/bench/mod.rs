@@ -544,7 +544,7 @@ fn remote_sample(
         mime_of(&s.image),
         base64::engine::general_purpose::STANDARD.encode(&bytes)
     );
-    let base = endpoint.trim_end_matches('/').trim_end_matches("/v1");
+    let base = server_root(endpoint);
     let (path, body) = match api {
         RemoteApi::Ground => (
             "/v1/ground",
@@ -643,6 +643,12 @@ fn remote_sample(
     Ok((raw, pred))
 }
 
+/// The server's root URL from an `--endpoint` given either way (`http://host:8000` or OpenAI's base URL
+/// `http://host:8000/v1`).
+fn server_root(endpoint: &str) -> &str {
+    endpoint.trim_end_matches('/').trim_end_matches("/v1")
+}
+
 #[allow(clippy::too_many_arguments)]
 fn run_remote(
     endpoints: &[String],
@@ -666,10 +672,7 @@ fn run_remote(
     // A mistyped endpoint fails the run at once, not each sample after its retries: any HTTP answer to
     // GET /v1/models (even 404 or 401) shows a server is there.
     for endpoint in endpoints {
-        let url = format!(
-            "{}/v1/models",
-            endpoint.trim_end_matches('/').trim_end_matches("/v1")
-        );
+        let url = format!("{}/v1/models", server_root(endpoint));
         if let Err(ureq::Error::Transport(t)) =
             agent.get(&url).timeout(Duration::from_secs(10)).call()
         {
