@@ -15,8 +15,10 @@ def start(model, *extra, port=8191, env=None):
     p = subprocess.Popen([BIN, "serve", "--model", f"{FX}/{model}", "--profile", "gta1-7b", "--host", "127.0.0.1", "--port", str(port), *extra],
                          stderr=subprocess.DEVNULL, env={**os.environ, **(env or {})})
     for _ in range(200):
+        if p.poll() is not None:
+            raise SystemExit(f"gta1 serve exited ({p.returncode}): is port {port} taken?")
         try:
-            if urllib.request.urlopen(f"http://127.0.0.1:{port}/health").status == 200: return p
+            if urllib.request.urlopen(f"http://127.0.0.1:{port}/health").status == 200 and p.poll() is None: return p
         except Exception: time.sleep(0.05)
     raise SystemExit("no server")
 def rss(p): return int([l for l in open(f"/proc/{p.pid}/status") if l.startswith("VmRSS")][0].split()[1])
