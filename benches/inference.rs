@@ -158,6 +158,13 @@ fn attention_ops(c: &mut Criterion) {
     setup();
     let mut g = c.benchmark_group("attention");
     g.sample_size(10);
+    // GTA1_SCORE_BUDGET (elements) tries other score-block sizes than the default.
+    if let Some(n) = std::env::var("GTA1_SCORE_BUDGET")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        gta1::model::attention::set_score_budget(n);
+    }
     for (name, backend, dtype) in configs() {
         let r = |s: &[usize]| randn(s).to_dtype(dtype).unwrap();
         let (q, k, v) = (

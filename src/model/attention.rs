@@ -52,9 +52,9 @@ pub fn attention(
     let (s, h, d) = q.dims3()?;
     let (_t, kvh, _) = k.dims3()?;
     let groups = h / kvh;
-    // Scaling the queries (S·H·D values) instead of the scores (H·S·T values) saves a pass over the largest
-    // tensor of the layer.
-    let q = &(q * scale)?;
+    // The scale is applied to the f32 scores inside the softmax kernel (as the reference scales the scores,
+    // §7.2), which costs no pass of its own.
+    let scale = scale as f32;
     match mask {
         Mask::Segments(cu) => {
             // [H, S, D] head-major copies, made once.
@@ -72,7 +72,7 @@ pub fn attention(
                 let runs = j - i;
                 if len > 0 {
                     outs.push(segment_run(
-                        &qh, &kh, &vh, cu[i], len, runs, groups, backend,
+                        &qh, &kh, &vh, cu[i], len, runs, groups, scale, backend,
                     )?);
                 }
                 i = j;
@@ -103,7 +103,7 @@ pub fn attention(
                     queries: c,
                     first: offset + a,
                 };
-                let o = weighted_values_masked(&scores, &v_c, backend, Some(causal))?; // [KVH, G·c, D]
+                let o = weighted_values_masked(&scores, &v_c, scale, backend, Some(causal))?; // [KVH, G·c, D]
                 outs.push(o.reshape((h, c, d))?);
                 a += c;
             }
@@ -124,6 +124,7 @@ fn segment_run(
     len: usize,
     runs: usize,
     groups: usize,
+    scale: f32,
     backend: Backend,
 ) -> Result<Tensor> {
     let (h, _, d) = qh.dims3()?;
@@ -148,7 +149,7 @@ fn segment_run(
             let k = k.reshape((h * r, len, d))?;
             let v = v.reshape((h * r, len, d))?;
             let scores = backend.matmul(&q, &k.t()?, DType::F32)?;
-            outs.push(weighted_values(&scores, &v, backend)?.reshape((h, r * len, d))?);
+            outs.push(weighted_values(&scores, &v, scale, backend)?.reshape((h, r * len, d))?);
             r0 += r;
         }
         return Tensor::cat(&outs, 1);
@@ -172,7 +173,7 @@ fn segment_run(
                 let c = chunk.min(len - q0);
                 let q = q_head.narrow(0, a + q0, c)?;
                 let scores = backend.matmul(&q, &kt, DType::F32)?;
-                rows.push(weighted_values(&scores, &v, backend)?);
+                rows.push(weighted_values(&scores, &v, scale, backend)?);
                 q0 += c;
             }
             heads.push(Tensor::cat(&rows, 0)?);
@@ -182,19 +183,20 @@ fn segment_run(
     Tensor::cat(&outs, 1)
 }
 
-/// `softmax(scores) · v` in `v`'s dtype: the exponentials (in `v`'s dtype, as the reference casts the
+/// `softmax(scale · scores) · v` in `v`'s dtype: the exponentials (in `v`'s dtype, as the reference casts the
 /// weights before the product) times `v`, accumulated in f32, then divided by the row sums.
-fn weighted_values(scores: &Tensor, v: &Tensor, backend: Backend) -> Result<Tensor> {
-    weighted_values_masked(scores, v, backend, None)
+fn weighted_values(scores: &Tensor, v: &Tensor, scale: f32, backend: Backend) -> Result<Tensor> {
+    weighted_values_masked(scores, v, scale, backend, None)
 }
 
 fn weighted_values_masked(
     scores: &Tensor,
     v: &Tensor,
+    scale: f32,
     backend: Backend,
     causal: Option<super::softmax::Causal>,
 ) -> Result<Tensor> {
-    let (e, inv_sum) = super::softmax::exp_rows_causal(scores, v.dtype(), causal)?;
+    let (e, inv_sum) = super::softmax::exp_rows_causal(scores, scale, v.dtype(), causal)?;
     backend
         .matmul(&e, v, DType::F32)?
         .broadcast_mul(&inv_sum)?

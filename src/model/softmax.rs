@@ -41,13 +41,29 @@ pub(crate) fn exp_nonpositive(x: f32) -> f32 {
     exp_f32(x)
 }
 
-/// Row max, then `exp(x − max)` written to `out` (as `T`) while summing; returns the row sum.
+/// The row's maximum (−∞ for an empty or all −∞ row).
 #[inline(always)]
-fn exp_row_impl<T: Elem>(row: &[f32], out: &mut [T]) -> f32 {
-    let mut max = f32::NEG_INFINITY;
-    for &v in row.iter() {
-        max = if v > max { v } else { max };
+fn row_max(row: &[f32]) -> f32 {
+    // Sixteen running maxima, so the loop vectorises (one serial `max` chain did not: it took half the time of
+    // the whole softmax).
+    let mut maxes = [f32::NEG_INFINITY; 16];
+    let mut rc = row.chunks_exact(16);
+    for r in &mut rc {
+        for i in 0..16 {
+            maxes[i] = if r[i] > maxes[i] { r[i] } else { maxes[i] };
+        }
     }
+    let tail = rc.remainder().iter();
+    maxes
+        .iter()
+        .chain(tail)
+        .fold(f32::NEG_INFINITY, |m, &v| if v > m { v } else { m })
+}
+
+/// `exp(scale · (x − max))` written to `out` (as `T`) while summing; returns the row sum. Portable version.
+#[inline(always)]
+fn exp_row_impl<T: Elem>(row: &[f32], out: &mut [T], scale: f32) -> f32 {
+    let max = row_max(row);
     if max == f32::NEG_INFINITY {
         out.iter_mut().for_each(|o| *o = T::from_f(0.0));
         return 0.0;
@@ -58,45 +74,143 @@ fn exp_row_impl<T: Elem>(row: &[f32], out: &mut [T]) -> f32 {
     for (r, o) in (&mut rc).zip(&mut oc) {
         for i in 0..16 {
             // The sum is of the values as stored.
-            let e = T::from_f(exp_f32(r[i] - max));
+            let e = T::from_f(exp_f32((r[i] - max) * scale));
             o[i] = e;
             lanes[i] += e.f();
         }
     }
     let mut sum: f32 = lanes.iter().sum();
     for (r, o) in rc.remainder().iter().zip(oc.into_remainder()) {
-        let e = T::from_f(exp_f32(*r - max));
+        let e = T::from_f(exp_f32((*r - max) * scale));
         *o = e;
         sum += e.f();
     }
     sum
 }
 
+/// The same steps as [`exp_row_impl`] written with AVX-512 intrinsics: fused multiply-adds (the compiler may
+/// not contract `a * b + c` itself) and a bf16 rounding without the NaN case exponentials cannot produce. This
+/// loop runs 16 × 10,764² times per full-attention vision block.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn exp_row_avx512<T: Elem>(row: &[f32], out: &mut [T]) -> f32 {
-    exp_row_impl(row, out)
+mod avx512 {
+    use std::arch::x86_64::*;
+
+    /// Where the 16 exponentials go: f32 as they are, or bf16 rounded to nearest even.
+    pub(super) trait Store: Copy {
+        /// Stores `e` at `out` and returns the values as stored, widened to f32.
+        unsafe fn store(e: __m512, out: *mut Self) -> __m512;
+    }
+
+    impl Store for f32 {
+        #[inline(always)]
+        unsafe fn store(e: __m512, out: *mut f32) -> __m512 {
+            _mm512_storeu_ps(out, e);
+            e
+        }
+    }
+
+    impl Store for half::bf16 {
+        #[inline(always)]
+        unsafe fn store(e: __m512, out: *mut half::bf16) -> __m512 {
+            // Round to nearest even on the bits: add 0x7FFF plus the lowest kept bit, keep the top half.
+            let b = _mm512_castps_si512(e);
+            let lsb = _mm512_and_si512(_mm512_srli_epi32::<16>(b), _mm512_set1_epi32(1));
+            let r = _mm512_add_epi32(_mm512_add_epi32(b, _mm512_set1_epi32(0x7FFF)), lsb);
+            let kept = _mm512_and_si512(r, _mm512_set1_epi32(0xFFFF_0000u32 as i32));
+            let halves = _mm512_cvtepi32_epi16(_mm512_srli_epi32::<16>(kept));
+            _mm256_storeu_si256(out as *mut __m256i, halves);
+            _mm512_castsi512_ps(kept)
+        }
+    }
+
+    #[inline(always)]
+    unsafe fn exp16(x: __m512) -> __m512 {
+        let c = _mm512_set1_ps;
+        let xc = _mm512_max_ps(x, c(-87.0));
+        let t = _mm512_fmadd_ps(xc, c(std::f32::consts::LOG2_E), c(12_582_912.0));
+        let n = _mm512_sub_ps(t, c(12_582_912.0));
+        let r = _mm512_fnmadd_ps(n, c(0.693_359_4), xc);
+        let r = _mm512_fnmadd_ps(n, c(-2.121_944_4e-4), r);
+        let mut p = _mm512_fmadd_ps(c(1.987_569_1e-4), r, c(1.398_199_9e-3));
+        p = _mm512_fmadd_ps(p, r, c(8.333_452e-3));
+        p = _mm512_fmadd_ps(p, r, c(4.166_579_6e-2));
+        p = _mm512_fmadd_ps(p, r, c(0.166_666_65));
+        p = _mm512_fmadd_ps(p, r, c(0.5));
+        let y = _mm512_add_ps(_mm512_fmadd_ps(p, _mm512_mul_ps(r, r), r), c(1.0));
+        let bits = _mm512_add_epi32(_mm512_castps_si512(t), _mm512_set1_epi32(127 - 0x4B40_0000));
+        let e = _mm512_mul_ps(y, _mm512_castsi512_ps(_mm512_slli_epi32::<23>(bits)));
+        let below = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(x, c(-87.0));
+        _mm512_mask_mov_ps(e, below, _mm512_setzero_ps())
+    }
+
+    /// # Safety
+    /// The CPU has AVX-512F; `out` has `row.len()` elements.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn exp_row<T: Store + super::Elem>(
+        row: &[f32],
+        out: &mut [T],
+        scale: f32,
+    ) -> f32 {
+        let max = super::row_max(row);
+        if max == f32::NEG_INFINITY {
+            out.iter_mut().for_each(|o| *o = T::from_f(0.0));
+            return 0.0;
+        }
+        let (vmax, vscale) = (_mm512_set1_ps(max), _mm512_set1_ps(scale));
+        let mut acc = _mm512_setzero_ps();
+        let full = row.len() / 16 * 16;
+        let (src, dst) = (row.as_ptr(), out.as_mut_ptr());
+        let mut i = 0;
+        while i < full {
+            let x = _mm512_mul_ps(_mm512_sub_ps(_mm512_loadu_ps(src.add(i)), vmax), vscale);
+            acc = _mm512_add_ps(acc, T::store(exp16(x), dst.add(i)));
+            i += 16;
+        }
+        let mut sum = _mm512_reduce_add_ps(acc);
+        for (r, o) in row[full..].iter().zip(&mut out[full..]) {
+            let e = T::from_f(super::exp_f32((*r - max) * scale));
+            *o = e;
+            sum += e.f();
+        }
+        sum
+    }
 }
+
+/// One row: `exp(scale · (x − rowmax))` into `out`, returning the sum of the values as stored.
+type RowKernel<T> = fn(&[f32], &mut [T], f32) -> f32;
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn exp_row_avx2<T: Elem>(row: &[f32], out: &mut [T]) -> f32 {
-    exp_row_impl(row, out)
+unsafe fn exp_row_avx2<T: Elem>(row: &[f32], out: &mut [T], scale: f32) -> f32 {
+    exp_row_impl(row, out, scale)
 }
 
-fn exp_row<T: Elem>(row: &[f32], out: &mut [T]) -> f32 {
+/// The portable loop, compiled for AVX2 where the CPU has it.
+fn portable_kernel<T: Elem>() -> RowKernel<T> {
     #[cfg(target_arch = "x86_64")]
-    {
-        if std::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports the features the function was compiled for.
-            return unsafe { exp_row_avx512(row, out) };
-        }
-        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
-            // SAFETY: as above.
-            return unsafe { exp_row_avx2(row, out) };
-        }
+    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU supports the features the function was compiled for.
+        return |r, o, s| unsafe { exp_row_avx2(r, o, s) };
     }
-    exp_row_impl(row, out)
+    exp_row_impl::<T>
+}
+
+/// The AVX-512 kernel where the CPU has AVX-512F, else the portable loop.
+#[cfg(target_arch = "x86_64")]
+fn fast_kernel<T: Elem + avx512::Store>() -> RowKernel<T> {
+    if std::is_x86_feature_detected!("avx512f") {
+        // SAFETY: AVX-512F is present; callers pass one row and its output row, of equal lengths.
+        return |r, o, s| {
+            assert_eq!(r.len(), o.len());
+            unsafe { avx512::exp_row(r, o, s) }
+        };
+    }
+    portable_kernel()
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn fast_kernel<T: Elem>() -> RowKernel<T> {
+    portable_kernel()
 }
 
 /// A causal mask applied while exponentiating: the rows are `groups × queries` (any leading dimensions), row
@@ -111,7 +225,9 @@ fn exp_rows_typed<T: Elem>(
     data: &[f32],
     n: usize,
     shape: &[usize],
+    scale: f32,
     causal: Option<Causal>,
+    exp_row: RowKernel<T>,
 ) -> Result<(Tensor, Tensor)> {
     let rows = data.len() / n.max(1);
     let mut out: Vec<T> = vec![T::from_f(0.0); data.len()];
@@ -126,7 +242,7 @@ fn exp_rows_typed<T: Elem>(
                 Some(c) => (c.first + row % c.queries.max(1) + 1).min(n),
                 None => n,
             };
-            let sum = exp_row(&r[..visible], &mut o[..visible]);
+            let sum = exp_row(&r[..visible], &mut o[..visible], scale);
             *s = if sum > 0.0 { 1.0 / sum } else { 0.0 };
         });
     let mut inv_shape = shape.to_vec();
@@ -137,18 +253,21 @@ fn exp_rows_typed<T: Elem>(
     ))
 }
 
-/// Softmax with the division left to the caller: `(exp(x − rowmax)` in `out_dtype`, `1 / rowsum` f32 `[.., 1]`).
+/// Softmax of `scale · scores` with the division left to the caller: `(exp(scale · (x − rowmax))` in
+/// `out_dtype`, `1 / rowsum` f32 `[.., 1]`).
 ///
 /// Attention multiplies the unnormalised weights by V and scales the `[rows, head_dim]` result instead of the
 /// `[rows, keys]` weights: one pass over the scores fewer, and no f32 copy of the weights (the sum is of the
-/// values as stored, so the weights still sum to one). A fully masked row gives zeros.
-pub fn exp_rows(scores: &Tensor, out_dtype: DType) -> Result<(Tensor, Tensor)> {
-    exp_rows_causal(scores, out_dtype, None)
+/// values as stored, so the weights still sum to one). The `1/√d` scale is applied here, to the f32 scores as
+/// the reference does (spec §3.5), instead of in a pass of its own. A fully masked row gives zeros.
+pub fn exp_rows(scores: &Tensor, scale: f32, out_dtype: DType) -> Result<(Tensor, Tensor)> {
+    exp_rows_causal(scores, scale, out_dtype, None)
 }
 
 /// [`exp_rows`] with an optional causal mask (masked keys get weight 0, as an additive −∞ would give).
 pub fn exp_rows_causal(
     scores: &Tensor,
+    scale: f32,
     out_dtype: DType,
     causal: Option<Causal>,
 ) -> Result<(Tensor, Tensor)> {
@@ -170,9 +289,16 @@ pub fn exp_rows_causal(
     };
     let data = &all[a..b];
     match out_dtype {
-        DType::F32 => exp_rows_typed::<f32>(data, n, &shape, causal),
-        DType::BF16 => exp_rows_typed::<half::bf16>(data, n, &shape, causal),
-        DType::F16 => exp_rows_typed::<half::f16>(data, n, &shape, causal),
+        DType::F32 => exp_rows_typed(data, n, &shape, scale, causal, fast_kernel::<f32>()),
+        DType::BF16 => exp_rows_typed(data, n, &shape, scale, causal, fast_kernel::<half::bf16>()),
+        DType::F16 => exp_rows_typed(
+            data,
+            n,
+            &shape,
+            scale,
+            causal,
+            portable_kernel::<half::f16>(),
+        ),
         other => candle_core::bail!("attention weights in {other:?} are not supported"),
     }
 }
@@ -198,6 +324,43 @@ mod tests {
     }
 
     #[test]
+    fn the_kernel_this_cpu_runs_matches_libm_and_rounds_as_half_does() {
+        // 0 down to −88.9, not a multiple of 16 long: the vector loop, its tail and the underflow to 0.
+        let row: Vec<f32> = (0..4099).map(|i| -(i as f32) * 0.0217).collect();
+        let mut f = vec![0f32; row.len()];
+        let sum = fast_kernel::<f32>()(&row, &mut f, 1.0);
+        for (x, e) in row.iter().zip(&f) {
+            if *x < -87.0 {
+                assert_eq!(*e, 0.0, "exp({x})");
+            } else {
+                let ulp = (e.to_bits() as i64 - x.exp().to_bits() as i64).unsigned_abs();
+                assert!(ulp <= 2, "exp({x}) = {e}, libm {}: {ulp} ulp", x.exp());
+            }
+        }
+        let want: f64 = f.iter().map(|&e| e as f64).sum();
+        assert!((sum as f64 - want).abs() < 1e-5 * want, "{sum} vs {want}");
+        // bf16 output: the f32 values rounded to nearest even, and the sum is of the rounded values.
+        let mut b = vec![half::bf16::ZERO; row.len()];
+        let bsum = fast_kernel::<half::bf16>()(&row, &mut b, 1.0);
+        for (e, b) in f.iter().zip(&b) {
+            assert_eq!(*b, half::bf16::from_f32(*e));
+        }
+        let want: f64 = b.iter().map(|&e| e.to_f64()).sum();
+        assert!((bsum as f64 - want).abs() < 1e-5 * want);
+        // The scale multiplies the distance to the row maximum.
+        let shifted: Vec<f32> = row.iter().map(|x| x + 3.0).collect();
+        let mut g = vec![0f32; row.len()];
+        fast_kernel::<f32>()(&shifted, &mut g, 0.5);
+        for (x, e) in row.iter().zip(&g) {
+            let want = (x * 0.5).exp();
+            assert!(
+                (e - want).abs() <= 4.0 * f32::EPSILON * want,
+                "{x}: {e} vs {want}"
+            );
+        }
+    }
+
+    #[test]
     fn exp_rows_times_inverse_sum_is_softmax() {
         let v: Vec<f32> = (0..5 * 37)
             .map(|i| ((i * 7919) % 1000) as f32 / 37.0 - 13.0)
@@ -219,7 +382,7 @@ mod tests {
         )
         .unwrap();
         for dt in [DType::F32, DType::BF16] {
-            let (e, inv) = exp_rows(&t, dt).unwrap();
+            let (e, inv) = exp_rows(&t, 1.0, dt).unwrap();
             let got = e.to_dtype(DType::F32).unwrap().broadcast_mul(&inv).unwrap();
             let d = crate::test_util::max_diff(&want, &got);
             let tol = if dt == DType::F32 { 1e-7 } else { 4e-3 };
