@@ -20,8 +20,7 @@ RUN apt-get update \
 COPY --from=build /src/target/release/gta1 /usr/local/bin/gta1
 USER gta1
 # The Hugging Face cache (downloaded checkpoints) lives on a volume so restarts do not download again.
-# Two malloc arenas: a burst of large request bodies does not leave a process-sized high-water mark behind.
-ENV HF_HOME=/data/hf GTA1_HOST=0.0.0.0 GTA1_PORT=8000 MALLOC_ARENA_MAX=2
+ENV HF_HOME=/data/hf GTA1_HOST=0.0.0.0 GTA1_PORT=8000
 VOLUME ["/data/hf"]
 EXPOSE 8000
 # Loading and warming a 7B model on CPU takes minutes: give it a long start period.

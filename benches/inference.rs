@@ -45,26 +45,34 @@ fn preprocess(c: &mut Criterion) {
 fn vision_block(c: &mut Criterion) {
     setup();
     let cfg = config_7b();
-    let block = with_random_weights(|vb, be| VisionBlock::load(vb.pp("blocks.0"), &cfg.vision, be));
     let grids = [[1, 78, 138]]; // 1920×1080 → 1932×1092 → 78×138 patches
     let n = 78 * 138;
     let layout = WindowLayout::new(&grids, 2, cfg.vision.window_merged());
-    let x = randn(&[n, cfg.vision.hidden_size]);
     let half = cfg.vision.head_dim() / 2;
     let ang = Tensor::randn(0f32, 1.0, (n, half), &Device::Cpu).unwrap();
     let (cos, sin) = (ang.cos().unwrap(), ang.sin().unwrap());
     let mut g = c.benchmark_group("vision_block_7b_10764_patches");
     g.sample_size(10);
-    g.bench_function("window", |b| {
-        b.iter(|| {
-            block
-                .forward(&x, &cos, &sin, &layout.cu_window_seqlens)
-                .unwrap()
-        })
-    });
-    g.bench_function("full", |b| {
-        b.iter(|| block.forward(&x, &cos, &sin, &layout.cu_seqlens).unwrap())
-    });
+    // candle f32 (the portable path) and oneDNN bf16 (the default where the library loads).
+    for (name, backend, dtype) in configs()
+        .into_iter()
+        .filter(|(_, b, d)| (b.name() == "candle") == (*d == DType::F32))
+    {
+        let block = with_random_weights_on(backend, dtype, |vb, be| {
+            VisionBlock::load(vb.pp("blocks.0"), &cfg.vision, be)
+        });
+        let x = randn(&[n, cfg.vision.hidden_size]).to_dtype(dtype).unwrap();
+        g.bench_function(format!("window/{name}"), |b| {
+            b.iter(|| {
+                block
+                    .forward(&x, &cos, &sin, &layout.cu_window_seqlens)
+                    .unwrap()
+            })
+        });
+        g.bench_function(format!("full/{name}"), |b| {
+            b.iter(|| block.forward(&x, &cos, &sin, &layout.cu_seqlens).unwrap())
+        });
+    }
     g.finish();
 }
 
@@ -118,7 +126,9 @@ fn decode_step(c: &mut Criterion) {
 fn setup() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
+        gta1::memory::one_heap_for_all_threads();
         gta1::backend::configure_threads(None);
+        gta1::memory::keep_freed_memory_for_reuse();
     });
 }
 

@@ -38,7 +38,9 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(2);
+    gta1::memory::one_heap_for_all_threads();
     let threads = gta1::backend::configure_threads(None);
+    gta1::memory::keep_freed_memory_for_reuse();
     let backend = gta1::backend::Backend::from_env().unwrap();
     let dtype = match std::env::var("GTA1_DTYPE").as_deref() {
         Ok("f32") => candle_core::DType::F32,

@@ -294,6 +294,7 @@ fn init_logs(json: bool, default: &str) {
 }
 
 fn main() -> ExitCode {
+    gta1::memory::one_heap_for_all_threads();
     let cli = Cli::parse();
     match &cli.command {
         Command::Serve(a) => init_logs(a.log_json, "info"),

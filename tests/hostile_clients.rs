@@ -626,9 +626,10 @@ fn wait_until_idle(s: &Server) {
 }
 
 /// After everything above, bursts of mixed requests: only 200 and 429, every gauge back to 0, and memory
-/// back within 10 % of idle (taken after three bursts have sized thread stacks, allocator arenas, capped at
-/// two as the Dockerfile does, and caches) once five more bursts (320 requests of 270 KB, every body read)
-/// are over and the server has handed free memory back.
+/// back within 10 % of idle (taken after three bursts have sized thread stacks, the allocator heap and caches)
+/// once five more bursts (320 requests of 270 KB, every body read) are over and the server has handed free
+/// memory back. `MALLOC_ARENA_MAX=2` in the environment must not undo the server's one-heap policy
+/// (`memory::one_heap_for_all_threads`: with two arenas and freed memory kept, this failed 1 run in 4).
 #[test]
 fn a_burst_leaves_nothing_behind() {
     let s = Server::start_with_env(

@@ -359,8 +359,8 @@ fn worker(g: Grounder, rx: std::sync::mpsc::Receiver<Job>, metrics: Arc<Metrics>
 }
 
 /// Once the server has been quiet for a second after some work (nothing admitted, no request seen), hands
-/// the allocator's free memory back to the system: after a burst of large requests glibc otherwise keeps
-/// the peak's pages, and the process never returns to its idle size.
+/// the allocator's free memory back to the system: the process keeps freed memory for reuse while it works
+/// (`memory::keep_freed_memory_for_reuse`), and would otherwise never return to its idle size after a burst.
 fn release_memory_when_quiet(metrics: &Metrics) {
     use std::sync::atomic::Ordering::Relaxed;
     let mut seen = metrics.activity.load(Relaxed);
@@ -373,11 +373,7 @@ fn release_memory_when_quiet(metrics: &Metrics) {
             worked = true;
         } else if worked && metrics.admitted.get() == 0 && metrics.running.get() == 0 {
             worked = false;
-            // SAFETY: malloc_trim only returns free pages; it is safe to call at any time from any thread.
-            #[cfg(all(target_os = "linux", target_env = "gnu"))]
-            unsafe {
-                libc::malloc_trim(0);
-            }
+            crate::memory::release_free_memory();
         }
     }
 }

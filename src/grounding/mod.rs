@@ -80,6 +80,10 @@ pub struct Grounder {
 
 impl Grounder {
     /// Loads a checkpoint directory with a profile, which must be for the checkpoint's architecture.
+    ///
+    /// Once the weights are in memory the process keeps freed memory for reuse
+    /// ([`crate::memory::keep_freed_memory_for_reuse`]): not before, or the loader's large temporary copies
+    /// would stay in the heap (measured: +1.7 GB peak RSS on the 7B shapes).
     pub fn load(
         dir: &Path,
         profile: Profile,
@@ -89,10 +93,9 @@ impl Grounder {
         // Checked before the weights load; the config files are read once.
         let files = crate::model::config::CheckpointFiles::open(dir)?;
         profile.check_architecture(&files.config, dir)?;
-        Ok(Self {
-            pipeline: Pipeline::from_files(dir, files, compute, caches)?,
-            profile,
-        })
+        let pipeline = Pipeline::from_files(dir, files, compute, caches)?;
+        crate::memory::keep_freed_memory_for_reuse();
+        Ok(Self { pipeline, profile })
     }
 
     pub fn budget(&self, opts: &GroundOptions) -> PixelBudget {
