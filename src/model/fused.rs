@@ -62,31 +62,119 @@ fn with_slice<T: Elem, R>(t: &Tensor, f: impl FnOnce(&[T]) -> Result<R>) -> Opti
     Some(f(&slice[a..b]))
 }
 
+/// One row of RMSNorm in transformers' order: normalise in f32, cast to the input dtype, then multiply by the
+/// weight in that dtype.
+#[inline(always)]
+fn rms_row<T: Elem>(r: &[T], w: &[T], o: &mut [T], eps: f32) {
+    let mut lanes = [0f32; 16];
+    let mut chunks = r.chunks_exact(16);
+    for c in &mut chunks {
+        for (l, v) in lanes.iter_mut().zip(c) {
+            let v = v.f();
+            *l += v * v;
+        }
+    }
+    let mut sum: f32 = lanes.iter().sum();
+    for v in chunks.remainder() {
+        sum += v.f() * v.f();
+    }
+    let inv = 1.0 / (sum / r.len() as f32 + eps).sqrt();
+    for ((o, v), g) in o.iter_mut().zip(r).zip(w) {
+        let normed = T::from_f(v.f() * inv);
+        *o = T::from_f(normed.f() * g.f());
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn rms_row_avx512<T: Elem>(r: &[T], w: &[T], o: &mut [T], eps: f32) {
+    rms_row(r, w, o, eps)
+}
+
+/// Whether the element-wise kernels take their AVX-512 builds (the portable builds are SSE2 only).
+fn has_avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::is_x86_feature_detected!("avx512f")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 fn rms_rows<T: Elem>(x: &[T], w: &[T], n: usize, eps: f32, dims: &[usize]) -> Result<Tensor> {
     let mut out: Vec<T> = vec![T::from_f(0.0); x.len()];
+    let simd = has_avx512();
     out.par_chunks_mut(n)
         .zip(x.par_chunks(n))
         .for_each(|(o, r)| {
-            let mut lanes = [0f32; 16];
-            let mut chunks = r.chunks_exact(16);
-            for c in &mut chunks {
-                for (l, v) in lanes.iter_mut().zip(c) {
-                    let v = v.f();
-                    *l += v * v;
-                }
+            #[cfg(target_arch = "x86_64")]
+            if simd {
+                // SAFETY: the CPU supports the features the function was compiled for.
+                return unsafe { rms_row_avx512(r, w, o, eps) };
             }
-            let mut sum: f32 = lanes.iter().sum();
-            for v in chunks.remainder() {
-                sum += v.f() * v.f();
-            }
-            let inv = 1.0 / (sum / n as f32 + eps).sqrt();
-            // Normalise in f32, cast to the input dtype, then multiply by the weight in that dtype.
-            for ((o, v), g) in o.iter_mut().zip(r).zip(w) {
-                let normed = T::from_f(v.f() * inv);
-                *o = T::from_f(normed.f() * g.f());
-            }
+            let _ = simd;
+            rms_row(r, w, o, eps)
         });
     Tensor::from_vec(out, dims, &Device::Cpu)
+}
+
+#[inline(always)]
+fn add_slices<T: Elem>(a: &[T], b: &[T], o: &mut [T]) {
+    for ((o, a), b) in o.iter_mut().zip(a).zip(b) {
+        *o = T::from_f(a.f() + b.f());
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn add_slices_avx512<T: Elem>(a: &[T], b: &[T], o: &mut [T]) {
+    add_slices(a, b, o)
+}
+
+/// `a + b` for two contiguous CPU tensors of one shape and dtype, computed in f32 and rounded once to their
+/// dtype (what candle's and torch's bf16 add give), in one vectorised pass: the residual adds of every block.
+/// None for other devices, layouts and dtypes (the caller falls back to candle's add).
+pub fn add(a: &Tensor, b: &Tensor) -> Option<Result<Tensor>> {
+    if a.dims() != b.dims() || a.dtype() != b.dtype() {
+        return None;
+    }
+    fn go<T: Elem>(a: &Tensor, b: &Tensor) -> Option<Result<Tensor>> {
+        with_slice::<T, _>(a, |xa| {
+            with_slice::<T, _>(b, |xb| {
+                let mut out: Vec<T> = vec![T::from_f(0.0); xa.len()];
+                let simd = has_avx512();
+                const BLOCK: usize = 1 << 16;
+                out.par_chunks_mut(BLOCK)
+                    .zip(xa.par_chunks(BLOCK).zip(xb.par_chunks(BLOCK)))
+                    .for_each(|(o, (x, y))| {
+                        #[cfg(target_arch = "x86_64")]
+                        if simd {
+                            // SAFETY: the CPU supports the features the function was compiled for.
+                            return unsafe { add_slices_avx512(x, y, o) };
+                        }
+                        let _ = simd;
+                        add_slices(x, y, o)
+                    });
+                Tensor::from_vec(out, a.dims(), &Device::Cpu)
+            })
+            .unwrap_or_else(|| {
+                candle_core::bail!("add: both tensors must be contiguous on the CPU")
+            })
+        })
+    }
+    match a.dtype() {
+        DType::F32 => go::<f32>(a, b),
+        DType::BF16 => go::<half::bf16>(a, b),
+        DType::F16 => go::<half::f16>(a, b),
+        _ => None,
+    }
+}
+
+/// `a + b` through [`add`], or candle's add where the fused pass does not apply.
+pub fn residual_add(a: &Tensor, b: &Tensor) -> Result<Tensor> {
+    add(a, b).unwrap_or_else(|| a + b)
 }
 
 /// RMSNorm over the last dimension in transformers' order, in one pass per row; None when `x` is not a
@@ -182,6 +270,38 @@ pub fn silu_mul(gu: &Tensor, inter: usize) -> Option<Result<Tensor>> {
     }
 }
 
+/// One token of [`rotary_qk`]: `row` is its `[3, H, D]` qkv, `ct`/`st` its `[D/2]` tables.
+#[inline(always)]
+fn rotary_token<T: Elem>(row: &[T], ct: &[f32], st: &[f32], qo: &mut [T], ko: &mut [T], h: usize) {
+    let d = 2 * ct.len();
+    let half = ct.len();
+    for (part, out) in [(0usize, qo), (1, ko)] {
+        let x = &row[part * h * d..(part + 1) * h * d];
+        for head in 0..h {
+            let xs = &x[head * d..(head + 1) * d];
+            let os = &mut out[head * d..(head + 1) * d];
+            for i in 0..half {
+                let (x1, x2) = (xs[i].f(), xs[i + half].f());
+                os[i] = T::from_f(x1 * ct[i] - x2 * st[i]);
+                os[i + half] = T::from_f(x1 * st[i] + x2 * ct[i]);
+            }
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn rotary_token_avx512<T: Elem>(
+    row: &[T],
+    ct: &[f32],
+    st: &[f32],
+    qo: &mut [T],
+    ko: &mut [T],
+    h: usize,
+) {
+    rotary_token(row, ct, st, qo, ko, h)
+}
+
 /// Rotate-half rotary (spec §3.2) of the q and k parts of a vision `qkv` product `[N, 3, H, D]`, computed in f32
 /// from `cos`/`sin` `[N, D/2]` (f32) and written once in `qkv`'s dtype as two `[N, H, D]` tensors: the reference
 /// casts to f32, rotates and casts back, which is this single rounding. None when the inputs are not contiguous
@@ -208,6 +328,7 @@ pub fn rotary_qk(qkv: &Tensor, cos: &Tensor, sin: &Tensor) -> Option<Result<(Ten
                     let half = d / 2;
                     let mut q: Vec<T> = vec![T::from_f(0.0); n * h * d];
                     let mut k: Vec<T> = vec![T::from_f(0.0); n * h * d];
+                    let simd = has_avx512();
                     q.par_chunks_mut(h * d)
                         .zip(k.par_chunks_mut(h * d))
                         .enumerate()
@@ -215,18 +336,13 @@ pub fn rotary_qk(qkv: &Tensor, cos: &Tensor, sin: &Tensor) -> Option<Result<(Ten
                             let row = &src[t * 3 * h * d..(t + 1) * 3 * h * d];
                             let (ct, st) =
                                 (&c[t * half..(t + 1) * half], &s[t * half..(t + 1) * half]);
-                            for (part, out) in [(0usize, &mut *qo), (1, &mut *ko)] {
-                                let x = &row[part * h * d..(part + 1) * h * d];
-                                for head in 0..h {
-                                    let xs = &x[head * d..(head + 1) * d];
-                                    let os = &mut out[head * d..(head + 1) * d];
-                                    for i in 0..half {
-                                        let (x1, x2) = (xs[i].f(), xs[i + half].f());
-                                        os[i] = T::from_f(x1 * ct[i] - x2 * st[i]);
-                                        os[i + half] = T::from_f(x1 * st[i] + x2 * ct[i]);
-                                    }
-                                }
+                            #[cfg(target_arch = "x86_64")]
+                            if simd {
+                                // SAFETY: the CPU supports the features the function was compiled for.
+                                return unsafe { rotary_token_avx512(row, ct, st, qo, ko, h) };
                             }
+                            let _ = simd;
+                            rotary_token(row, ct, st, qo, ko, h)
                         });
                     Ok((
                         Tensor::from_vec(q, (n, h, d), &Device::Cpu)?,
@@ -348,5 +464,45 @@ mod tests {
         let got = silu_mul(&v, 2).unwrap().unwrap().to_vec2::<f32>().unwrap();
         assert_eq!(got[0][0], 0.0);
         assert_eq!(got[0][1], 200.0);
+    }
+
+    #[test]
+    fn fused_add_is_bit_identical_to_candles() {
+        // Longer than one parallel block, not a multiple of 16: every path and the tails.
+        let (a, b) = (rand(&[3, 70_001], 5), rand(&[3, 70_001], 6));
+        for dt in [DType::F32, DType::BF16, DType::F16] {
+            let (a, b) = (a.to_dtype(dt).unwrap(), b.to_dtype(dt).unwrap());
+            let got = add(&a, &b).unwrap().unwrap();
+            let want = (&a + &b).unwrap();
+            assert_eq!(got.dtype(), dt);
+            let (g, w) = (
+                got.to_dtype(DType::F32)
+                    .unwrap()
+                    .flatten_all()
+                    .unwrap()
+                    .to_vec1::<f32>()
+                    .unwrap(),
+                want.to_dtype(DType::F32)
+                    .unwrap()
+                    .flatten_all()
+                    .unwrap()
+                    .to_vec1::<f32>()
+                    .unwrap(),
+            );
+            assert!(
+                g.iter().zip(&w).all(|(x, y)| x.to_bits() == y.to_bits()),
+                "{dt:?}"
+            );
+        }
+        // Shapes that differ, or a strided operand, are left to candle.
+        assert!(add(&a, &a.narrow(1, 0, 5).unwrap()).is_none());
+        let t = rand(&[4, 6], 7);
+        assert!(add(&t.t().unwrap(), &rand(&[6, 4], 8)).is_none());
+        assert_eq!(
+            residual_add(&t.t().unwrap(), &rand(&[6, 4], 8))
+                .unwrap()
+                .dims(),
+            &[6, 4]
+        );
     }
 }

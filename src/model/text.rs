@@ -2,6 +2,7 @@
 
 use super::attention::{attention, Mask};
 use super::config::TextConfig;
+use super::fused::residual_add;
 use super::layers::{Epilogue, GatedMlp, Linear, RmsNorm};
 use super::rope::{apply_rotary, MRope};
 use crate::backend::Backend;
@@ -98,10 +99,11 @@ impl DecoderLayer {
         sin: &Tensor,
         cache: &mut KvCache,
     ) -> Result<Tensor> {
-        let x = (x + self
+        let attn = self
             .attn
-            .forward(&self.input_norm.forward(x)?, cos, sin, cache)?)?;
-        &x + self.mlp.forward(&self.post_norm.forward(&x)?)?
+            .forward(&self.input_norm.forward(x)?, cos, sin, cache)?;
+        let x = residual_add(x, &attn)?;
+        residual_add(&x, &self.mlp.forward(&self.post_norm.forward(&x)?)?)
     }
 }
 

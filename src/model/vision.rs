@@ -3,6 +3,7 @@
 
 use super::attention::{attention, Mask};
 use super::config::VisionConfig;
+use super::fused::residual_add;
 use super::layers::{Epilogue, GatedMlp, Linear, RmsNorm};
 use super::rope::{apply_rotary, inv_freq};
 use crate::backend::Backend;
@@ -161,8 +162,11 @@ impl VisionBlock {
 
     /// `x: [N, hidden]` in window order; `cos`/`sin: [N, head_dim/2]` f32 in the same order.
     pub fn forward(&self, x: &Tensor, cos: &Tensor, sin: &Tensor, cu: &[usize]) -> Result<Tensor> {
-        let x = (x + self.attn.forward(&self.norm1.forward(x)?, cos, sin, cu)?)?;
-        &x + self.mlp.forward(&self.norm2.forward(&x)?)?
+        let x = residual_add(
+            x,
+            &self.attn.forward(&self.norm1.forward(x)?, cos, sin, cu)?,
+        )?;
+        residual_add(&x, &self.mlp.forward(&self.norm2.forward(&x)?)?)
     }
 }
 
