@@ -124,11 +124,12 @@ impl Backend {
         }
     }
 
-    /// `a · b` (rank 2 or 3, equal batch) with the result in `out`: the products of attention.
+    /// `a · b` (rank 2 to 4, equal batch dimensions, any strides) with the result, contiguous, in `out`: the
+    /// products of attention. oneDNN reads strided views in place; candle gets contiguous copies.
     pub fn matmul(&self, a: &Tensor, b: &Tensor, out: DType) -> Result<Tensor> {
         match self {
             Backend::OneDnn(lib) if a.device().is_cpu() => lib.matmul(a, b, out),
-            _ => a.matmul(b)?.to_dtype(out),
+            _ => a.contiguous()?.matmul(&b.contiguous()?)?.to_dtype(out),
         }
     }
 }

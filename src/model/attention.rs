@@ -5,8 +5,10 @@
 //! score block stays under [`SCORE_BUDGET`] elements. Peak memory is therefore O(N·window) for the vision
 //! tower and O(N) per chunk for prefill.
 
+use super::fused::Elem;
 use crate::backend::Backend;
 use candle_core::{DType, Result, Tensor};
+use rayon::prelude::*;
 
 /// Upper bound on the elements of one score block (`heads × query rows × keys`): 4 Mi f32 = 16 MiB, small enough for the allocator to reuse between chunks.
 pub const SCORE_BUDGET: usize = 4 << 20;
@@ -56,31 +58,12 @@ pub fn attention(
     // §7.2), which costs no pass of its own.
     let scale = scale as f32;
     match mask {
-        Mask::Segments(cu) => {
-            // [H, S, D] head-major copies, made once.
-            let qh = q.transpose(0, 1)?.contiguous()?;
-            let kh = k.transpose(0, 1)?.contiguous()?;
-            let vh = v.transpose(0, 1)?.contiguous()?;
-            let mut outs = Vec::new();
-            let mut i = 0;
-            while i + 1 < cu.len() {
-                let len = cu[i + 1] - cu[i];
-                let mut j = i + 1;
-                while j + 1 < cu.len() && cu[j + 1] - cu[j] == len {
-                    j += 1;
-                }
-                let runs = j - i;
-                if len > 0 {
-                    outs.push(segment_run(
-                        &qh, &kh, &vh, cu[i], len, runs, groups, scale, backend,
-                    )?);
-                }
-                i = j;
-            }
-            // Each piece is [H, len·runs, D]; stitch along the sequence, then back to token-major.
-            let o = Tensor::cat(&outs, 1)?;
-            o.transpose(0, 1)?.reshape((s, h * d))
-        }
+        Mask::Segments(cu) => match q.dtype() {
+            DType::F32 => segments::<f32>(q, k, v, cu, scale, backend),
+            DType::BF16 => segments::<half::bf16>(q, k, v, cu, scale, backend),
+            DType::F16 => segments::<half::f16>(q, k, v, cu, scale, backend),
+            other => candle_core::bail!("attention in {other:?} is not supported"),
+        },
         Mask::Causal { offset } => {
             let qh = q.transpose(0, 1)?.contiguous()?; // [H, S, D]
             let kh = k.transpose(0, 1)?.contiguous()?; // [KVH, T, D]
@@ -103,7 +86,7 @@ pub fn attention(
                     queries: c,
                     first: offset + a,
                 };
-                let o = weighted_values_masked(&scores, &v_c, scale, backend, Some(causal))?; // [KVH, G·c, D]
+                let o = weighted_values(&scores, &v_c, scale, backend, Some(causal))?; // [KVH, G·c, D]
                 outs.push(o.reshape((h, c, d))?);
                 a += c;
             }
@@ -113,83 +96,150 @@ pub fn attention(
     }
 }
 
-/// `runs` consecutive segments of equal length `len` starting at `start`, as one batched product when they are
-/// short, or in query chunks when a single segment is long.
-#[allow(clippy::too_many_arguments)]
-fn segment_run(
-    qh: &Tensor,
-    kh: &Tensor,
-    vh: &Tensor,
-    start: usize,
-    len: usize,
-    runs: usize,
-    groups: usize,
+/// Non-causal attention inside each segment, all written into one token-major `[S, H·D]` output.
+///
+/// The products read q, k and v where they lie (token-major `[S, H, D]`) through strided views — a batch of
+/// `r` equal windows is `[r, H, len, D]` — so nothing is copied head-major first; the normalisation by the row
+/// sums, the cast to the model dtype and the move back to token-major are one pass ([`write_token_major`]).
+fn segments<T: Elem>(
+    q: &Tensor,
+    k: &Tensor,
+    v: &Tensor,
+    cu: &[usize],
     scale: f32,
     backend: Backend,
 ) -> Result<Tensor> {
-    let (h, _, d) = qh.dims3()?;
-    let kvh = kh.dim(0)?;
-    let per_segment = h * len * len;
-    if per_segment <= budget() {
-        // Batch as many whole segments as fit the budget: [H, r, len, D] → [H·r, len, D].
-        let per_batch = (budget() / per_segment).clamp(1, runs);
-        let mut outs = Vec::new();
-        let mut r0 = 0;
-        while r0 < runs {
-            let r = per_batch.min(runs - r0);
-            let a = start + r0 * len;
-            let q = qh.narrow(1, a, r * len)?.reshape((h * r, len, d))?;
-            let k = kh.narrow(1, a, r * len)?.reshape((kvh, r, len, d))?;
-            let v = vh.narrow(1, a, r * len)?.reshape((kvh, r, len, d))?;
-            let (k, v) = if groups > 1 {
-                (repeat_heads(&k, groups)?, repeat_heads(&v, groups)?)
-            } else {
-                (k, v)
-            };
-            let k = k.reshape((h * r, len, d))?;
-            let v = v.reshape((h * r, len, d))?;
-            let scores = backend.matmul(&q, &k.t()?, DType::F32)?;
-            outs.push(weighted_values(&scores, &v, scale, backend)?.reshape((h, r * len, d))?);
-            r0 += r;
+    let (s, h, d) = q.dims3()?;
+    let groups = h / k.dim(1)?;
+    // Grouped KV heads (none in a released vision tower): repeated once, so every query head has its own.
+    let (k, v) = if groups > 1 {
+        (repeat_kv(k, groups)?, repeat_kv(v, groups)?)
+    } else {
+        (k.contiguous()?, v.contiguous()?)
+    };
+    let q = q.contiguous()?;
+    let mut out: Vec<T> = vec![T::from_f(0.0); s * h * d];
+    let mut i = 0;
+    while i + 1 < cu.len() {
+        let len = cu[i + 1] - cu[i];
+        let mut j = i + 1;
+        while j + 1 < cu.len() && cu[j + 1] - cu[j] == len {
+            j += 1;
         }
-        return Tensor::cat(&outs, 1);
-    }
-    // Long segments: one head at a time, queries in chunks that each see the whole segment. Going head by head
-    // lets a chunk hold budget/len query rows instead of budget/(heads·len), so the keys and values are
-    // re-packed by the matrix products H times less often (this halved the full-attention blocks' time).
-    let mut outs = Vec::new();
-    for r in 0..runs {
-        let a = start + r * len;
-        let chunk = (budget() / len).max(1);
-        let mut heads = Vec::with_capacity(h);
-        for head in 0..h {
-            let k = kh.get(head / groups)?.narrow(0, a, len)?;
-            let v = vh.get(head / groups)?.narrow(0, a, len)?;
-            let kt = k.t()?;
-            let q_head = qh.get(head)?;
-            let mut rows = Vec::new();
-            let mut q0 = 0;
-            while q0 < len {
-                let c = chunk.min(len - q0);
-                let q = q_head.narrow(0, a + q0, c)?;
-                let scores = backend.matmul(&q, &kt, DType::F32)?;
-                rows.push(weighted_values(&scores, &v, scale, backend)?);
-                q0 += c;
+        let (start, runs) = (cu[i], j - i);
+        i = j;
+        if len == 0 {
+            continue;
+        }
+        if h * len * len <= budget() {
+            // Whole segments, as many per batch as fit the budget: `[r, H, len, D]` views of the rows.
+            let per_batch = (budget() / (h * len * len)).clamp(1, runs);
+            let mut r0 = 0;
+            while r0 < runs {
+                let r = per_batch.min(runs - r0);
+                let a = start + r0 * len;
+                let rows = |t: &Tensor| -> Result<Tensor> {
+                    t.narrow(0, a, r * len)?
+                        .reshape((r, len, h, d))?
+                        .permute((0, 2, 1, 3))
+                };
+                let scores = backend.matmul(&rows(&q)?, &rows(&k)?.transpose(2, 3)?, DType::F32)?;
+                let (e, inv) = super::softmax::exp_rows(&scores, scale, T::DTYPE)?;
+                let o = backend.matmul(&e, &rows(&v)?, DType::F32)?; // [r, H, len, D]
+                write_token_major(&mut out, &o, &inv, a, 0, h)?;
+                r0 += r;
             }
-            heads.push(Tensor::cat(&rows, 0)?);
+            continue;
         }
-        outs.push(Tensor::stack(&heads, 0)?);
+        // Long segments: one head at a time, queries in chunks that each see the whole segment. Going head by
+        // head lets a chunk hold budget/len query rows instead of budget/(heads·len), so the keys and values are
+        // re-packed by the products H times less often (this halved the full-attention blocks' time).
+        let chunk = (budget() / len).max(1);
+        for r in 0..runs {
+            let a = start + r * len;
+            for head in 0..h {
+                let of_head = |t: &Tensor, from: usize, n: usize| -> Result<Tensor> {
+                    t.narrow(0, from, n)?.narrow(1, head, 1)?.squeeze(1)
+                };
+                let kt = of_head(&k, a, len)?.t()?; // [D, len]
+                let vh = of_head(&v, a, len)?; // [len, D]
+                let mut q0 = 0;
+                while q0 < len {
+                    let c = chunk.min(len - q0);
+                    let scores = backend.matmul(&of_head(&q, a + q0, c)?, &kt, DType::F32)?;
+                    let (e, inv) = super::softmax::exp_rows(&scores, scale, T::DTYPE)?;
+                    let o = backend.matmul(&e, &vh, DType::F32)?; // [c, D]
+                    write_token_major(&mut out, &o, &inv, a + q0, head, h)?;
+                    q0 += c;
+                }
+            }
+        }
     }
-    Tensor::cat(&outs, 1)
+    Tensor::from_vec(out, (s, h * d), q.device())
 }
 
-/// `softmax(scale · scores) · v` in `v`'s dtype: the exponentials (in `v`'s dtype, as the reference casts the
-/// weights before the product) times `v`, accumulated in f32, then divided by the row sums.
-fn weighted_values(scores: &Tensor, v: &Tensor, scale: f32, backend: Backend) -> Result<Tensor> {
-    weighted_values_masked(scores, v, scale, backend, None)
+/// Writes `o · inv` (`o`: f32 `[B, Hb, L, D]` or `[L, D]` for one head, `inv`: the matching `[.., 1]` inverse
+/// row sums) rounded to `T` into the token-major `out` (`[S, H, D]`): query row `(b, hh, l)` is token
+/// `token0 + b·L + l`, head `head0 + hh`.
+fn write_token_major<T: Elem>(
+    out: &mut [T],
+    o: &Tensor,
+    inv: &Tensor,
+    token0: usize,
+    head0: usize,
+    h: usize,
+) -> Result<()> {
+    let dims = o.dims();
+    let (b, hb, l, d) = match *dims {
+        [b, hb, l, d] => (b, hb, l, d),
+        [l, d] => (1, 1, l, d),
+        _ => candle_core::bail!("attention output of rank {}", dims.len()),
+    };
+    let o = o.contiguous()?;
+    let inv = inv.contiguous()?;
+    let (os, _) = o.storage_and_layout();
+    let (is, _) = inv.storage_and_layout();
+    let (
+        candle_core::Storage::Cpu(candle_core::CpuStorage::F32(ov)),
+        candle_core::Storage::Cpu(candle_core::CpuStorage::F32(iv)),
+    ) = (&*os, &*is)
+    else {
+        candle_core::bail!("attention outputs are f32 on the CPU");
+    };
+    let (ov, iv) = (
+        &ov[o.layout().start_offset()..],
+        &iv[inv.layout().start_offset()..],
+    );
+    out[token0 * h * d..(token0 + b * l) * h * d]
+        .par_chunks_mut(h * d)
+        .enumerate()
+        .for_each(|(t, dst)| {
+            let (bi, li) = (t / l, t % l);
+            for hh in 0..hb {
+                let row = (bi * hb + hh) * l + li;
+                let scale = iv[row];
+                let src = &ov[row * d..(row + 1) * d];
+                let dst = &mut dst[(head0 + hh) * d..(head0 + hh + 1) * d];
+                for (x, y) in dst.iter_mut().zip(src) {
+                    *x = T::from_f(y * scale);
+                }
+            }
+        });
+    Ok(())
 }
 
-fn weighted_values_masked(
+/// Token-major `[T, KVH, D]` → `[T, KVH·groups, D]`: query head j reads KV head j / groups.
+fn repeat_kv(x: &Tensor, groups: usize) -> Result<Tensor> {
+    let (t, kvh, d) = x.dims3()?;
+    x.unsqueeze(2)?
+        .broadcast_as((t, kvh, groups, d))?
+        .contiguous()?
+        .reshape((t, kvh * groups, d))
+}
+
+/// `softmax(scale · scores) · v` in `v`'s dtype under a causal mask: the exponentials (in `v`'s dtype, as the
+/// reference casts the weights before the product) times `v`, accumulated in f32, then divided by the row sums.
+fn weighted_values(
     scores: &Tensor,
     v: &Tensor,
     scale: f32,
@@ -203,8 +253,8 @@ fn weighted_values_masked(
         .to_dtype(v.dtype())
 }
 
-/// `[KVH, …]` → `[KVH·groups, …]`, each KV head repeated for its block of query heads (only used for the
-/// vision tower, where groups is 1 in every released model).
+/// `[KVH, …]` → `[KVH·groups, …]`, each KV head repeated for its block of query heads.
+#[cfg(test)]
 fn repeat_heads(x: &Tensor, groups: usize) -> Result<Tensor> {
     let mut dims = x.dims().to_vec();
     let x = x.unsqueeze(1)?;
@@ -263,9 +313,14 @@ mod tests {
         let cu = [0usize, 4, 8, 8, 12, 20, 23];
         let seg = |i: usize| cu.windows(2).position(|w| w[0] <= i && i < w[1]).unwrap();
         let want = dense_reference(&q, &k, &v, &|i, j| seg(i) == seg(j), 0.3).unwrap();
+        // Grouped KV heads through the batched path too.
+        let (k2, v2) = (rand((23, 2, 8), 4), rand((23, 2, 8), 5));
+        let want_gqa = dense_reference(&q, &k2, &v2, &|i, j| seg(i) == seg(j), 0.3).unwrap();
         for be in Backend::available() {
             let got = attention(&q, &k, &v, Mask::Segments(&cu), 0.3, be).unwrap();
             assert!(max_diff(&want, &got) < 1e-6, "{be:?}");
+            let got = attention(&q, &k2, &v2, Mask::Segments(&cu), 0.3, be).unwrap();
+            assert!(max_diff(&want_gqa, &got) < 1e-6, "{be:?}");
         }
     }
 

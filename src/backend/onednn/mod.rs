@@ -346,7 +346,7 @@ impl OneDnn {
         })
     }
 
-    /// `a · b` for `a: [.., M, K]`, `b: [.., K, N]` (rank 2 or 3, equal batch), any strides with a unit stride
+    /// `a · b` for `a: [.., M, K]`, `b: [.., K, N]` (rank 2 to 4, equal batch), any strides with a unit stride
     /// in one of the two last dimensions (others are made contiguous first); the result is contiguous in
     /// `out` dtype, accumulated in f32.
     pub fn matmul(&self, a: &Tensor, b: &Tensor, out: DType) -> Result<Tensor> {
@@ -362,7 +362,7 @@ impl OneDnn {
         let (ad, bd) = (a.dims(), b.dims());
         let r = ad.len();
         if r != bd.len()
-            || !(2..=3).contains(&r)
+            || !(2..=4).contains(&r)
             || ad[r - 1] != bd[r - 2]
             || ad[..r - 2] != bd[..r - 2]
         {
@@ -569,7 +569,7 @@ fn dt(d: DType) -> Result<c_int> {
 }
 
 fn contiguous_tag(rank: usize) -> c_int {
-    // dnnl_ab (2-D) and dnnl_abc (3-D) are consecutive.
+    // dnnl_ab (2-D), dnnl_abc (3-D) and dnnl_abcd (4-D) are consecutive.
     DNNL_AB + rank as c_int - 2
 }
 
@@ -957,6 +957,20 @@ mod tests {
         let got = lib.matmul(&ab, &bb.t().unwrap(), DType::F32).unwrap();
         assert_eq!(got.dtype(), DType::F32);
         assert!(rel_diff(&got, &want) < 1e-2);
+        // Rank 4 through permuted views, as the windowed attention reads token-major rows: [r, H, len, D]
+        // from [r, len, H, D] storage, and the keys transposed in place.
+        let rows = rand(&[2, 5, 3, 8], 4);
+        let keys = rand(&[2, 5, 3, 8], 5);
+        let q4 = rows.permute((0, 2, 1, 3)).unwrap();
+        let kt4 = keys.permute((0, 2, 3, 1)).unwrap();
+        let got = lib.matmul(&q4, &kt4, DType::F32).unwrap();
+        assert_eq!(got.dims(), &[2, 3, 5, 5]);
+        let want4 = q4
+            .contiguous()
+            .unwrap()
+            .matmul(&kt4.contiguous().unwrap())
+            .unwrap();
+        assert!(rel_diff(&got, &want4) < 1e-6);
         // Mismatched shapes are an error.
         assert!(lib.matmul(&a, &b, DType::F32).is_err());
     }
