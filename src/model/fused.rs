@@ -505,4 +505,45 @@ mod tests {
             &[6, 4]
         );
     }
+
+    /// The portable builds of the row kernels give the same bits as the AVX-512 builds the public functions take
+    /// on this CPU (the compiler never contracts into fused multiply-adds, so vectorising changes nothing).
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn portable_and_avx512_builds_agree_bit_for_bit() {
+        if !has_avx512() {
+            return;
+        }
+        let bits = |v: &[half::bf16]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let vals = |n: usize, seed: u64| -> Vec<half::bf16> {
+            rand(&[n], seed)
+                .to_dtype(DType::BF16)
+                .unwrap()
+                .to_vec1()
+                .unwrap()
+        };
+        let (x, w) = (vals(1283, 1), vals(1283, 2));
+        let (mut a, mut b) = (x.clone(), x.clone());
+        rms_row(&x, &w, &mut a, 1e-6);
+        unsafe { rms_row_avx512(&x, &w, &mut b, 1e-6) };
+        assert_eq!(bits(&a), bits(&b));
+        let y = vals(1283, 3);
+        add_slices(&x, &y, &mut a);
+        unsafe { add_slices_avx512(&x, &y, &mut b) };
+        assert_eq!(bits(&a), bits(&b));
+        let (h, d) = (3, 10);
+        let row = vals(3 * h * d, 4);
+        let ang: Vec<f32> = (0..d / 2).map(|i| i as f32 * 0.37).collect();
+        let (c, s): (Vec<f32>, Vec<f32>) = ang.iter().map(|a| (a.cos(), a.sin())).unzip();
+        let z = half::bf16::ZERO;
+        let (mut q1, mut k1, mut q2, mut k2) = (
+            vec![z; h * d],
+            vec![z; h * d],
+            vec![z; h * d],
+            vec![z; h * d],
+        );
+        rotary_token(&row, &c, &s, &mut q1, &mut k1, h);
+        unsafe { rotary_token_avx512(&row, &c, &s, &mut q2, &mut k2, h) };
+        assert_eq!((bits(&q1), bits(&k1)), (bits(&q2), bits(&k2)));
+    }
 }

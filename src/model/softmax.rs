@@ -347,6 +347,16 @@ mod tests {
         }
         let want: f64 = b.iter().map(|&e| e.to_f64()).sum();
         assert!((bsum as f64 - want).abs() < 1e-5 * want);
+        // The portable loop agrees with the vector kernel (its own exponential has no fused multiply-adds).
+        let mut p = vec![0f32; row.len()];
+        let psum = portable_kernel::<f32>()(&row, &mut p, 1.0);
+        for (a, b) in f.iter().zip(&p) {
+            assert!(
+                (a.to_bits() as i64 - b.to_bits() as i64).abs() <= 2,
+                "{a} vs {b}"
+            );
+        }
+        assert!((psum - sum).abs() <= 1e-5 * sum);
         // The scale multiplies the distance to the row maximum.
         let shifted: Vec<f32> = row.iter().map(|x| x + 3.0).collect();
         let mut g = vec![0f32; row.len()];
