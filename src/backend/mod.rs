@@ -125,11 +125,13 @@ impl Backend {
     }
 
     /// `a · b` (rank 2 to 4, equal batch dimensions, any strides) with the result, contiguous, in `out`: the
-    /// products of attention. oneDNN reads strided views in place; candle gets contiguous copies.
+    /// products of attention. oneDNN reads strided views in place; candle reads rank 2 and 3 views with
+    /// strided rows itself and gets contiguous copies of rank-4 ones (whose batch strides it cannot follow).
     pub fn matmul(&self, a: &Tensor, b: &Tensor, out: DType) -> Result<Tensor> {
         match self {
             Backend::OneDnn(lib) if a.device().is_cpu() => lib.matmul(a, b, out),
-            _ => a.contiguous()?.matmul(&b.contiguous()?)?.to_dtype(out),
+            _ if a.rank() > 3 => a.contiguous()?.matmul(&b.contiguous()?)?.to_dtype(out),
+            _ => a.matmul(b)?.to_dtype(out),
         }
     }
 }
