@@ -231,10 +231,62 @@ fn silu_mul_rows<T: Elem>(gu: &[T], out: &mut [T], inter: usize) {
     }
 }
 
+/// [`silu_mul_rows`] with AVX-512 intrinsics: the exponential with fused multiply-adds, one division for the
+/// sigmoid of either sign, the activation rounded to the model dtype before the product as the reference does.
+///
+/// # Safety
+/// The CPU has AVX-512F; `gu` holds whole `[gate | up]` rows of `2·inter`, `out` the matching `inter` rows.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn silu_mul_rows_avx512<T: Elem>(gu: &[T], out: &mut [T], inter: usize) {
-    silu_mul_rows(gu, out, inter)
+#[target_feature(enable = "avx512f")]
+unsafe fn silu_mul_rows_avx512<T: Elem + super::softmax::avx512::Lanes>(
+    gu: &[T],
+    out: &mut [T],
+    inter: usize,
+) {
+    use super::softmax::avx512::exp16;
+    use std::arch::x86_64::*;
+    let full = inter / 16 * 16;
+    for (o, r) in out.chunks_mut(inter).zip(gu.chunks(2 * inter)) {
+        let (g, u) = r.split_at(inter);
+        let mut i = 0;
+        while i < full {
+            let x = T::load(g.as_ptr().add(i));
+            let magnitude = _mm512_castsi512_ps(_mm512_and_si512(
+                _mm512_castps_si512(x),
+                _mm512_set1_epi32(0x7FFF_FFFF),
+            ));
+            let e = exp16(_mm512_sub_ps(_mm512_setzero_ps(), magnitude));
+            // sigmoid(x) = 1 / (1 + e) for x ≥ 0, e / (1 + e) below, with e = exp(−|x|) (no overflow).
+            let non_negative = _mm512_cmp_ps_mask::<_CMP_GE_OQ>(x, _mm512_setzero_ps());
+            let numerator = _mm512_mask_mov_ps(e, non_negative, _mm512_set1_ps(1.0));
+            let sig = _mm512_div_ps(numerator, _mm512_add_ps(_mm512_set1_ps(1.0), e));
+            let a = T::round(_mm512_mul_ps(x, sig));
+            T::store(
+                _mm512_mul_ps(a, T::load(u.as_ptr().add(i))),
+                o.as_mut_ptr().add(i),
+            );
+            i += 16;
+        }
+        for ((o, g), u) in o[full..].iter_mut().zip(&g[full..]).zip(&u[full..]) {
+            let a = T::from_f(silu(g.f()));
+            *o = T::from_f(a.f() * u.f());
+        }
+    }
+}
+
+/// The AVX-512 SiLU·up kernel where the CPU has it, else the portable loop.
+#[cfg(target_arch = "x86_64")]
+fn silu_kernel<T: Elem + super::softmax::avx512::Lanes>() -> fn(&[T], &mut [T], usize) {
+    if has_avx512() {
+        // SAFETY: AVX-512F is present; `go` passes whole rows of the fused product and of the output.
+        return |s, o, inter| unsafe { silu_mul_rows_avx512(s, o, inter) };
+    }
+    silu_mul_rows::<T>
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn silu_kernel<T: Elem>() -> fn(&[T], &mut [T], usize) {
+    silu_mul_rows::<T>
 }
 
 /// `silu(gate) · up` from the fused `[rows, gate | up]` product (each half `inter` wide) in one pass; None when
@@ -245,27 +297,26 @@ pub fn silu_mul(gu: &Tensor, inter: usize) -> Option<Result<Tensor>> {
         return None;
     }
     *dims.last_mut()? = inter;
-    fn go<T: Elem>(gu: &Tensor, inter: usize, dims: &[usize]) -> Option<Result<Tensor>> {
+    /// `rows(src, out)` runs a block of whole rows.
+    fn go<T: Elem>(
+        gu: &Tensor,
+        inter: usize,
+        dims: &[usize],
+        rows: fn(&[T], &mut [T], usize),
+    ) -> Option<Result<Tensor>> {
         with_slice::<T, _>(gu, |src| {
             let mut out: Vec<T> = vec![T::from_f(0.0); src.len() / 2];
             // Rows in parallel blocks of 16.
             out.par_chunks_mut(inter * 16)
                 .zip(src.par_chunks(2 * inter * 16))
-                .for_each(|(o, s)| {
-                    #[cfg(target_arch = "x86_64")]
-                    if std::is_x86_feature_detected!("avx512f") {
-                        // SAFETY: the CPU supports the features the function was compiled for.
-                        return unsafe { silu_mul_rows_avx512(s, o, inter) };
-                    }
-                    silu_mul_rows(s, o, inter)
-                });
+                .for_each(|(o, s)| rows(s, o, inter));
             Tensor::from_vec(out, dims, &Device::Cpu)
         })
     }
     match gu.dtype() {
-        DType::F32 => go::<f32>(gu, inter, &dims),
-        DType::BF16 => go::<half::bf16>(gu, inter, &dims),
-        DType::F16 => go::<half::f16>(gu, inter, &dims),
+        DType::F32 => go::<f32>(gu, inter, &dims, silu_kernel::<f32>()),
+        DType::BF16 => go::<half::bf16>(gu, inter, &dims, silu_kernel::<half::bf16>()),
+        DType::F16 => go::<half::f16>(gu, inter, &dims, silu_mul_rows::<half::f16>),
         _ => None,
     }
 }
@@ -545,5 +596,46 @@ mod tests {
         rotary_token(&row, &c, &s, &mut q1, &mut k1, h);
         unsafe { rotary_token_avx512(&row, &c, &s, &mut q2, &mut k2, h) };
         assert_eq!((bits(&q1), bits(&k1)), (bits(&q2), bits(&k2)));
+    }
+
+    /// The AVX-512 SiLU·up kernel against the portable loop, over magnitudes from 0 to 100 of both signs: f32
+    /// within a few ulp (its exponential has fused multiply-adds), bf16 at most one unit of the last place apart.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn silu_kernels_agree() {
+        if !has_avx512() {
+            return;
+        }
+        let inter = 1000;
+        let gu: Vec<f32> = (0..2 * inter)
+            .map(|i| {
+                let x = (i % inter) as f32 / 10.0 - 50.0;
+                if i < inter {
+                    x * 2.0
+                } else {
+                    0.5 + x / 100.0
+                }
+            })
+            .collect();
+        let (mut a, mut b) = (vec![0f32; inter], vec![0f32; inter]);
+        silu_mul_rows(&gu, &mut a, inter);
+        unsafe { silu_mul_rows_avx512(&gu, &mut b, inter) };
+        for (x, y) in a.iter().zip(&b) {
+            assert!(
+                (x - y).abs() <= 4.0 * f32::EPSILON * x.abs().max(1e-30),
+                "{x} vs {y}"
+            );
+        }
+        let gb: Vec<half::bf16> = gu.iter().map(|&x| half::bf16::from_f32(x)).collect();
+        let z = half::bf16::ZERO;
+        let (mut a, mut b) = (vec![z; inter], vec![z; inter]);
+        silu_mul_rows(&gb, &mut a, inter);
+        unsafe { silu_mul_rows_avx512(&gb, &mut b, inter) };
+        for (x, y) in a.iter().zip(&b) {
+            assert!(
+                (x.to_bits() as i32 - y.to_bits() as i32).abs() <= 1,
+                "{x} vs {y}"
+            );
+        }
     }
 }

@@ -92,16 +92,29 @@ fn exp_row_impl<T: Elem>(row: &[f32], out: &mut [T], scale: f32) -> f32 {
 /// not contract `a * b + c` itself) and a bf16 rounding without the NaN case exponentials cannot produce. This
 /// loop runs 16 × 10,764² times per full-attention vision block.
 #[cfg(target_arch = "x86_64")]
-mod avx512 {
+pub(crate) mod avx512 {
     use std::arch::x86_64::*;
 
-    /// Where the 16 exponentials go: f32 as they are, or bf16 rounded to nearest even.
-    pub(super) trait Store: Copy {
-        /// Stores `e` at `out` and returns the values as stored, widened to f32.
+    /// 16 lanes of a model dtype as f32: f32 as it is, or bf16 (rounded to nearest even on the way out). The
+    /// rounding has no NaN case: these kernels only round values computed from finite inputs or quiet NaNs.
+    pub(crate) trait Lanes: Copy {
+        /// 16 values from `src`, widened to f32.
+        unsafe fn load(src: *const Self) -> __m512;
+        /// `e` rounded to this type's precision, still as f32 lanes.
+        unsafe fn round(e: __m512) -> __m512;
+        /// Stores `e` rounded at `out` and returns the values as stored, widened to f32.
         unsafe fn store(e: __m512, out: *mut Self) -> __m512;
     }
 
-    impl Store for f32 {
+    impl Lanes for f32 {
+        #[inline(always)]
+        unsafe fn load(src: *const f32) -> __m512 {
+            _mm512_loadu_ps(src)
+        }
+        #[inline(always)]
+        unsafe fn round(e: __m512) -> __m512 {
+            e
+        }
         #[inline(always)]
         unsafe fn store(e: __m512, out: *mut f32) -> __m512 {
             _mm512_storeu_ps(out, e);
@@ -109,22 +122,35 @@ mod avx512 {
         }
     }
 
-    impl Store for half::bf16 {
+    impl Lanes for half::bf16 {
         #[inline(always)]
-        unsafe fn store(e: __m512, out: *mut half::bf16) -> __m512 {
+        unsafe fn load(src: *const half::bf16) -> __m512 {
+            let halves = _mm256_loadu_si256(src as *const __m256i);
+            _mm512_castsi512_ps(_mm512_slli_epi32::<16>(_mm512_cvtepu16_epi32(halves)))
+        }
+        #[inline(always)]
+        unsafe fn round(e: __m512) -> __m512 {
             // Round to nearest even on the bits: add 0x7FFF plus the lowest kept bit, keep the top half.
             let b = _mm512_castps_si512(e);
             let lsb = _mm512_and_si512(_mm512_srli_epi32::<16>(b), _mm512_set1_epi32(1));
             let r = _mm512_add_epi32(_mm512_add_epi32(b, _mm512_set1_epi32(0x7FFF)), lsb);
-            let kept = _mm512_and_si512(r, _mm512_set1_epi32(0xFFFF_0000u32 as i32));
-            let halves = _mm512_cvtepi32_epi16(_mm512_srli_epi32::<16>(kept));
+            _mm512_castsi512_ps(_mm512_and_si512(
+                r,
+                _mm512_set1_epi32(0xFFFF_0000u32 as i32),
+            ))
+        }
+        #[inline(always)]
+        unsafe fn store(e: __m512, out: *mut half::bf16) -> __m512 {
+            let kept = Self::round(e);
+            let halves = _mm512_cvtepi32_epi16(_mm512_srli_epi32::<16>(_mm512_castps_si512(kept)));
             _mm256_storeu_si256(out as *mut __m256i, halves);
-            _mm512_castsi512_ps(kept)
+            kept
         }
     }
 
+    /// `exp(x)` on 16 lanes, the steps of [`super::exp_f32`] with fused multiply-adds; 0 below −87.
     #[inline(always)]
-    unsafe fn exp16(x: __m512) -> __m512 {
+    pub(crate) unsafe fn exp16(x: __m512) -> __m512 {
         let c = _mm512_set1_ps;
         let xc = _mm512_max_ps(x, c(-87.0));
         let t = _mm512_fmadd_ps(xc, c(std::f32::consts::LOG2_E), c(12_582_912.0));
@@ -146,7 +172,7 @@ mod avx512 {
     /// # Safety
     /// The CPU has AVX-512F; `out` has `row.len()` elements.
     #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn exp_row<T: Store + super::Elem>(
+    pub(super) unsafe fn exp_row<T: Lanes + super::Elem>(
         row: &[f32],
         out: &mut [T],
         scale: f32,
@@ -197,7 +223,7 @@ fn portable_kernel<T: Elem>() -> RowKernel<T> {
 
 /// The AVX-512 kernel where the CPU has AVX-512F, else the portable loop.
 #[cfg(target_arch = "x86_64")]
-fn fast_kernel<T: Elem + avx512::Store>() -> RowKernel<T> {
+fn fast_kernel<T: Elem + avx512::Lanes>() -> RowKernel<T> {
     if std::is_x86_feature_detected!("avx512f") {
         // SAFETY: AVX-512F is present; callers pass one row and its output row, of equal lengths.
         return |r, o, s| {
