@@ -51,49 +51,74 @@ pub fn attention(
     scale: f64,
     backend: Backend,
 ) -> Result<Tensor> {
-    let (s, h, d) = q.dims3()?;
-    let (_t, kvh, _) = k.dims3()?;
-    let groups = h / kvh;
     // The scale is applied to the f32 scores inside the softmax kernel (as the reference scales the scores,
     // §7.2), which costs no pass of its own.
     let scale = scale as f32;
-    match mask {
-        Mask::Segments(cu) => match q.dtype() {
-            DType::F32 => segments::<f32>(q, k, v, cu, scale, backend),
-            DType::BF16 => segments::<half::bf16>(q, k, v, cu, scale, backend),
-            DType::F16 => segments::<half::f16>(q, k, v, cu, scale, backend),
-            other => candle_core::bail!("attention in {other:?} is not supported"),
-        },
-        Mask::Causal { offset } => {
-            let qh = q.transpose(0, 1)?.contiguous()?; // [H, S, D]
-            let kh = k.transpose(0, 1)?.contiguous()?; // [KVH, T, D]
-            let vh = v.transpose(0, 1)?.contiguous()?;
-            let t = kh.dim(1)?;
-            let chunk = (budget() / (h * t).max(1)).clamp(1, s.max(1));
-            let mut outs = Vec::new();
-            let mut a = 0;
-            while a < s {
-                let c = chunk.min(s - a);
-                // Keys beyond the last query of the chunk are masked anyway: leave them out.
-                let kv_len = (offset + a + c).min(t);
-                let k_c = kh.narrow(1, 0, kv_len)?;
-                let v_c = vh.narrow(1, 0, kv_len)?;
-                let q_c = qh.narrow(1, a, c)?.reshape((kvh, groups * c, d))?; // query head j → kv head j / groups
-                let scores = backend.matmul(&q_c, &k_c.t()?, DType::F32)?;
-                // Row g·c + i is query i of the chunk (absolute position offset + a + i): it sees keys
-                // 0..=offset + a + i. The mask is applied while exponentiating; no bias tensor is built.
-                let causal = super::softmax::Causal {
-                    queries: c,
-                    first: offset + a,
-                };
-                let o = weighted_values(&scores, &v_c, scale, backend, Some(causal))?; // [KVH, G·c, D]
-                outs.push(o.reshape((h, c, d))?);
-                a += c;
-            }
-            let o = Tensor::cat(&outs, 1)?;
-            o.transpose(0, 1)?.reshape((s, h * d))
-        }
+    match q.dtype() {
+        DType::F32 => attention_in::<f32>(q, k, v, mask, scale, backend),
+        DType::BF16 => attention_in::<half::bf16>(q, k, v, mask, scale, backend),
+        DType::F16 => attention_in::<half::f16>(q, k, v, mask, scale, backend),
+        other => candle_core::bail!("attention in {other:?} is not supported"),
     }
+}
+
+/// [`attention`] with the output in `T`, q's dtype.
+fn attention_in<T: Elem>(
+    q: &Tensor,
+    k: &Tensor,
+    v: &Tensor,
+    mask: Mask,
+    scale: f32,
+    backend: Backend,
+) -> Result<Tensor> {
+    match mask {
+        Mask::Segments(cu) => segments::<T>(q, k, v, cu, scale, backend),
+        Mask::Causal { offset } => causal::<T>(q, k, v, offset, scale, backend),
+    }
+}
+
+/// Causal attention over a KV cache, in query chunks under the score budget, written token-major like
+/// [`segments`] ([`write_token_major`]).
+fn causal<T: Elem>(
+    q: &Tensor,
+    k: &Tensor,
+    v: &Tensor,
+    offset: usize,
+    scale: f32,
+    backend: Backend,
+) -> Result<Tensor> {
+    let (s, h, d) = q.dims3()?;
+    let kvh = k.dim(1)?;
+    let groups = h / kvh;
+    let qh = q.transpose(0, 1)?.contiguous()?; // [H, S, D]
+    let kh = k.transpose(0, 1)?.contiguous()?; // [KVH, T, D]
+    let vh = v.transpose(0, 1)?.contiguous()?;
+    let t = kh.dim(1)?;
+    let chunk = (budget() / (h * t).max(1)).clamp(1, s.max(1));
+    let mut out: Vec<T> = vec![T::from_f(0.0); s * h * d];
+    let mut a = 0;
+    while a < s {
+        let c = chunk.min(s - a);
+        // Keys beyond the last query of the chunk are masked anyway: leave them out.
+        let kv_len = (offset + a + c).min(t);
+        let k_c = kh.narrow(1, 0, kv_len)?;
+        let v_c = vh.narrow(1, 0, kv_len)?;
+        let q_c = qh.narrow(1, a, c)?.reshape((kvh, groups * c, d))?; // query head j → kv head j / groups
+        let scores = backend.matmul(&q_c, &k_c.t()?, DType::F32)?;
+        // Row g·c + i is query i of the chunk (absolute position offset + a + i): it sees keys
+        // 0..=offset + a + i. The mask is applied while exponentiating; no bias tensor is built.
+        let mask = super::softmax::Causal {
+            queries: c,
+            first: offset + a,
+        };
+        // The exponentials in the value dtype, as the reference casts the weights before the product.
+        let (e, inv) = super::softmax::exp_rows_causal(&scores, scale, T::DTYPE, Some(mask))?;
+        let o = backend.matmul(&e, &v_c, DType::F32)?; // [KVH, G·c, D]: query head j's c rows in order
+        let (o, inv) = (o.reshape((1, h, c, d))?, inv.reshape((1, h, c, 1))?);
+        write_token_major(&mut out, &o, &inv, a, 0, h)?;
+        a += c;
+    }
+    Tensor::from_vec(out, (s, h * d), q.device())
 }
 
 /// Non-causal attention inside each segment, all written into one token-major `[S, H·D]` output.
@@ -235,22 +260,6 @@ fn repeat_kv(x: &Tensor, groups: usize) -> Result<Tensor> {
         .broadcast_as((t, kvh, groups, d))?
         .contiguous()?
         .reshape((t, kvh * groups, d))
-}
-
-/// `softmax(scale · scores) · v` in `v`'s dtype under a causal mask: the exponentials (in `v`'s dtype, as the
-/// reference casts the weights before the product) times `v`, accumulated in f32, then divided by the row sums.
-fn weighted_values(
-    scores: &Tensor,
-    v: &Tensor,
-    scale: f32,
-    backend: Backend,
-    causal: Option<super::softmax::Causal>,
-) -> Result<Tensor> {
-    let (e, inv_sum) = super::softmax::exp_rows_causal(scores, scale, v.dtype(), causal)?;
-    backend
-        .matmul(&e, v, DType::F32)?
-        .broadcast_mul(&inv_sum)?
-        .to_dtype(v.dtype())
 }
 
 /// `[KVH, …]` → `[KVH·groups, …]`, each KV head repeated for its block of query heads.
