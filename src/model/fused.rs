@@ -92,7 +92,7 @@ unsafe fn rms_row_avx512<T: Elem>(r: &[T], w: &[T], o: &mut [T], eps: f32) {
 }
 
 /// Whether the element-wise kernels take their AVX-512 builds (the portable builds are SSE2 only).
-fn has_avx512() -> bool {
+pub(crate) fn has_avx512() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         std::is_x86_feature_detected!("avx512f")
@@ -103,20 +103,32 @@ fn has_avx512() -> bool {
     }
 }
 
+/// `$avx512` where the CPU has AVX-512F, else `$portable`, as a `$kernel` fn pointer: the run-time choice of
+/// every element-wise kernel, made once per call. Off x86-64 `$avx512` is not compiled at all.
+macro_rules! pick_kernel {
+    ($kernel:ty; $portable:expr, $avx512:expr) => {{
+        #[cfg(target_arch = "x86_64")]
+        let kernel: $kernel = if $crate::model::fused::has_avx512() {
+            $avx512
+        } else {
+            $portable
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let kernel: $kernel = $portable;
+        kernel
+    }};
+}
+pub(crate) use pick_kernel;
+
 fn rms_rows<T: Elem>(x: &[T], w: &[T], n: usize, eps: f32, dims: &[usize]) -> Result<Tensor> {
     let mut out: Vec<T> = vec![T::from_f(0.0); x.len()];
-    let simd = has_avx512();
+    let row = pick_kernel!(fn(&[T], &[T], &mut [T], f32); rms_row::<T>, |r, w, o, eps| {
+        // SAFETY: chosen only where the CPU has the features the function was compiled for.
+        unsafe { rms_row_avx512(r, w, o, eps) }
+    });
     out.par_chunks_mut(n)
         .zip(x.par_chunks(n))
-        .for_each(|(o, r)| {
-            #[cfg(target_arch = "x86_64")]
-            if simd {
-                // SAFETY: the CPU supports the features the function was compiled for.
-                return unsafe { rms_row_avx512(r, w, o, eps) };
-            }
-            let _ = simd;
-            rms_row(r, w, o, eps)
-        });
+        .for_each(|(o, r)| row(r, w, o, eps));
     Tensor::from_vec(out, dims, &Device::Cpu)
 }
 
@@ -144,19 +156,14 @@ pub fn add(a: &Tensor, b: &Tensor) -> Option<Result<Tensor>> {
         with_slice::<T, _>(a, |xa| {
             with_slice::<T, _>(b, |xb| {
                 let mut out: Vec<T> = vec![T::from_f(0.0); xa.len()];
-                let simd = has_avx512();
+                let add = pick_kernel!(fn(&[T], &[T], &mut [T]); add_slices::<T>, |x, y, o| {
+                    // SAFETY: chosen only where the CPU has the features the function was compiled for.
+                    unsafe { add_slices_avx512(x, y, o) }
+                });
                 const BLOCK: usize = 1 << 16;
                 out.par_chunks_mut(BLOCK)
                     .zip(xa.par_chunks(BLOCK).zip(xb.par_chunks(BLOCK)))
-                    .for_each(|(o, (x, y))| {
-                        #[cfg(target_arch = "x86_64")]
-                        if simd {
-                            // SAFETY: the CPU supports the features the function was compiled for.
-                            return unsafe { add_slices_avx512(x, y, o) };
-                        }
-                        let _ = simd;
-                        add_slices(x, y, o)
-                    });
+                    .for_each(|(o, (x, y))| add(x, y, o));
                 Tensor::from_vec(out, a.dims(), &Device::Cpu)
             })
             .unwrap_or_else(|| {
@@ -274,20 +281,8 @@ unsafe fn silu_mul_rows_avx512<T: Elem + super::softmax::avx512::Lanes>(
     }
 }
 
-/// The AVX-512 SiLU·up kernel where the CPU has it, else the portable loop.
-#[cfg(target_arch = "x86_64")]
-fn silu_kernel<T: Elem + super::softmax::avx512::Lanes>() -> fn(&[T], &mut [T], usize) {
-    if has_avx512() {
-        // SAFETY: AVX-512F is present; `go` passes whole rows of the fused product and of the output.
-        return |s, o, inter| unsafe { silu_mul_rows_avx512(s, o, inter) };
-    }
-    silu_mul_rows::<T>
-}
-
-#[cfg(not(target_arch = "x86_64"))]
-fn silu_kernel<T: Elem>() -> fn(&[T], &mut [T], usize) {
-    silu_mul_rows::<T>
-}
+/// `(fused [gate | up] rows, output rows, inter)`: a block of whole rows of [`silu_mul`].
+type SiluRows<T> = fn(&[T], &mut [T], usize);
 
 /// `silu(gate) · up` from the fused `[rows, gate | up]` product (each half `inter` wide) in one pass; None when
 /// `gu` is not a contiguous CPU tensor of f32/bf16/f16.
@@ -297,12 +292,12 @@ pub fn silu_mul(gu: &Tensor, inter: usize) -> Option<Result<Tensor>> {
         return None;
     }
     *dims.last_mut()? = inter;
-    /// `rows(src, out)` runs a block of whole rows.
+    /// `rows(src, out, inter)` runs a block of whole rows.
     fn go<T: Elem>(
         gu: &Tensor,
         inter: usize,
         dims: &[usize],
-        rows: fn(&[T], &mut [T], usize),
+        rows: SiluRows<T>,
     ) -> Option<Result<Tensor>> {
         with_slice::<T, _>(gu, |src| {
             let mut out: Vec<T> = vec![T::from_f(0.0); src.len() / 2];
@@ -313,13 +308,32 @@ pub fn silu_mul(gu: &Tensor, inter: usize) -> Option<Result<Tensor>> {
             Tensor::from_vec(out, dims, &Device::Cpu)
         })
     }
+    // SAFETY (the AVX-512 kernels): chosen only where the CPU has AVX-512F; `go` passes whole rows of the
+    // fused product and of the output.
     match gu.dtype() {
-        DType::F32 => go::<f32>(gu, inter, &dims, silu_kernel::<f32>()),
-        DType::BF16 => go::<half::bf16>(gu, inter, &dims, silu_kernel::<half::bf16>()),
+        DType::F32 => go::<f32>(
+            gu,
+            inter,
+            &dims,
+            pick_kernel!(SiluRows<f32>; silu_mul_rows::<f32>, |s, o, n| unsafe {
+                silu_mul_rows_avx512(s, o, n)
+            }),
+        ),
+        DType::BF16 => go::<half::bf16>(
+            gu,
+            inter,
+            &dims,
+            pick_kernel!(SiluRows<half::bf16>; silu_mul_rows::<half::bf16>, |s, o, n| unsafe {
+                silu_mul_rows_avx512(s, o, n)
+            }),
+        ),
         DType::F16 => go::<half::f16>(gu, inter, &dims, silu_mul_rows::<half::f16>),
         _ => None,
     }
 }
+
+/// `(row, cos, sin, q out, k out, heads)`: one token of [`rotary_qk`].
+type RotaryToken<T> = fn(&[T], &[f32], &[f32], &mut [T], &mut [T], usize);
 
 /// One token of [`rotary_qk`]: `row` is its `[3, H, D]` qkv, `ct`/`st` its `[D/2]` tables.
 #[inline(always)]
@@ -379,7 +393,11 @@ pub fn rotary_qk(qkv: &Tensor, cos: &Tensor, sin: &Tensor) -> Option<Result<(Ten
                     let half = d / 2;
                     let mut q: Vec<T> = vec![T::from_f(0.0); n * h * d];
                     let mut k: Vec<T> = vec![T::from_f(0.0); n * h * d];
-                    let simd = has_avx512();
+                    let token: RotaryToken<T> =
+                        pick_kernel!(RotaryToken<T>; rotary_token::<T>, |x, c, s, q, k, h| {
+                            // SAFETY: chosen only where the CPU has the features the function was compiled for.
+                            unsafe { rotary_token_avx512(x, c, s, q, k, h) }
+                        });
                     q.par_chunks_mut(h * d)
                         .zip(k.par_chunks_mut(h * d))
                         .enumerate()
@@ -387,13 +405,7 @@ pub fn rotary_qk(qkv: &Tensor, cos: &Tensor, sin: &Tensor) -> Option<Result<(Ten
                             let row = &src[t * 3 * h * d..(t + 1) * 3 * h * d];
                             let (ct, st) =
                                 (&c[t * half..(t + 1) * half], &s[t * half..(t + 1) * half]);
-                            #[cfg(target_arch = "x86_64")]
-                            if simd {
-                                // SAFETY: the CPU supports the features the function was compiled for.
-                                return unsafe { rotary_token_avx512(row, ct, st, qo, ko, h) };
-                            }
-                            let _ = simd;
-                            rotary_token(row, ct, st, qo, ko, h)
+                            token(row, ct, st, qo, ko, h)
                         });
                     Ok((
                         Tensor::from_vec(q, (n, h, d), &Device::Cpu)?,
@@ -526,24 +538,15 @@ mod tests {
             let got = add(&a, &b).unwrap().unwrap();
             let want = (&a + &b).unwrap();
             assert_eq!(got.dtype(), dt);
-            let (g, w) = (
-                got.to_dtype(DType::F32)
+            let bits = |t: &Tensor| -> Vec<u32> {
+                let v = t.to_dtype(DType::F32).unwrap().flatten_all().unwrap();
+                v.to_vec1::<f32>()
                     .unwrap()
-                    .flatten_all()
-                    .unwrap()
-                    .to_vec1::<f32>()
-                    .unwrap(),
-                want.to_dtype(DType::F32)
-                    .unwrap()
-                    .flatten_all()
-                    .unwrap()
-                    .to_vec1::<f32>()
-                    .unwrap(),
-            );
-            assert!(
-                g.iter().zip(&w).all(|(x, y)| x.to_bits() == y.to_bits()),
-                "{dt:?}"
-            );
+                    .iter()
+                    .map(|x| x.to_bits())
+                    .collect()
+            };
+            assert!(bits(&got) == bits(&want), "{dt:?}");
         }
         // Shapes that differ, or a strided operand, are left to candle.
         assert!(add(&a, &a.narrow(1, 0, 5).unwrap()).is_none());

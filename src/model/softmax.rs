@@ -5,7 +5,7 @@
 //! branch-free exponential that the compiler vectorises (Cody–Waite range reduction and the Cephes `expf`
 //! polynomial, within 2 ulp of `expf`) and writes the weights straight in the value dtype.
 
-use super::fused::Elem;
+use super::fused::{pick_kernel, Elem};
 use candle_core::{CpuStorage, DType, Result, Tensor};
 use rayon::prelude::*;
 
@@ -224,14 +224,11 @@ fn portable_kernel<T: Elem>() -> RowKernel<T> {
 /// The AVX-512 kernel where the CPU has AVX-512F, else the portable loop.
 #[cfg(target_arch = "x86_64")]
 fn fast_kernel<T: Elem + avx512::Lanes>() -> RowKernel<T> {
-    if std::is_x86_feature_detected!("avx512f") {
-        // SAFETY: AVX-512F is present; callers pass one row and its output row, of equal lengths.
-        return |r, o, s| {
-            assert_eq!(r.len(), o.len());
-            unsafe { avx512::exp_row(r, o, s) }
-        };
-    }
-    portable_kernel()
+    pick_kernel!(RowKernel<T>; portable_kernel::<T>(), |r, o, s| {
+        assert_eq!(r.len(), o.len());
+        // SAFETY: chosen only where the CPU has AVX-512F; one row and its output row, of equal lengths.
+        unsafe { avx512::exp_row(r, o, s) }
+    })
 }
 
 #[cfg(not(target_arch = "x86_64"))]
