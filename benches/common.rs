@@ -5,6 +5,7 @@ use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use gta1::backend::Backend;
 use gta1::model::config::ModelConfig;
+use gta1::model::layers::Products;
 use gta1::preprocess::RgbImage;
 
 pub fn config_7b() -> ModelConfig {
@@ -19,7 +20,7 @@ pub fn config_7b() -> ModelConfig {
 /// `VarMap`; the real load then uses plain tensors, because `Var`s would make candle record a backprop graph
 /// that keeps every intermediate alive.
 pub fn with_random_weights<T>(
-    load: impl Fn(VarBuilder<'static>, Backend) -> candle_core::Result<T>,
+    load: impl Fn(VarBuilder<'static>, Products) -> candle_core::Result<T>,
 ) -> T {
     with_random_weights_on(Backend::Candle, DType::F32, load)
 }
@@ -28,13 +29,13 @@ pub fn with_random_weights<T>(
 pub fn with_random_weights_on<T>(
     backend: Backend,
     dtype: DType,
-    load: impl Fn(VarBuilder<'static>, Backend) -> candle_core::Result<T>,
+    load: impl Fn(VarBuilder<'static>, Products) -> candle_core::Result<T>,
 ) -> T {
     let map = VarMap::new();
     drop(
         load(
             VarBuilder::from_varmap(&map, DType::F32, &Device::Cpu),
-            Backend::Candle,
+            Products::new(Backend::Candle, DType::F32),
         )
         .unwrap(),
     );
@@ -52,7 +53,7 @@ pub fn with_random_weights_on<T>(
         .collect();
     load(
         VarBuilder::from_tensors(tensors, dtype, &Device::Cpu),
-        backend,
+        Products::new(backend, dtype),
     )
     .unwrap()
 }

@@ -15,7 +15,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use gta1::backend::Backend;
 use gta1::model::attention::{attention, Mask};
 use gta1::model::config::PreprocessorConfig;
-use gta1::model::layers::{Epilogue, Linear};
+use gta1::model::layers::{Epilogue, Linear, Products};
 use gta1::model::text::TextModel;
 use gta1::model::vision::{VisionBlock, WindowLayout};
 use gta1::preprocess::{ImageProcessor, PixelBudget};
@@ -143,6 +143,22 @@ fn configs() -> Vec<(String, Backend, DType)> {
         .collect()
 }
 
+/// The `Linear` configurations: each backend in f32 and bf16, and f32 products on bf16 weights (widened).
+fn linear_configs() -> Vec<(String, Products)> {
+    let mut v: Vec<(String, Products)> = configs()
+        .into_iter()
+        .map(|(name, b, d)| (name, Products::new(b, d)))
+        .collect();
+    for b in Backend::available() {
+        let p = Products {
+            storage: DType::BF16,
+            ..Products::new(b, DType::F32)
+        };
+        v.push((format!("{}_f32_on_bf16_weights", b.name()), p));
+    }
+    v
+}
+
 /// One product through the `Linear` seam: the vision MLP shape (10,764 × 1,280 → 3,420) and a decode step of
 /// the 7B MLP (1 × 3,584 → 18,944), on each backend and dtype.
 fn linear(c: &mut Criterion) {
@@ -150,10 +166,10 @@ fn linear(c: &mut Criterion) {
     let mut g = c.benchmark_group("linear");
     g.sample_size(10);
     for (m, k, n) in [(10764usize, 1280usize, 3420usize), (1, 3584, 18944)] {
-        for (name, backend, dtype) in configs() {
-            let w = randn(&[n, k]).to_dtype(dtype).unwrap();
-            let lin = Linear::new(w, None, Epilogue::None, backend).unwrap();
-            let x = randn(&[m, k]).to_dtype(dtype).unwrap();
+        for (name, products) in linear_configs() {
+            let w = randn(&[n, k]).to_dtype(products.storage).unwrap();
+            let lin = Linear::new(w, None, Epilogue::None, products).unwrap();
+            let x = randn(&[m, k]).to_dtype(products.compute).unwrap();
             g.bench_function(format!("{m}x{k}x{n}/{name}"), |b| {
                 b.iter(|| lin.forward(&x).unwrap())
             });

@@ -141,7 +141,7 @@ fn main() {
         randn(&[cfg.text.vocab_size, cfg.text.hidden_size]),
         None,
         gta1::model::layers::Epilogue::None,
-        gta1::backend::Backend::Candle,
+        gta1::model::layers::Products::new(gta1::backend::Backend::Candle, dtype),
     )
     .unwrap();
     let h = randn(&[1, cfg.text.hidden_size]);

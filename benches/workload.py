@@ -7,6 +7,12 @@ transformers mode (docs/performance.md has the targets).
     python benches/workload.py make-checkpoint --out /tmp/gta1-7b-2l   # once, ~4.5 GB bf16
     python benches/workload.py run --checkpoint /tmp/gta1-7b-2l --gta1 target/release/gta1 [--threads 2]
 
+    # all 28 layers (16.6 GB), written with numpy alone (no torch), run with default flags:
+    python benches/workload.py make-checkpoint --layers 28 --writer numpy --out /tmp/gta1-7b-28l
+    python benches/workload.py run --checkpoint /tmp/gta1-7b-28l --gta1-configs auto:auto --torch-dtypes ""
+
+A `--gta1-configs` entry is backend:dtype[:weights-dtype], e.g. onednn:f32:f32 for f32 copies of the weights.
+
 `--tokenizer` (default tests/data/qwen2.5-vl-tokenizer) holds the real Qwen2.5-VL tokenizer and chat template.
 Needs torch, transformers 5.x, pillow, numpy, safetensors. Each configuration runs in its own process; peak RSS is
 that process's (/usr/bin/time), load time excluded from the call time on both sides.
@@ -56,7 +62,96 @@ def cpu_flags():
     return []
 
 
+def qwen25vl_tensors(cfg):
+    """(name, shape) of every tensor of a Qwen2.5-VL checkpoint (hub names), from its config."""
+    v = cfg["vision_config"]
+    vh, vi, m = v["hidden_size"], v["intermediate_size"], v["hidden_size"] * v["spatial_merge_size"] ** 2
+    h, i = cfg["hidden_size"], cfg["intermediate_size"]
+    kv = cfg["num_key_value_heads"] * (h // cfg["num_attention_heads"])
+    t = [("visual.patch_embed.proj.weight", [vh, v["in_chans"], v["temporal_patch_size"], v["patch_size"],
+                                             v["patch_size"]])]
+    for b in range(v["depth"]):
+        p = f"visual.blocks.{b}."
+        t += [(p + "norm1.weight", [vh]), (p + "norm2.weight", [vh]),
+              (p + "attn.qkv.weight", [3 * vh, vh]), (p + "attn.qkv.bias", [3 * vh]),
+              (p + "attn.proj.weight", [vh, vh]), (p + "attn.proj.bias", [vh])]
+        for n, shape in [("gate_proj", [vi, vh]), ("up_proj", [vi, vh]), ("down_proj", [vh, vi])]:
+            t += [(p + f"mlp.{n}.weight", shape), (p + f"mlp.{n}.bias", [shape[0]])]
+    t += [("visual.merger.ln_q.weight", [vh]), ("visual.merger.mlp.0.weight", [m, m]),
+          ("visual.merger.mlp.0.bias", [m]), ("visual.merger.mlp.2.weight", [cfg["hidden_size"], m]),
+          ("visual.merger.mlp.2.bias", [cfg["hidden_size"]])]
+    t += [("model.embed_tokens.weight", [cfg["vocab_size"], h])]
+    for layer in range(cfg["num_hidden_layers"]):
+        p = f"model.layers.{layer}."
+        t += [(p + "input_layernorm.weight", [h]), (p + "post_attention_layernorm.weight", [h])]
+        for n, o, bias in [("q_proj", h, True), ("k_proj", kv, True), ("v_proj", kv, True), ("o_proj", h, False)]:
+            t += [(p + f"self_attn.{n}.weight", [o, h])] + ([(p + f"self_attn.{n}.bias", [o])] if bias else [])
+        t += [(p + "mlp.gate_proj.weight", [i, h]), (p + "mlp.up_proj.weight", [i, h]),
+              (p + "mlp.down_proj.weight", [h, i])]
+    t += [("model.norm.weight", [h])]
+    if not cfg.get("tie_word_embeddings", False):
+        t += [("lm_head.weight", [cfg["vocab_size"], h])]
+    return t
+
+
+def make_checkpoint_numpy(cfg, out, shard_bytes=5 << 30):
+    """Writes random bf16 safetensors shards (N(0, 0.02), norms at 1) with numpy alone: bf16 is the top half of
+    each f32, rounded to nearest even."""
+    rng = np.random.default_rng(0)
+    tensors = qwen25vl_tensors(cfg)
+    shards, cur, size = [], [], 0
+    for name, shape in tensors:
+        n = int(np.prod(shape)) * 2
+        if cur and size + n > shard_bytes:
+            shards.append(cur)
+            cur, size = [], 0
+        cur.append((name, shape))
+        size += n
+    shards.append(cur)
+    weight_map = {}
+    for k, shard in enumerate(shards):
+        fname = f"model-{k + 1:05d}-of-{len(shards):05d}.safetensors"
+        header, off = {}, 0
+        for name, shape in shard:
+            n = int(np.prod(shape)) * 2
+            header[name] = {"dtype": "BF16", "shape": shape, "data_offsets": [off, off + n]}
+            off += n
+            weight_map[name] = fname
+        hb = json.dumps(header).encode()
+        hb += b" " * (-len(hb) % 8)
+        with open(out / fname, "wb") as f:
+            f.write(len(hb).to_bytes(8, "little"))
+            f.write(hb)
+            for name, shape in shard:
+                count = int(np.prod(shape))
+                for start in range(0, count, 1 << 26):
+                    c = min(1 << 26, count - start)
+                    if name.endswith("norm.weight") or "layernorm" in name or "norm1" in name or "norm2" in name \
+                            or "ln_q" in name:
+                        x = np.ones(c, np.float32)
+                    else:
+                        x = rng.standard_normal(c, np.float32) * np.float32(0.02)
+                    b = x.view(np.uint32)
+                    f.write(((b + 0x7FFF + ((b >> 16) & 1)) >> 16).astype(np.uint16).tobytes())
+        print(f"wrote {out / fname}", flush=True)
+    (out / "model.safetensors.index.json").write_text(json.dumps({"metadata": {}, "weight_map": weight_map}))
+
+
 def make_checkpoint(args):
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if args.writer == "numpy":
+        cfg = json.loads((CONFIG_DIR / "config.json").read_text())
+        cfg["num_hidden_layers"] = args.layers
+        (out / "config.json").write_text(json.dumps(cfg, indent=1))
+        make_checkpoint_numpy(cfg, out)
+        for f in ["preprocessor_config.json", "generation_config.json"]:
+            shutil.copy(CONFIG_DIR / f, out / f)
+        for f in Path(args.tokenizer).iterdir():
+            if f.name.startswith(("tokenizer", "chat_template", "vocab", "merges")):
+                shutil.copy(f, out / f.name)
+        print(f"wrote {out}")
+        return
     import torch
     from transformers import Qwen2_5_VLConfig, Qwen2_5_VLForConditionalGeneration
 
@@ -138,11 +233,12 @@ def run(args):
     timer = ["/usr/bin/time", "-f", "PEAK_RSS_KB %M"]
     rows = []
     print(f"CPU: {cpu_model()} ({', '.join(cpu_flags())}), {args.threads} threads, {os.cpu_count()} cores seen")
-    for backend, dtype in [tuple(c.split(":")) for c in args.gta1_configs.split(",")]:
+    for spec in args.gta1_configs.split(","):
+        backend, dtype, weights = (spec.split(":") + ["auto"])[:3]
         cmd = timer + [
             args.gta1, "ground", "--model", args.checkpoint, "--profile", "gta1-7b", "--json",
             "--image", str(image), "--max-new-tokens", str(NEW_TOKENS), "--backend", backend,
-            "--dtype", dtype, "--threads", str(args.threads), INSTRUCTION,
+            "--dtype", dtype, "--weights-dtype", weights, "--threads", str(args.threads), INSTRUCTION,
         ]
         # Exit 3 is "the answer has no point", the usual outcome with random weights.
         out, rss = run_child(cmd, env, ok=(0, 3))
@@ -150,7 +246,8 @@ def run(args):
         r = r[0] if isinstance(r, list) else r
         t = r["timings_ms"]
         rows.append({
-            "who": f"gta1 {backend} {dtype}", "seconds": t["total"] / 1e3, "rss_mib": rss,
+            "who": f"gta1 {backend} {dtype}" + (f" (weights {weights})" if weights != "auto" else ""),
+            "seconds": t["total"] / 1e3, "rss_mib": rss,
             "new_tokens": r["generated_tokens"],
             "stages": {k: round(v / 1e3, 2) for k, v in t.items() if isinstance(v, (int, float))},
         })
@@ -184,6 +281,8 @@ def main():
     m.add_argument("--tokenizer", default=str(ROOT / "tests" / "data" / "qwen2.5-vl-tokenizer"))
     m.add_argument("--out", required=True)
     m.add_argument("--layers", type=int, default=2)
+    m.add_argument("--writer", choices=["transformers", "numpy"], default="transformers",
+                   help="numpy: random bf16 shards written directly (no torch needed)")
     r = sub.add_parser("run")
     r.add_argument("--checkpoint", required=True)
     r.add_argument("--gta1", default=str(ROOT / "target" / "release" / "gta1"))

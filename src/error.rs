@@ -26,6 +26,9 @@ pub enum Error {
     /// Inputs are inconsistent (e.g. image tokens vs images).
     #[error("invalid input: {0}")]
     Input(String),
+    /// The model does not fit the memory available (said before loading, with what to try).
+    #[error("not enough memory: {0}")]
+    Memory(String),
     /// The caller stopped wanting the result (client gone, timeout).
     #[error("cancelled")]
     Cancelled,
@@ -58,6 +61,7 @@ impl Error {
             Error::Io { .. }
             | Error::Config { .. }
             | Error::Weights(_)
+            | Error::Memory(_)
             | Error::Internal(_)
             | Error::Candle(_) => Cause::Server,
         }

@@ -1,7 +1,7 @@
 //! The `gta1` command line: argument parsing and wiring only.
 
 use clap::{Args, Parser, Subcommand};
-use gta1::backend::{configure_threads, Backend, BackendKind, DTypeChoice};
+use gta1::backend::{configure_threads, Backend, BackendKind, DTypeChoice, WeightsChoice};
 use gta1::grounding::hub::{resolve_model, DEFAULT_MODEL};
 use gta1::grounding::profile::{Profile, DEFAULT_PROFILE};
 use gta1::grounding::{GroundOptions, GroundResult, Grounder};
@@ -238,6 +238,11 @@ struct ComputeArgs {
     /// Compute dtype: auto (bf16 on oneDNN with native bf16, i.e. AMX or AVX-512 BF16; else f32), bf16, f32, f16.
     #[arg(long, env = "GTA1_DTYPE", value_enum, default_value_t = DTypeChoice::Auto)]
     dtype: DTypeChoice,
+    /// Dtype the weights are kept in: auto (a bf16/f16 checkpoint stays as stored when the products are
+    /// f32, widened at each product; else the compute dtype; checked against the memory available), bf16,
+    /// f16, f32.
+    #[arg(long, env = "GTA1_WEIGHTS_DTYPE", value_enum, default_value_t = WeightsChoice::Auto)]
+    weights_dtype: WeightsChoice,
     /// Worker threads for the products and element-wise ops (default: the cores available).
     #[arg(long, env = "GTA1_THREADS")]
     threads: Option<usize>,
@@ -260,7 +265,7 @@ impl ComputeArgs {
         };
         let threads = configure_threads(self.threads);
         let backend = Backend::select(self.backend).map_err(usage)?;
-        let dtype = backend.dtype(self.dtype);
+        let dtype = backend.compute_dtype(self.dtype).map_err(usage)?;
         tracing::info!(
             backend = %backend.describe(),
             dtype = ?dtype,
@@ -271,6 +276,7 @@ impl ComputeArgs {
             device,
             dtype,
             backend,
+            weights: self.weights_dtype,
         })
     }
 }
@@ -578,6 +584,11 @@ fn ground(args: GroundArgs) -> CliResult<u8> {
         },
     };
     let dir = resolve_model(&args.model, args.revision.as_deref()).map_err(classify)?;
+    // The memory check sizes the working set for the largest image this call may use.
+    let mut profile = profile;
+    if let Some(p) = args.max_pixels {
+        profile.max_pixels = p;
+    }
     let grounder =
         Grounder::load(&dir, profile, &compute, CacheConfig::default()).map_err(classify)?;
     let opts = GroundOptions {

@@ -342,8 +342,17 @@ fn every_backend_and_dtype_grounds_the_scripted_answer() {
     let model = fixtures().join("tiny-scripted");
     let expected = std::fs::read_to_string(model.join("EXPECTED_ANSWER")).unwrap();
     let mut configs = vec![("candle", "f32"), ("candle", "bf16")];
-    if gta1::backend::Backend::available().len() > 1 {
-        configs.extend([("onednn", "f32"), ("onednn", "bf16"), ("auto", "auto")]);
+    let onednn = gta1::backend::Backend::available()
+        .into_iter()
+        .find_map(|b| match b {
+            gta1::backend::Backend::OneDnn(lib) => Some(lib),
+            _ => None,
+        });
+    if let Some(lib) = onednn {
+        configs.extend([("onednn", "f32"), ("auto", "auto")]);
+        if lib.computes(candle_core::DType::BF16) {
+            configs.push(("onednn", "bf16"));
+        }
     }
     for (backend, dtype) in configs {
         let out = gta1()
@@ -422,4 +431,98 @@ fn a_missing_onednn_is_an_error_for_onednn_and_a_warning_for_auto() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--device cpu"));
+}
+
+/// Where oneDNN has no bf16 products, `--dtype bf16` says so and what works here instead of failing in
+/// oneDNN's words.
+#[test]
+fn bf16_compute_without_the_instructions_is_refused_with_what_works() {
+    let Some(lib) = gta1::backend::Backend::available()
+        .into_iter()
+        .find_map(|b| match b {
+            gta1::backend::Backend::OneDnn(lib) => Some(lib),
+            _ => None,
+        })
+    else {
+        return;
+    };
+    if lib.computes(candle_core::DType::BF16) {
+        return; // this CPU has bf16 products: covered by every_backend_and_dtype_grounds_the_scripted_answer
+    }
+    let out = gta1()
+        .args([
+            "ground",
+            "--profile",
+            "gta1-7b",
+            "--backend",
+            "onednn",
+            "--dtype",
+            "bf16",
+        ])
+        .arg("--model")
+        .arg(fixtures().join("tiny-scripted"))
+        .arg("--image")
+        .arg(fixtures().join("image_a.png"))
+        .arg("the Save button")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("AVX-512 BF16 or AMX") && err.contains("--dtype auto"),
+        "{err}"
+    );
+}
+
+/// A bf16 checkpoint computed in f32 keeps its weights in bf16 (logged), answers as with f32 weights, and a
+/// model that cannot fit the memory available is refused before loading with what to try.
+#[test]
+fn bf16_weights_stay_bf16_for_f32_products_and_memory_is_checked() {
+    let model = fixtures().join("tiny-bf16");
+    let run = |extra: &[&str], env: Option<(&str, &str)>| {
+        let mut c = gta1();
+        c.args([
+            "ground",
+            "--profile",
+            "gta1-7b",
+            "--json",
+            "--max-new-tokens",
+            "6",
+        ])
+        .args(["--backend", "candle", "--dtype", "f32"])
+        .args(extra)
+        .arg("--model")
+        .arg(&model)
+        .arg("--image")
+        .arg(fixtures().join("image_a.png"))
+        .arg("the Save button")
+        .env("RUST_LOG", "info");
+        if let Some((k, v)) = env {
+            c.env(k, v);
+        }
+        c.output().unwrap()
+    };
+    let kept = run(&[], None);
+    let err = String::from_utf8_lossy(&kept.stderr);
+    assert!(matches!(kept.status.code(), Some(0 | 3)), "{err}");
+    assert!(
+        err.contains("weights=BF16") && err.contains("compute=F32"),
+        "{err}"
+    );
+    let widened: serde_json::Value = serde_json::from_slice(&kept.stdout).unwrap();
+    let f32_weights = run(&["--weights-dtype", "f32"], None);
+    let err = String::from_utf8_lossy(&f32_weights.stderr);
+    assert!(err.contains("weights=F32"), "{err}");
+    let full: serde_json::Value = serde_json::from_slice(&f32_weights.stdout).unwrap();
+    assert_eq!(widened["raw"], full["raw"]);
+    // 1 MiB is too little for anything: refused before loading, saying how much is needed and what to try.
+    let out = run(&[], Some(("GTA1_MEMORY_AVAILABLE", "1M")));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("not enough memory")
+            && err.contains("GiB is available (GTA1_MEMORY_AVAILABLE)")
+            && err.contains("smaller model"),
+        "{err}"
+    );
 }

@@ -37,6 +37,7 @@ fn check_checkpoint_on(name: &str, dtype: DType, backend: Backend) -> Report {
         device: Device::Cpu,
         dtype,
         backend,
+        weights: Default::default(),
     };
     let model = Qwen25VL::load(&dir, &files.config, &compute).unwrap();
     let name = &format!("{name} on {}", backend.name());
@@ -231,6 +232,7 @@ fn f32_top2_gap(
         device: Device::Cpu,
         dtype: DType::F32,
         backend,
+        weights: Default::default(),
     };
     let model = Qwen25VL::load(dir, &files.config, &compute).unwrap();
     let vis = vis.to_dtype(DType::F32).unwrap();

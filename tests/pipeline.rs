@@ -16,6 +16,7 @@ fn grounder(model: &str, backend: Backend, caches: CacheConfig) -> Grounder {
         device: candle_core::Device::Cpu,
         dtype: DType::F32,
         backend,
+        weights: Default::default(),
     };
     Grounder::load(
         &fixtures().join(model),

@@ -69,6 +69,21 @@ fn every_endpoint() {
     assert_eq!(models["object"], "list");
     // A local checkpoint is shown by its directory's name, not its path on the server.
     assert_eq!(models["data"][0]["id"], "tiny-scripted");
+    // Where and how it computes: device, backend, compute and weight dtypes (here and in /health).
+    let compute = &models["data"][0]["compute"];
+    assert_eq!(compute["device"], "cpu", "{compute}");
+    assert!(compute["backend"].is_string(), "{compute}");
+    assert!(
+        ["f32", "bf16"].contains(&compute["dtype"].as_str().unwrap()),
+        "{compute}"
+    );
+    assert!(compute["weights_dtype"].is_string(), "{compute}");
+    let health: Value = ureq::get(&s.url("/health"))
+        .call()
+        .unwrap()
+        .into_json()
+        .unwrap();
+    assert_eq!(&health["compute"], compute);
     let spec: Value = ureq::get(&s.url("/openapi.json"))
         .call()
         .unwrap()

@@ -5,6 +5,7 @@
 //! whatever computes its products.
 
 pub mod onednn;
+pub mod widening;
 
 use candle_core::{DType, Result, Tensor};
 use onednn::OneDnn;
@@ -30,6 +31,38 @@ pub enum DTypeChoice {
     Bf16,
     F32,
     F16,
+}
+
+/// `--weights-dtype`: the dtype the product weights (and token embeddings) are kept in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Default)]
+pub enum WeightsChoice {
+    /// The checkpoint's bf16/f16 when the products are f32 (widened at each product), else the compute
+    /// dtype; checked against the memory available before loading.
+    #[default]
+    Auto,
+    Bf16,
+    F16,
+    F32,
+}
+
+impl WeightsChoice {
+    pub fn dtype(self) -> Option<DType> {
+        match self {
+            WeightsChoice::Auto => None,
+            WeightsChoice::Bf16 => Some(DType::BF16),
+            WeightsChoice::F16 => Some(DType::F16),
+            WeightsChoice::F32 => Some(DType::F32),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            WeightsChoice::Auto => "auto",
+            WeightsChoice::Bf16 => "bf16",
+            WeightsChoice::F16 => "f16",
+            WeightsChoice::F32 => "f32",
+        }
+    }
 }
 
 /// The chosen backend. Cheap to copy; the oneDNN variant points at the process-wide library.
@@ -101,6 +134,26 @@ impl Backend {
                 Backend::OneDnn(lib) if lib.native_bf16() => DType::BF16,
                 _ => DType::F32,
             },
+        }
+    }
+
+    /// `--dtype` resolved, or a message saying why this CPU cannot compute in it and what works here
+    /// (oneDNN has no bf16 or f16 products on CPUs without the instructions for them).
+    pub fn compute_dtype(&self, choice: DTypeChoice) -> std::result::Result<DType, String> {
+        let dtype = self.dtype(choice);
+        match self {
+            Backend::OneDnn(lib) if !lib.computes(dtype) => {
+                let needs = match dtype {
+                    DType::F16 => "AVX-512 FP16 or AMX-FP16",
+                    _ => "AVX-512 BF16 or AMX",
+                };
+                Err(format!(
+                    "--dtype {}: oneDNN has no {dtype:?} products on this CPU (instruction set {}): they need                      {needs}. Use --dtype auto, which keeps bf16/f16 weights as stored and computes in f32                      (the f32 results, half the weight memory), or --backend candle to emulate {dtype:?} (slow)",
+                    format!("{dtype:?}").to_lowercase(),
+                    lib.isa_name()
+                ))
+            }
+            _ => Ok(dtype),
         }
     }
 

@@ -174,6 +174,34 @@ pub struct Engine {
     pub profile_name: Arc<str>,
     pub context_length: usize,
     pub stop_ids: Arc<[u32]>,
+    /// Where and how the model computes, for `/health`, `/v1/models` and the log.
+    pub compute: Arc<ComputeInfo>,
+}
+
+/// Device, backend and dtypes of the loaded model.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ComputeInfo {
+    pub device: String,
+    pub backend: String,
+    /// The dtype of activations and products.
+    pub dtype: String,
+    /// The dtype the weights are kept in (bf16 with f32 products: widened at each product).
+    pub weights_dtype: String,
+}
+
+impl ComputeInfo {
+    pub fn of(model: &crate::model::Qwen25VL) -> Self {
+        let name = |d: candle_core::DType| format!("{d:?}").to_lowercase();
+        Self {
+            device: match model.device() {
+                candle_core::Device::Cpu => "cpu".into(),
+                other => format!("{other:?}").to_lowercase(),
+            },
+            backend: model.backend().describe(),
+            dtype: name(model.dtype()),
+            weights_dtype: name(model.storage_dtype()),
+        }
+    }
 }
 
 impl Engine {
@@ -186,6 +214,7 @@ impl Engine {
         let context_length = grounder.pipeline.context_length();
         let profile_name: Arc<str> = grounder.profile.name.as_str().into();
         let stop_ids: Arc<[u32]> = grounder.pipeline.stop_ids.clone().into();
+        let compute = Arc::new(ComputeInfo::of(&grounder.pipeline.model));
         let m = metrics.clone();
         std::thread::Builder::new()
             .name("gta1-model".into())
@@ -206,6 +235,7 @@ impl Engine {
             profile_name,
             context_length,
             stop_ids,
+            compute,
         }
     }
 

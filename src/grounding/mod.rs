@@ -93,9 +93,63 @@ impl Grounder {
         // Checked before the weights load; the config files are read once.
         let files = crate::model::config::CheckpointFiles::open(dir)?;
         profile.check_architecture(&files.config, dir)?;
-        let pipeline = Pipeline::from_files(dir, files, compute, caches)?;
+        let compute = Self::plan_memory(dir, &files.config, &profile, compute)?;
+        let pipeline = Pipeline::from_files(dir, files, &compute, caches)?;
         crate::memory::keep_freed_memory_for_reuse();
         Ok(Self { pipeline, profile })
+    }
+
+    /// Decides the weights' dtype from the shards' headers and checks that weights and working set (for
+    /// images up to the profile's `max_pixels`) fit the memory available; returns `compute` with the choice.
+    /// An automatic choice that cannot fit is refused before any weight is read; an explicit
+    /// `--weights-dtype` that seems not to fit is only warned about.
+    fn plan_memory(
+        dir: &Path,
+        config: &crate::model::config::ModelConfig,
+        profile: &Profile,
+        compute: &Compute,
+    ) -> Result<Compute> {
+        use crate::model::footprint;
+        let files = crate::model::weights::weight_files(dir)?;
+        let tensors = crate::model::weights::tensor_infos(&files)?;
+        let checkpoint = footprint::checkpoint_dtype(&tensors);
+        let candidates = footprint::storage_candidates(compute.weights, checkpoint, compute.dtype)
+            .map_err(Error::Input)?;
+        let available = footprint::available_memory();
+        let plan = match footprint::plan(
+            config,
+            &tensors,
+            &candidates,
+            compute.dtype,
+            profile.max_pixels,
+            available.clone(),
+        ) {
+            Ok(plan) => plan,
+            Err(e) if compute.weights.dtype().is_some() => {
+                tracing::warn!("{e} (loading anyway: --weights-dtype was given)");
+                footprint::plan(
+                    config,
+                    &tensors,
+                    &candidates,
+                    compute.dtype,
+                    profile.max_pixels,
+                    None,
+                )?
+            }
+            Err(e) => return Err(e),
+        };
+        let gib = footprint::human;
+        tracing::info!(
+            checkpoint = ?checkpoint,
+            weights = ?plan.storage,
+            compute = ?compute.dtype,
+            needed = %gib(plan.footprint.total()),
+            available = %available.as_ref().map_or("unknown".into(), |a| format!("{} ({})", gib(a.bytes), a.source)),
+            "memory"
+        );
+        Ok(compute
+            .clone()
+            .with_weights(crate::model::weights_choice(plan.storage)))
     }
 
     pub fn budget(&self, opts: &GroundOptions) -> PixelBudget {

@@ -1,9 +1,11 @@
 //! The two building blocks every other module uses: [`Linear`] and [`RmsNorm`].
 //!
 //! Every matrix product of the model goes through [`Linear`], so a faster backend (pre-packed weights, oneDNN
-//! bf16 on AMX) can be plugged in at this one seam without touching model code.
+//! bf16 on AMX) or another weight storage (bf16 weights widened for f32 products) can be plugged in at this
+//! one seam without touching model code.
 
 use crate::backend::onednn::PackedLinear;
+use crate::backend::widening::WideningLinear;
 use crate::backend::Backend;
 use candle_core::{DType, Module, Result, Tensor, D};
 use candle_nn::VarBuilder;
@@ -17,6 +19,31 @@ pub enum Epilogue {
     GeluErf,
 }
 
+/// How every [`Linear`] of a model is built: the backend of its products, the dtype they compute in, and the
+/// dtype its weight is kept in (the compute dtype, or bf16/f16 widened at each f32 product).
+#[derive(Debug, Clone, Copy)]
+pub struct Products {
+    pub backend: Backend,
+    pub compute: DType,
+    pub storage: DType,
+}
+
+impl Products {
+    /// Weights kept in the compute dtype.
+    pub fn new(backend: Backend, compute: DType) -> Self {
+        Self {
+            backend,
+            compute,
+            storage: compute,
+        }
+    }
+
+    /// Whether weights stay narrower than the products and are widened at each one.
+    pub fn widens(&self) -> bool {
+        self.compute == DType::F32 && matches!(self.storage, DType::BF16 | DType::F16)
+    }
+}
+
 #[derive(Debug, Clone)]
 enum Kernel {
     /// candle's gemm on the weight as stored (`[out, in]`), read through a transposed view.
@@ -26,6 +53,8 @@ enum Kernel {
     },
     /// oneDNN on a weight packed once at load (the checkpoint tensor is dropped).
     OneDnn(Arc<PackedLinear>),
+    /// A bf16/f16 weight kept as stored, widened for f32 products (on either backend).
+    Widening(Arc<WideningLinear>),
 }
 
 /// `y = act(x Wᵀ + b)` over the last dimension.
@@ -37,19 +66,34 @@ pub struct Linear {
 }
 
 impl Linear {
-    /// Wraps `weight` `[out, in]` (and `bias` `[out]`) for `backend`; oneDNN packs it here.
+    /// Wraps `weight` `[out, in]` (and `bias` `[out]`) for `products`: kept in the storage dtype and widened
+    /// at each product when [`Products::widens`], else converted to the compute dtype (and packed here on
+    /// oneDNN).
     pub fn new(
         weight: Tensor,
         bias: Option<Tensor>,
         epilogue: Epilogue,
-        backend: Backend,
+        products: Products,
     ) -> Result<Self> {
         let out_dim = weight.dim(0)?;
-        let kernel = match backend {
-            Backend::OneDnn(lib) if weight.device().is_cpu() => Kernel::OneDnn(Arc::new(
-                PackedLinear::new(lib, &weight, bias, epilogue == Epilogue::GeluErf)?,
-            )),
-            _ => Kernel::Candle { weight, bias },
+        let gelu = epilogue == Epilogue::GeluErf;
+        let kernel = if products.widens() && weight.device().is_cpu() {
+            let weight = weight.to_dtype(products.storage)?;
+            Kernel::Widening(Arc::new(WideningLinear::new(
+                weight,
+                bias,
+                gelu,
+                products.backend,
+            )?))
+        } else {
+            let weight = weight.to_dtype(products.compute)?;
+            let bias = bias.map(|b| b.to_dtype(products.compute)).transpose()?;
+            match products.backend {
+                Backend::OneDnn(lib) if weight.device().is_cpu() => {
+                    Kernel::OneDnn(Arc::new(PackedLinear::new(lib, &weight, bias, gelu)?))
+                }
+                _ => Kernel::Candle { weight, bias },
+            }
         };
         Ok(Self {
             kernel,
@@ -64,10 +108,10 @@ impl Linear {
         in_dim: usize,
         out_dim: usize,
         bias: bool,
-        backend: Backend,
+        products: Products,
     ) -> Result<Self> {
-        let (weight, bias) = load_parts(&vb, in_dim, out_dim, bias)?;
-        Self::new(weight, bias, Epilogue::None, backend)
+        let (weight, bias) = load_parts(&vb, in_dim, out_dim, bias, products)?;
+        Self::new(weight, bias, Epilogue::None, products)
     }
 
     /// Several projections of the same input stored side by side (`q`/`k`/`v`, `gate`/`up`) as one product
@@ -78,12 +122,12 @@ impl Linear {
         in_dim: usize,
         out_dims: &[usize],
         bias: bool,
-        backend: Backend,
+        products: Products,
     ) -> Result<Self> {
         let mut ws = Vec::new();
         let mut bs = Vec::new();
         for (p, &o) in prefixes.iter().zip(out_dims) {
-            let (w, b) = load_parts(&vb.pp(*p), in_dim, o, bias)?;
+            let (w, b) = load_parts(&vb.pp(*p), in_dim, o, bias, products)?;
             ws.push(w);
             bs.extend(b);
         }
@@ -94,7 +138,7 @@ impl Linear {
         } else {
             None
         };
-        Self::new(weight, bias, Epilogue::None, backend)
+        Self::new(weight, bias, Epilogue::None, products)
     }
 
     pub fn with_epilogue(
@@ -102,10 +146,10 @@ impl Linear {
         in_dim: usize,
         out_dim: usize,
         epilogue: Epilogue,
-        backend: Backend,
+        products: Products,
     ) -> Result<Self> {
-        let (weight, bias) = load_parts(&vb, in_dim, out_dim, true)?;
-        Self::new(weight, bias, epilogue, backend)
+        let (weight, bias) = load_parts(&vb, in_dim, out_dim, true, products)?;
+        Self::new(weight, bias, epilogue, products)
     }
 
     pub fn out_dim(&self) -> usize {
@@ -117,17 +161,35 @@ impl Linear {
         match &self.kernel {
             Kernel::Candle { .. } => Ok("candle".into()),
             Kernel::OneDnn(p) => p.implementation(rows),
+            Kernel::Widening(w) => Ok(w.implementation(rows)),
+        }
+    }
+
+    /// The dtype the weight is kept in.
+    pub fn storage_dtype(&self) -> DType {
+        match &self.kernel {
+            Kernel::Candle { weight, .. } => weight.dtype(),
+            Kernel::OneDnn(p) => p.dtype(),
+            Kernel::Widening(w) => w.storage_dtype(),
         }
     }
 }
 
+/// The weight in the storage dtype (converted from the checkpoint's as it is read), the bias in the compute
+/// dtype.
 fn load_parts(
     vb: &VarBuilder,
     in_dim: usize,
     out_dim: usize,
     bias: bool,
+    products: Products,
 ) -> Result<(Tensor, Option<Tensor>)> {
-    let weight = vb.get((out_dim, in_dim), "weight")?;
+    let weight = vb.get_with_hints_dtype(
+        (out_dim, in_dim),
+        "weight",
+        Default::default(),
+        products.storage,
+    )?;
     let bias = if bias {
         Some(vb.get(out_dim, "bias")?)
     } else {
@@ -158,6 +220,7 @@ impl Module for Linear {
                 }
             }
             Kernel::OneDnn(p) => p.forward(&x2)?,
+            Kernel::Widening(w) => w.forward(&x2)?,
         };
         let mut out_dims = dims;
         *out_dims.last_mut().unwrap() = self.out_dim;
@@ -215,7 +278,7 @@ impl GatedMlp {
         hidden: usize,
         intermediate: usize,
         bias: bool,
-        backend: Backend,
+        products: Products,
     ) -> Result<Self> {
         Ok(Self {
             gate_up: Linear::load_fused(
@@ -224,9 +287,9 @@ impl GatedMlp {
                 hidden,
                 &[intermediate, intermediate],
                 bias,
-                backend,
+                products,
             )?,
-            down: Linear::load(vb.pp("down_proj"), intermediate, hidden, bias, backend)?,
+            down: Linear::load(vb.pp("down_proj"), intermediate, hidden, bias, products)?,
             intermediate,
         })
     }
@@ -241,5 +304,91 @@ impl Module for GatedMlp {
         let g = gu.narrow(D::Minus1, 0, self.intermediate)?.silu()?;
         let u = gu.narrow(D::Minus1, self.intermediate, self.intermediate)?;
         self.down.forward(&(g * u)?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::backend::widening::{set_tile_elements, DOT_MAX_ROWS};
+    use crate::test_util::{max_abs, max_diff, rand};
+
+    /// bf16 weights widened for f32 products give the f32 `Linear`'s results on the widened weights: bit for
+    /// bit where the same f32 product runs (candle, one tile or several), within f32 rounding where another
+    /// kernel does (the in-register kernel of decode, oneDNN on unpacked tiles).
+    #[test]
+    fn widened_bf16_weights_give_the_f32_results() {
+        let (out, inp) = (70, 45);
+        // bf16-representable f32 values: what an f32 run of a bf16 checkpoint computes with.
+        let w = rand(&[out, inp], 1, 1)
+            .to_dtype(DType::BF16)
+            .unwrap()
+            .to_dtype(DType::F32)
+            .unwrap();
+        let b = rand(&[out], 2, 1);
+        for backend in Backend::available() {
+            let f32_products = Products::new(backend, DType::F32);
+            let widened = Products {
+                storage: DType::BF16,
+                ..f32_products
+            };
+            assert!(widened.widens() && !f32_products.widens());
+            for epilogue in [Epilogue::None, Epilogue::GeluErf] {
+                let want = Linear::new(w.clone(), Some(b.clone()), epilogue, f32_products).unwrap();
+                let got = Linear::new(w.clone(), Some(b.clone()), epilogue, widened).unwrap();
+                assert_eq!(got.storage_dtype(), DType::BF16);
+                assert_eq!(want.storage_dtype(), DType::F32);
+                for tile in [0, 45 * 16] {
+                    set_tile_elements(tile); // 0: one tile; 45·16: five tiles of 16 channels
+                    for rows in [1usize, DOT_MAX_ROWS, DOT_MAX_ROWS + 1, 33] {
+                        let x = rand(&[rows, inp], rows as u64, 1);
+                        let (g, e) = (got.forward(&x).unwrap(), want.forward(&x).unwrap());
+                        assert_eq!(g.dtype(), DType::F32);
+                        assert_eq!(g.dims(), e.dims());
+                        let d = max_diff(&g, &e) / max_abs(&e);
+                        let exact = matches!(backend, Backend::Candle) && rows > DOT_MAX_ROWS;
+                        if exact {
+                            assert_eq!(
+                                d,
+                                0.0,
+                                "{} {epilogue:?} rows {rows} tile {tile}",
+                                backend.name()
+                            );
+                        } else {
+                            assert!(
+                                d < 1e-6,
+                                "{} {epilogue:?} rows {rows} tile {tile}: {d}",
+                                backend.name()
+                            );
+                        }
+                    }
+                    set_tile_elements(0);
+                }
+                // A 3-D input and zero rows.
+                let x = rand(&[2, 5, inp], 9, 1);
+                assert_eq!(got.forward(&x).unwrap().dims(), &[2, 5, out]);
+                let empty = Tensor::zeros((0, inp), DType::F32, &candle_core::Device::Cpu).unwrap();
+                assert_eq!(got.forward(&empty).unwrap().dims(), &[0, out]);
+            }
+            // f16 storage widens too.
+            let f16 = Products {
+                storage: DType::F16,
+                ..f32_products
+            };
+            let got = Linear::new(w.clone(), None, Epilogue::None, f16).unwrap();
+            let want = Linear::new(
+                w.to_dtype(DType::F16)
+                    .unwrap()
+                    .to_dtype(DType::F32)
+                    .unwrap(),
+                None,
+                Epilogue::None,
+                f32_products,
+            )
+            .unwrap();
+            let x = rand(&[9, inp], 3, 1);
+            let (g, e) = (got.forward(&x).unwrap(), want.forward(&x).unwrap());
+            assert!(max_diff(&g, &e) / max_abs(&e) < 1e-6);
+        }
     }
 }

@@ -5,6 +5,7 @@
 
 pub mod attention;
 pub mod config;
+pub mod footprint;
 pub mod fused;
 pub mod layers;
 pub mod rope;
@@ -13,7 +14,7 @@ pub mod text;
 pub mod vision;
 pub mod weights;
 
-use crate::backend::Backend;
+use crate::backend::{Backend, WeightsChoice};
 use crate::error::{Error, Result};
 use candle_core::{DType, Device, Tensor};
 use config::ModelConfig;
@@ -93,16 +94,22 @@ pub struct Qwen25VL {
     pub text: TextModel,
     pub config: ModelConfig,
     dtype: DType,
+    storage: DType,
     device: Device,
     backend: Backend,
 }
 
-/// Where and how the model computes: device, dtype and the backend of its matrix products.
+/// Where and how the model computes: device, dtype and the backend of its matrix products, and the dtype
+/// its weights are kept in.
 #[derive(Debug, Clone)]
 pub struct Compute {
     pub device: Device,
+    /// The dtype of activations and products.
     pub dtype: DType,
     pub backend: Backend,
+    /// The dtype of the product weights: auto is decided at load from the checkpoint (and, through
+    /// [`footprint::plan`], the memory available).
+    pub weights: WeightsChoice,
 }
 
 impl Compute {
@@ -112,28 +119,68 @@ impl Compute {
             device: Device::Cpu,
             dtype,
             backend: Backend::Candle,
+            weights: WeightsChoice::Auto,
         }
+    }
+
+    /// `self` on `backend`.
+    pub fn with_backend(mut self, backend: Backend) -> Self {
+        self.backend = backend;
+        self
+    }
+
+    /// `self` keeping its weights in `weights`.
+    pub fn with_weights(mut self, weights: WeightsChoice) -> Self {
+        self.weights = weights;
+        self
+    }
+}
+
+/// The `WeightsChoice` that names `d`.
+pub fn weights_choice(d: DType) -> WeightsChoice {
+    match d {
+        DType::BF16 => WeightsChoice::Bf16,
+        DType::F16 => WeightsChoice::F16,
+        _ => WeightsChoice::F32,
     }
 }
 
 impl Qwen25VL {
-    /// Loads the weights of checkpoint directory `dir` (single file or sharded) computing in `dtype`.
+    /// Loads the weights of checkpoint directory `dir` (single file or sharded) computing in
+    /// `compute.dtype`, the product weights kept as [`footprint::storage_candidates`]' first choice (no
+    /// memory check: [`crate::grounding::Grounder::load`] makes it and passes its choice).
     pub fn load(dir: &Path, config: &ModelConfig, compute: &Compute) -> Result<Self> {
         let files = weights::weight_files(dir)?;
+        let checkpoint = match compute.weights.dtype() {
+            Some(d) => d,
+            None => footprint::checkpoint_dtype(&weights::tensor_infos(&files)?),
+        };
+        let storage = footprint::storage_candidates(compute.weights, checkpoint, compute.dtype)
+            .map_err(Error::Input)?[0];
         let vb = weights::var_builder(&files, compute.dtype, &compute.device)?;
         let werr =
             |e: candle_core::Error| Error::Weights(format!("{e} (checkpoint {})", dir.display()));
-        let vision =
-            VisionTower::load(vb.pp("visual"), &config.vision, compute.backend).map_err(werr)?;
-        let text = TextModel::load(vb, &config.text, compute.backend).map_err(werr)?;
+        let products = layers::Products {
+            backend: compute.backend,
+            compute: compute.dtype,
+            storage,
+        };
+        let vision = VisionTower::load(vb.pp("visual"), &config.vision, products).map_err(werr)?;
+        let text = TextModel::load(vb, &config.text, products).map_err(werr)?;
         Ok(Self {
             vision,
             text,
             config: config.clone(),
             dtype: compute.dtype,
+            storage,
             device: compute.device.clone(),
             backend: compute.backend,
         })
+    }
+
+    /// The dtype the product weights are kept in (the compute dtype, or bf16/f16 widened at each product).
+    pub fn storage_dtype(&self) -> DType {
+        self.storage
     }
 
     pub fn dtype(&self) -> DType {

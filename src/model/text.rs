@@ -3,10 +3,10 @@
 use super::attention::{attention, Mask};
 use super::config::TextConfig;
 use super::fused::residual_add;
-use super::layers::{Epilogue, GatedMlp, Linear, RmsNorm};
+use super::layers::{Epilogue, GatedMlp, Linear, Products, RmsNorm};
 use super::rope::{apply_rotary, MRope};
 use crate::backend::Backend;
-use candle_core::{Module, Result, Tensor};
+use candle_core::{DType, Module, Result, Tensor};
 use candle_nn::kv_cache::KvCache;
 use candle_nn::VarBuilder;
 
@@ -21,7 +21,7 @@ struct SelfAttention {
 }
 
 impl SelfAttention {
-    fn load(vb: VarBuilder, cfg: &TextConfig, backend: Backend) -> Result<Self> {
+    fn load(vb: VarBuilder, cfg: &TextConfig, products: Products) -> Result<Self> {
         let hd = cfg.head_dim();
         let h = cfg.hidden_size;
         let kv = cfg.num_key_value_heads * hd;
@@ -33,10 +33,10 @@ impl SelfAttention {
                 h,
                 &[qd, kv, kv],
                 true,
-                backend,
+                products,
             )?,
-            o: Linear::load(vb.pp("o_proj"), qd, h, false, backend)?,
-            backend,
+            o: Linear::load(vb.pp("o_proj"), qd, h, false, products)?,
+            backend: products.backend,
             heads: cfg.num_attention_heads,
             kv_heads: cfg.num_key_value_heads,
             head_dim: hd,
@@ -81,13 +81,13 @@ pub struct DecoderLayer {
 }
 
 impl DecoderLayer {
-    pub fn load(vb: VarBuilder, cfg: &TextConfig, backend: Backend) -> Result<Self> {
+    pub fn load(vb: VarBuilder, cfg: &TextConfig, products: Products) -> Result<Self> {
         let (h, i) = (cfg.hidden_size, cfg.intermediate_size);
         Ok(Self {
             input_norm: RmsNorm::load(vb.pp("input_layernorm"), h, cfg.rms_norm_eps)?,
-            attn: SelfAttention::load(vb.pp("self_attn"), cfg, backend)?,
+            attn: SelfAttention::load(vb.pp("self_attn"), cfg, products)?,
             post_norm: RmsNorm::load(vb.pp("post_attention_layernorm"), h, cfg.rms_norm_eps)?,
-            mlp: GatedMlp::load(vb.pp("mlp"), h, i, false, backend)?,
+            mlp: GatedMlp::load(vb.pp("mlp"), h, i, false, products)?,
         })
     }
 
@@ -158,7 +158,10 @@ impl TextCache {
 
 /// Embeddings, decoder layers, final norm and LM head.
 pub struct TextModel {
+    /// In the storage dtype ([`Products::storage`]).
     embed_tokens: Tensor,
+    /// The compute dtype.
+    dtype: DType,
     layers: Vec<DecoderLayer>,
     norm: RmsNorm,
     lm_head: Linear,
@@ -169,13 +172,17 @@ pub struct TextModel {
 impl TextModel {
     /// `vb` is rooted at the checkpoint root (`model.*`, `lm_head.*`). The head is tied exactly when
     /// `lm_head.weight` is absent (spec §4.6).
-    pub fn load(vb: VarBuilder, cfg: &TextConfig, backend: Backend) -> Result<Self> {
+    pub fn load(vb: VarBuilder, cfg: &TextConfig, products: Products) -> Result<Self> {
         let m = vb.pp("model");
-        let embed_tokens = m
-            .pp("embed_tokens")
-            .get((cfg.vocab_size, cfg.hidden_size), "weight")?;
+        // Kept in the storage dtype (the table is as large as the head); rows are widened as they are looked up.
+        let embed_tokens = m.pp("embed_tokens").get_with_hints_dtype(
+            (cfg.vocab_size, cfg.hidden_size),
+            "weight",
+            Default::default(),
+            products.storage,
+        )?;
         let layers = (0..cfg.num_hidden_layers)
-            .map(|i| DecoderLayer::load(m.pp(format!("layers.{i}")), cfg, backend))
+            .map(|i| DecoderLayer::load(m.pp(format!("layers.{i}")), cfg, products))
             .collect::<Result<Vec<_>>>()?;
         let norm = RmsNorm::load(m.pp("norm"), cfg.hidden_size, cfg.rms_norm_eps)?;
         let lm_head = if vb.contains_tensor("lm_head.weight") {
@@ -184,10 +191,10 @@ impl TextModel {
                 cfg.hidden_size,
                 cfg.vocab_size,
                 false,
-                backend,
+                products,
             )?
         } else {
-            Linear::new(embed_tokens.clone(), None, Epilogue::None, backend)?
+            Linear::new(embed_tokens.clone(), None, Epilogue::None, products)?
         };
         let rope = MRope::new(
             cfg.head_dim(),
@@ -198,6 +205,7 @@ impl TextModel {
         );
         Ok(Self {
             embed_tokens,
+            dtype: vb.dtype(),
             layers,
             norm,
             lm_head,
@@ -217,7 +225,9 @@ impl TextModel {
     /// Token embeddings `[S, hidden]`.
     pub fn embed(&self, ids: &[u32]) -> Result<Tensor> {
         let idx = Tensor::from_slice(ids, ids.len(), self.embed_tokens.device())?;
-        self.embed_tokens.index_select(&idx, 0)
+        self.embed_tokens
+            .index_select(&idx, 0)?
+            .to_dtype(self.dtype)
     }
 
     /// Runs the new tokens' embeddings `x: [S, hidden]` at 3-axis positions `(t, h, w)` through the decoder,

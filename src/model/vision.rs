@@ -4,7 +4,7 @@
 use super::attention::{attention, Mask};
 use super::config::VisionConfig;
 use super::fused::residual_add;
-use super::layers::{Epilogue, GatedMlp, Linear, RmsNorm};
+use super::layers::{Epilogue, GatedMlp, Linear, Products, RmsNorm};
 use super::rope::{apply_rotary, inv_freq};
 use crate::backend::Backend;
 use candle_core::{DType, Device, Module, Result, Tensor};
@@ -143,20 +143,20 @@ pub struct VisionBlock {
 }
 
 impl VisionBlock {
-    pub fn load(vb: VarBuilder, cfg: &VisionConfig, backend: Backend) -> Result<Self> {
+    pub fn load(vb: VarBuilder, cfg: &VisionConfig, products: Products) -> Result<Self> {
         let hd = cfg.hidden_size;
         let id = cfg.intermediate_size;
         Ok(Self {
             norm1: RmsNorm::load(vb.pp("norm1"), hd, VISION_EPS)?,
             norm2: RmsNorm::load(vb.pp("norm2"), hd, VISION_EPS)?,
             attn: VisionAttention {
-                qkv: Linear::load(vb.pp("attn.qkv"), hd, 3 * hd, true, backend)?,
-                proj: Linear::load(vb.pp("attn.proj"), hd, hd, true, backend)?,
-                backend,
+                qkv: Linear::load(vb.pp("attn.qkv"), hd, 3 * hd, true, products)?,
+                proj: Linear::load(vb.pp("attn.proj"), hd, hd, true, products)?,
+                backend: products.backend,
                 heads: cfg.num_heads,
                 head_dim: cfg.head_dim(),
             },
-            mlp: GatedMlp::load(vb.pp("mlp"), hd, id, true, backend)?,
+            mlp: GatedMlp::load(vb.pp("mlp"), hd, id, true, products)?,
         })
     }
 
@@ -199,16 +199,21 @@ pub struct VisionTower {
 }
 
 impl VisionTower {
-    pub fn load(vb: VarBuilder, cfg: &VisionConfig, backend: Backend) -> Result<Self> {
+    pub fn load(vb: VarBuilder, cfg: &VisionConfig, products: Products) -> Result<Self> {
         let (c, t, p) = (cfg.in_channels, cfg.temporal_patch_size, cfg.patch_size);
         // Conv3d with stride == kernel is a matmul over the flattened (c, t, py, px) patch (spec §3.1).
         let w = vb
             .pp("patch_embed.proj")
-            .get((cfg.hidden_size, c, t, p, p), "weight")?
+            .get_with_hints_dtype(
+                (cfg.hidden_size, c, t, p, p),
+                "weight",
+                Default::default(),
+                products.storage,
+            )?
             .reshape((cfg.hidden_size, cfg.patch_dim()))?;
         let merged_dim = cfg.hidden_size * cfg.spatial_merge_size * cfg.spatial_merge_size;
         let blocks = (0..cfg.depth)
-            .map(|i| VisionBlock::load(vb.pp(format!("blocks.{i}")), cfg, backend))
+            .map(|i| VisionBlock::load(vb.pp(format!("blocks.{i}")), cfg, products))
             .collect::<Result<Vec<_>>>()?;
         let m = vb.pp("merger");
         let merger = PatchMerger {
@@ -218,19 +223,19 @@ impl VisionTower {
                 merged_dim,
                 merged_dim,
                 Epilogue::GeluErf,
-                backend,
+                products,
             )?,
             fc2: Linear::load(
                 m.pp("mlp.2"),
                 merged_dim,
                 cfg.out_hidden_size,
                 true,
-                backend,
+                products,
             )?,
             merged_dim,
         };
         Ok(Self {
-            patch_embed: Linear::new(w, None, Epilogue::None, backend)?,
+            patch_embed: Linear::new(w, None, Epilogue::None, products)?,
             blocks,
             merger,
             cfg: cfg.clone(),

@@ -82,6 +82,20 @@ pub fn var_builder(
     Ok(vb)
 }
 
+/// Shape and dtype of every stored tensor, from the shards' headers alone (no tensor data is read): what
+/// [`super::footprint`] sizes the model from before loading it.
+pub fn tensor_infos(files: &[PathBuf]) -> Result<Vec<super::footprint::TensorInfo>> {
+    let reader = ShardReader::open(files)?;
+    Ok(reader
+        .tensors
+        .into_values()
+        .map(|t| super::footprint::TensorInfo {
+            shape: t.shape,
+            dtype: t.dtype,
+        })
+        .collect())
+}
+
 /// Where one stored tensor lives.
 struct StoredTensor {
     file: usize,

@@ -145,9 +145,15 @@ mod other {
     }
 }
 
-/// JPEG through libjpeg-turbo (the TurboJPEG API; its defaults are Pillow's decoding settings).
+/// JPEG through libjpeg-turbo's decoder (the libjpeg API of MozJPEG, a libjpeg-turbo fork whose decoder is
+/// libjpeg-turbo's, built from source by the `mozjpeg-sys` crate with only a C compiler; its SIMD code is
+/// added where `nasm` is installed, with output bit-identical to the C code). The library's defaults are
+/// Pillow's decoding settings; they are set explicitly anyway.
 mod jpeg {
     use super::*;
+    use mozjpeg::{ColorSpace, DctMethod, Decompress};
+    use mozjpeg_sys::{jpeg_common_struct, jpeg_error_mgr};
+    use std::ffi::c_int;
 
     pub(super) struct Header {
         pub width: usize,
@@ -158,37 +164,52 @@ mod jpeg {
     }
 
     pub(super) fn header(bytes: &[u8]) -> Result<Header> {
-        let h = turbojpeg::read_header(bytes)
-            .map_err(|e| Error::Image(format!("cannot read JPEG header: {e}")))?;
-        let cmyk = matches!(
-            h.colorspace,
-            turbojpeg::Colorspace::CMYK | turbojpeg::Colorspace::YCCK
-        );
+        let (width, height, cmyk) = guarded("cannot read JPEG header", || {
+            let d = open(bytes)?;
+            let cmyk = matches!(d.color_space(), ColorSpace::JCS_CMYK | ColorSpace::JCS_YCCK);
+            Ok((d.width(), d.height(), cmyk))
+        })?;
         Ok(Header {
-            width: h.width,
-            height: h.height,
+            width,
+            height,
             orientation: exif_orientation(bytes),
             cmyk,
         })
     }
 
     pub(super) fn decode(bytes: &[u8], header: &Header) -> Result<RgbImage> {
-        let fail = |e: turbojpeg::Error| Error::Image(format!("cannot decode JPEG: {e}"));
         let (width, height) = (header.width, header.height);
-        if !header.cmyk {
+        let out = if header.cmyk {
+            ColorSpace::JCS_CMYK
+        } else {
             // Grey files come out replicated, as Pillow's L → RGB conversion does.
-            let img = turbojpeg::decompress(bytes, turbojpeg::PixelFormat::RGB).map_err(fail)?;
-            return Ok(RgbImage {
-                width,
-                height,
-                data: packed(img, 3),
-            });
+            ColorSpace::JCS_RGB
+        };
+        let pixels: Vec<u8> = guarded("cannot decode JPEG", || {
+            let mut d = open(bytes)?;
+            d.dct_method(DctMethod::IntegerSlow);
+            d.do_fancy_upsampling(true);
+            d.do_block_smoothing(true);
+            let mut started = d.to_colorspace(out)?;
+            let pixels = started.read_scanlines::<u8>()?;
+            started.finish()?;
+            Ok(pixels)
+        })?;
+        let channels = if header.cmyk { 4 } else { 3 };
+        if pixels.len() != width * height * channels {
+            return Err(Error::Image(format!(
+                "cannot decode JPEG: {} bytes of pixels for a {width}x{height} image",
+                pixels.len()
+            )));
         }
-        let img = turbojpeg::decompress(bytes, turbojpeg::PixelFormat::CMYK).map_err(fail)?;
-        let data = packed(img, 4)
-            .chunks_exact(4)
-            .flat_map(|p| cmyk_inverted_to_rgb([p[0], p[1], p[2], p[3]]))
-            .collect();
+        let data = if header.cmyk {
+            pixels
+                .chunks_exact(4)
+                .flat_map(|p| cmyk_inverted_to_rgb([p[0], p[1], p[2], p[3]]))
+                .collect()
+        } else {
+            pixels
+        };
         Ok(RgbImage {
             width,
             height,
@@ -196,18 +217,67 @@ mod jpeg {
         })
     }
 
-    /// Rows without padding (TurboJPEG's pitch may exceed width·channels).
-    fn packed(img: turbojpeg::Image<Vec<u8>>, channels: usize) -> Vec<u8> {
-        let row = img.width * channels;
-        if img.pitch == row {
-            return img.pixels;
+    /// Reads the header with an error manager that turns every libjpeg warning (truncated data, corrupt
+    /// segments) into an error, as TurboJPEG and Pillow's "image file is truncated" do.
+    fn open(bytes: &[u8]) -> std::io::Result<Decompress<&[u8]>> {
+        Decompress::builder().with_err(error_mgr()).from_mem(bytes)
+    }
+
+    /// libjpeg reports errors by calling `error_exit`, which must not return: ours unwinds (the library is
+    /// built for it, `C-unwind`) with the formatted message, and [`guarded`] catches it.
+    fn error_mgr() -> jpeg_error_mgr {
+        // SAFETY: a zeroed error manager is what `jpeg_std_error` expects to fill in.
+        let mut err: jpeg_error_mgr = unsafe { std::mem::zeroed() };
+        unsafe { mozjpeg_sys::jpeg_std_error(&mut err) };
+        err.error_exit = Some(fail);
+        err.emit_message = Some(warn_is_fail);
+        err
+    }
+
+    unsafe extern "C-unwind" fn fail(cinfo: &mut jpeg_common_struct) {
+        let mut buf = [0u8; 80];
+        // SAFETY: `err` points at the manager `error_mgr` made; `format_message` writes at most 80 bytes
+        // (JMSG_LENGTH_MAX), NUL-terminated. Its binding takes `&[u8; 80]`, but it writes: call it through a
+        // pointer type that says so.
+        let msg = unsafe {
+            let err = &*cinfo.err;
+            match err.format_message {
+                Some(f) => {
+                    type Format = unsafe extern "C-unwind" fn(*mut jpeg_common_struct, *mut u8);
+                    let f: Format = std::mem::transmute(f);
+                    f(cinfo, buf.as_mut_ptr());
+                    let n = buf.iter().position(|&b| b == 0).unwrap_or(buf.len());
+                    String::from_utf8_lossy(&buf[..n]).into_owned()
+                }
+                None => format!("libjpeg error {}", err.msg_code),
+            }
+        };
+        std::panic::resume_unwind(Box::new(msg));
+    }
+
+    /// Level −1 is a warning (corrupt or truncated data, which libjpeg would paper over with grey); higher
+    /// levels are trace messages.
+    unsafe extern "C-unwind" fn warn_is_fail(cinfo: &mut jpeg_common_struct, level: c_int) {
+        if level < 0 {
+            unsafe { fail(cinfo) }
         }
-        img.pixels
-            .chunks(img.pitch)
-            .take(img.height)
-            .flat_map(|r| &r[..row])
-            .copied()
-            .collect()
+    }
+
+    /// Runs `f`, turning both its `io::Error` and a libjpeg error (an unwind from [`fail`]) into
+    /// [`Error::Image`] prefixed by `what`.
+    fn guarded<T>(what: &str, f: impl FnOnce() -> std::io::Result<T>) -> Result<T> {
+        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
+            Ok(Ok(v)) => Ok(v),
+            Ok(Err(e)) => Err(Error::Image(format!("{what}: {e}"))),
+            Err(payload) => {
+                let msg = payload
+                    .downcast_ref::<String>()
+                    .cloned()
+                    .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
+                    .unwrap_or_else(|| "libjpeg error".into());
+                Err(Error::Image(format!("{what}: {msg}")))
+            }
+        }
     }
 
     /// Pillow's `CMYK;I` unpacking (each component inverted, the Adobe convention it assumes for every

@@ -796,12 +796,14 @@ async fn models(State(s): State<AppState>) -> Json<serde_json::Value> {
     Json(json!({"object": "list", "data": [{
         "id": s.engine.model_name.to_string(), "object": "model", "created": 0, "owned_by": "gta1",
         "profile": s.engine.profile_name.to_string(), "max_model_len": s.engine.context_length,
+        "compute": &*s.engine.compute,
     }]}))
 }
 
 async fn health(State(s): State<AppState>) -> Response {
     if s.engine.is_ready() {
-        Json(json!({"status": "ok", "in_flight": s.engine.in_flight()})).into_response()
+        Json(json!({"status": "ok", "in_flight": s.engine.in_flight(), "compute": &*s.engine.compute}))
+            .into_response()
     } else {
         ApiError::new(
             StatusCode::SERVICE_UNAVAILABLE,

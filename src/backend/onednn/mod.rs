@@ -50,8 +50,68 @@ unsafe impl Sync for OneDnn {}
 static LIBRARY: OnceLock<std::result::Result<OneDnn, String>> = OnceLock::new();
 
 /// How a user gets the library; appended to every "not found" message.
-pub const INSTALL_HINT: &str = "install oneDNN v3 (Debian trixie: `apt install libdnnl3.6`; elsewhere \
-`pip install onednn-cpu-gomp` and set GTA1_ONEDNN_LIBRARY=<prefix>/lib/libdnnl.so.3) or pass --backend candle";
+pub const INSTALL_HINT: &str = "install oneDNN v3 with `pip install onednn-cpu-gomp` (found without \
+further setup in the active virtualenv or conda environment, ~/.local, or beside a python3 on PATH; or set \
+GTA1_ONEDNN_LIBRARY=<prefix>/lib/libdnnl.so.3), or on Debian trixie `apt install libdnnl3.6`; or pass \
+--backend candle";
+
+/// The library file names oneDNN v3 installs.
+const LIBRARY_NAMES: [&str; 2] = ["libdnnl.so.3", "libdnnl.so"];
+
+/// Where to look for the library, in order: `GTA1_ONEDNN_LIBRARY` alone when set; else the active
+/// virtualenv's and conda environment's `lib/` (where `pip install onednn-cpu-gomp` puts it), the system's
+/// library search path (bare names, for `dlopen`), the user base `~/.local/lib` (`pip install --user`), and
+/// the `lib/` of the prefix of every `python3` on PATH (the executable's directory's parent, and that of the
+/// file it links to), found without running Python. `var` reads an environment variable.
+pub fn library_candidates(var: &dyn Fn(&str) -> Option<String>) -> Vec<String> {
+    if let Some(p) = var("GTA1_ONEDNN_LIBRARY").filter(|p| !p.is_empty()) {
+        return vec![p];
+    }
+    use std::path::{Path, PathBuf};
+    let mut prefixes: Vec<PathBuf> = Vec::new();
+    let mut later: Vec<PathBuf> = Vec::new();
+    for v in ["VIRTUAL_ENV", "CONDA_PREFIX"] {
+        if let Some(p) = var(v).filter(|p| !p.is_empty()) {
+            prefixes.push(PathBuf::from(p));
+        }
+    }
+    if let Some(home) = var("HOME").filter(|h| !h.is_empty()) {
+        later.push(Path::new(&home).join(".local"));
+    }
+    for dir in var("PATH")
+        .unwrap_or_default()
+        .split(':')
+        .filter(|d| !d.is_empty())
+    {
+        let exe = Path::new(dir).join("python3");
+        if !exe.exists() {
+            continue;
+        }
+        if let Some(prefix) = Path::new(dir).parent() {
+            later.push(prefix.to_path_buf());
+        }
+        if let Some(prefix) = std::fs::canonicalize(&exe)
+            .ok()
+            .and_then(|real| real.parent()?.parent().map(Path::to_path_buf))
+        {
+            later.push(prefix);
+        }
+    }
+    let in_prefix = |prefix: &Path| -> Vec<String> {
+        LIBRARY_NAMES
+            .iter()
+            .map(|n| prefix.join("lib").join(n))
+            .filter(|p| p.exists())
+            .map(|p| p.to_string_lossy().into_owned())
+            .collect()
+    };
+    let mut out: Vec<String> = prefixes.iter().flat_map(|p| in_prefix(p)).collect();
+    out.extend(LIBRARY_NAMES.iter().map(|n| n.to_string()));
+    out.extend(later.iter().flat_map(|p| in_prefix(p)));
+    let mut seen = std::collections::HashSet::new();
+    out.retain(|c| seen.insert(c.clone()));
+    out
+}
 
 impl OneDnn {
     /// The process-wide instance, loaded on first use from `GTA1_ONEDNN_LIBRARY` or the library search path.
@@ -63,10 +123,7 @@ impl OneDnn {
     }
 
     fn load() -> std::result::Result<OneDnn, String> {
-        let candidates: Vec<String> = match std::env::var("GTA1_ONEDNN_LIBRARY") {
-            Ok(p) if !p.is_empty() => vec![p],
-            _ => vec!["libdnnl.so.3".into(), "libdnnl.so".into()],
-        };
+        let candidates = library_candidates(&|v| std::env::var(v).ok());
         let mut tried = Vec::new();
         let (lib, path) = candidates
             .iter()
@@ -139,6 +196,30 @@ impl OneDnn {
     /// Whether the CPU computes bf16 products natively (AMX or AVX-512 BF16), i.e. bf16 is the fast dtype.
     pub fn native_bf16(&self) -> bool {
         self.isa & DNNL_CPU_ISA_AVX512_CORE_BF16 == DNNL_CPU_ISA_AVX512_CORE_BF16
+    }
+
+    /// Whether this CPU has matmul kernels for `dtype` (asked of oneDNN with a small product, once per dtype).
+    pub fn computes(&self, dtype: DType) -> bool {
+        static CACHE: Mutex<Vec<(DType, bool)>> = Mutex::new(Vec::new());
+        if let Some(&(_, ok)) = CACHE
+            .lock()
+            .expect("dtype cache")
+            .iter()
+            .find(|(d, _)| *d == dtype)
+        {
+            return ok;
+        }
+        let ok = (|| -> Result<()> {
+            let d = dt(dtype)?;
+            let src = self.md_tag(&[64, 64], d, DNNL_AB)?;
+            let wei = self.md_tag(&[64, 64], d, DNNL_FORMAT_TAG_ANY)?;
+            let dst = self.md_tag(&[64, 64], d, DNNL_AB)?;
+            self.matmul_primitive(&src, wei.md, None, &dst, false)
+                .map(|_| ())
+        })()
+        .is_ok();
+        CACHE.lock().expect("dtype cache").push((dtype, ok));
+        ok
     }
 
     fn md_tag(&self, dims: &[i64], dt: c_int, tag: c_int) -> Result<Md<'_>> {
@@ -861,6 +942,101 @@ impl PackedLinear {
     }
 }
 
+/// The f32 products of widened weight tiles ([`super::widening`]): `out[:, n0..n0+nb] = act(x · tileᵀ + b)`
+/// written straight into the tile's columns of the output, primitives cached per (rows, tile width).
+pub struct TileProducts {
+    lib: &'static OneDnn,
+    in_dim: usize,
+    bias: bool,
+    gelu: bool,
+    by_shape: Mutex<HashMap<(usize, usize, usize), Arc<Primitive>>>,
+}
+
+impl TileProducts {
+    pub fn new(lib: &'static OneDnn, in_dim: usize, bias: bool, gelu: bool) -> Self {
+        Self {
+            lib,
+            in_dim,
+            bias,
+            gelu,
+            by_shape: Mutex::new(HashMap::new()),
+        }
+    }
+
+    fn descriptors(&self, rows: usize, nb: usize, ld: usize) -> Result<[Md<'_>; 4]> {
+        let (k, m, nb) = (self.in_dim as i64, rows as i64, nb as i64);
+        let lib = self.lib;
+        Ok([
+            lib.md_tag(&[m, k], DNNL_F32, DNNL_AB)?,
+            // Logical K × nb over the tile's [nb, K] rows.
+            lib.md_strides(&[k, nb], DNNL_F32, &[1, k])?,
+            lib.md_tag(&[1, nb], DNNL_F32, DNNL_AB)?,
+            lib.md_strides(&[m, nb], DNNL_F32, &[ld as i64, 1])?,
+        ])
+    }
+
+    /// Runs one tile: `x` `[rows, in]` f32 contiguous, `tile` `[nb, in]` f32 contiguous, `bias` `[nb]` f32.
+    ///
+    /// # Safety
+    /// `out` must point at `rows` rows of `ld ≥ nb` f32 elements each (the first element of the tile's
+    /// columns), writable and not read by anyone else while this runs.
+    pub unsafe fn run_into(
+        &self,
+        x: &Tensor,
+        tile: &Tensor,
+        bias: Option<&Tensor>,
+        out: *mut f32,
+        ld: usize,
+    ) -> Result<()> {
+        let (rows, k) = x.dims2()?;
+        let (nb, kt) = tile.dims2()?;
+        if k != self.in_dim || kt != k || bias.is_some() != self.bias || ld < nb {
+            return Err(err(format!(
+                "widened tile shapes do not match: x {:?}, tile {:?}",
+                x.dims(),
+                tile.dims()
+            )));
+        }
+        let [src, wei, bias_md, dst] = self.descriptors(rows, nb, ld)?;
+        let key = (rows, nb, ld);
+        let cached = self.by_shape.lock().expect("tile cache").get(&key).cloned();
+        let prim = match cached {
+            Some(p) => p,
+            None => {
+                let p = Arc::new(self.lib.matmul_primitive(
+                    &src,
+                    wei.md,
+                    self.bias.then_some(&bias_md),
+                    &dst,
+                    self.gelu,
+                )?);
+                let mut cache = self.by_shape.lock().expect("tile cache");
+                if cache.len() >= 64 {
+                    cache.retain(|&(r, _, _), _| r == 1);
+                }
+                cache.insert(key, p.clone());
+                p
+            }
+        };
+        let (sx, lx) = x.storage_and_layout();
+        let (sw, lw) = tile.storage_and_layout();
+        let mut args = vec![
+            (
+                DNNL_ARG_SRC,
+                src.md as const_dnnl_memory_desc_t,
+                data_ptr(&sx, lx)?,
+            ),
+            (DNNL_ARG_WEIGHTS, wei.md, data_ptr(&sw, lw)?),
+            (DNNL_ARG_DST, dst.md, out as *mut c_void),
+        ];
+        let bias_guard = bias.map(|b| b.storage_and_layout());
+        if let Some((sb, lb)) = &bias_guard {
+            args.push((DNNL_ARG_BIAS, bias_md.md, data_ptr(sb, lb)?));
+        }
+        self.lib.execute(&prim, &args, &[])
+    }
+}
+
 impl Drop for PackedLinear {
     fn drop(&mut self) {
         unsafe {
@@ -874,7 +1050,7 @@ impl Drop for PackedLinear {
 mod tests {
     use super::*;
     use crate::backend::Backend;
-    use crate::model::layers::{Epilogue, Linear};
+    use crate::model::layers::{Epilogue, Linear, Products};
     use candle_core::Module;
 
     /// The library, or None where it is not installed (then `GTA1_REQUIRE_ONEDNN=1` makes it a failure).
@@ -901,9 +1077,20 @@ mod tests {
         let w = rand(&[out, inp], 1);
         let b = rand(&[out], 2);
         for epilogue in [Epilogue::None, Epilogue::GeluErf] {
-            let want = Linear::new(w.clone(), Some(b.clone()), epilogue, Backend::Candle).unwrap();
-            let got =
-                Linear::new(w.clone(), Some(b.clone()), epilogue, Backend::OneDnn(lib)).unwrap();
+            let want = Linear::new(
+                w.clone(),
+                Some(b.clone()),
+                epilogue,
+                Products::new(Backend::Candle, DType::F32),
+            )
+            .unwrap();
+            let got = Linear::new(
+                w.clone(),
+                Some(b.clone()),
+                epilogue,
+                Products::new(Backend::OneDnn(lib), DType::F32),
+            )
+            .unwrap();
             // Decode (1), odd sizes, one beyond the packing size, and a 3-D input.
             for rows in [1usize, 3, 17, 1025] {
                 let x = rand(&[rows, inp], rows as u64);
@@ -920,10 +1107,21 @@ mod tests {
             assert_eq!(empty.dims(), &[0, out]);
         }
         // bf16 weights and inputs: within bf16 rounding of the f32 product.
-        let want =
-            Linear::new(w.clone(), Some(b.clone()), Epilogue::None, Backend::Candle).unwrap();
+        let want = Linear::new(
+            w.clone(),
+            Some(b.clone()),
+            Epilogue::None,
+            Products::new(Backend::Candle, DType::F32),
+        )
+        .unwrap();
         let wb = w.to_dtype(DType::BF16).unwrap();
-        let got = Linear::new(wb, Some(b.clone()), Epilogue::None, Backend::OneDnn(lib)).unwrap();
+        let got = Linear::new(
+            wb,
+            Some(b.clone()),
+            Epilogue::None,
+            Products::new(Backend::OneDnn(lib), DType::BF16),
+        )
+        .unwrap();
         let x = rand(&[33, inp], 5);
         let y = got.forward(&x.to_dtype(DType::BF16).unwrap()).unwrap();
         assert_eq!(y.dtype(), DType::BF16);
@@ -996,6 +1194,59 @@ mod tests {
                 h.join().unwrap();
             }
         });
+    }
+
+    #[test]
+    fn the_library_is_found_where_pip_puts_it() {
+        let root = std::env::temp_dir().join(format!("gta1-onednn-find-{}", std::process::id()));
+        let venv = root.join("venv");
+        let user = root.join("home");
+        let py = root.join("python");
+        for d in [
+            venv.join("lib"),
+            user.join(".local/lib"),
+            py.join("lib"),
+            py.join("bin"),
+        ] {
+            std::fs::create_dir_all(d).unwrap();
+        }
+        for lib in [
+            venv.join("lib/libdnnl.so.3"),
+            user.join(".local/lib/libdnnl.so.3"),
+            py.join("lib/libdnnl.so.3"),
+        ] {
+            std::fs::write(lib, b"").unwrap();
+        }
+        std::fs::write(py.join("bin/python3"), b"").unwrap();
+        let env = |venv_set: bool| {
+            let (venv, user, py) = (venv.clone(), user.clone(), py.clone());
+            move |v: &str| match v {
+                "VIRTUAL_ENV" if venv_set => Some(venv.to_string_lossy().into_owned()),
+                "HOME" => Some(user.to_string_lossy().into_owned()),
+                "PATH" => Some(format!("/nonexistent:{}", py.join("bin").display())),
+                _ => None,
+            }
+        };
+        let found = library_candidates(&env(true));
+        let at = |p: &std::path::Path| found.iter().position(|c| c == &p.to_string_lossy());
+        // The active virtualenv first, then the system's search path, then ~/.local and python3's prefix.
+        assert_eq!(at(&venv.join("lib/libdnnl.so.3")), Some(0), "{found:?}");
+        assert_eq!(found[1], "libdnnl.so.3");
+        assert!(
+            at(&user.join(".local/lib/libdnnl.so.3")).unwrap() > 1,
+            "{found:?}"
+        );
+        assert!(at(&py.join("lib/libdnnl.so.3")).is_some(), "{found:?}");
+        // Without a virtualenv the python3 on PATH still finds its prefix's copy.
+        let found = library_candidates(&env(false));
+        assert!(found
+            .iter()
+            .any(|c| c == &py.join("lib/libdnnl.so.3").to_string_lossy()));
+        // An explicit path is the only candidate.
+        let only =
+            library_candidates(&|v| (v == "GTA1_ONEDNN_LIBRARY").then(|| "/x/libdnnl.so.3".into()));
+        assert_eq!(only, vec!["/x/libdnnl.so.3".to_string()]);
+        std::fs::remove_dir_all(&root).unwrap();
     }
 
     #[test]
