@@ -3,8 +3,9 @@
 # The build step is the README's: cargo build --release --locked --bin gta1
 
 FROM rust:1-bookworm AS build
-# cmake builds libjpeg-turbo (JPEG decoded as Pillow does); nasm gives it its SIMD code.
-RUN apt-get update && apt-get install -y --no-install-recommends cmake nasm && rm -rf /var/lib/apt/lists/*
+# libjpeg-turbo's decoder (JPEG decoded as Pillow does) is compiled by the mozjpeg-sys crate with the C
+# compiler alone; nasm, when present, adds its SIMD code (same pixels, faster decoding).
+RUN apt-get update && apt-get install -y --no-install-recommends nasm && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . .
 RUN cargo build --release --locked --bin gta1

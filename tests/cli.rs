@@ -521,7 +521,7 @@ fn bf16_weights_stay_bf16_for_f32_products_and_memory_is_checked() {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(
         err.contains("not enough memory")
-            && err.contains("GiB is available (GTA1_MEMORY_AVAILABLE)")
+            && err.contains("1 MiB is available (GTA1_MEMORY_AVAILABLE)")
             && err.contains("smaller model"),
         "{err}"
     );

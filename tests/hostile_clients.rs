@@ -65,8 +65,20 @@ fn chat(s: &Server, max_tokens: usize) -> (u16, serde_json::Value) {
 /// client (text it cannot hand over is merged into later deltas), the connection's unsent bytes are bounded,
 /// so its writes soon wait, the write timeout closes it and its job is cancelled, and other requests are
 /// served meanwhile. `listen`'s unit test covers the write timeout on its own.
+/// The tests that keep a model worker busy for seconds, or measure time or memory, run one at a time: on a
+/// 2-core machine, two of them side by side starve each other's servers and their time bounds measure the
+/// neighbour, not the server.
+static ONE_HEAVY_TEST_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn heavy() -> std::sync::MutexGuard<'static, ()> {
+    ONE_HEAVY_TEST_AT_A_TIME
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
 #[test]
 fn a_stream_that_is_never_read_does_not_freeze_the_server() {
+    let _one = heavy();
     let s = Server::start_model(
         "tiny-f32",
         &[
@@ -100,11 +112,14 @@ fn a_stream_that_is_never_read_does_not_freeze_the_server() {
     )
     .unwrap();
     std::thread::sleep(Duration::from_millis(500));
-    // Another client is served while the first one sits there.
+    // Another client is served while the first one sits there, well before its request timeout (60 s), which
+    // is when a worker frozen by the stalled client would let it go. (2.6 s on a Zen 4; up to 16 s on a 2 GHz
+    // Skylake with the rest of this file's tests running beside it: filling the stalled socket takes longer
+    // where decoding is slower.)
     let t = Instant::now();
     let (st, v) = chat(&s, 2);
     assert_eq!(st, 200, "{v}");
-    assert!(t.elapsed() < Duration::from_secs(15), "{:?}", t.elapsed());
+    assert!(t.elapsed() < Duration::from_secs(30), "{:?}", t.elapsed());
     let t = Instant::now();
     while metric(&s, "gta1_admitted_requests") > 0.0 {
         assert!(
@@ -125,6 +140,7 @@ fn a_stream_that_is_never_read_does_not_freeze_the_server() {
 /// Item 8: a streaming job whose client left while it waited in the queue never runs.
 #[test]
 fn a_stream_whose_client_left_while_queued_never_runs() {
+    let _one = heavy();
     let s = Server::start_model("tiny-f32", &["--max-new-tokens-limit", "4000"]);
     // Occupy the worker with a long generation.
     let base = s.base.clone();
@@ -632,6 +648,7 @@ fn wait_until_idle(s: &Server) {
 /// (`memory::one_heap_for_all_threads`: with two arenas and freed memory kept, this failed 1 run in 4).
 #[test]
 fn a_burst_leaves_nothing_behind() {
+    let _one = heavy();
     let s = Server::start_with_env(
         "tiny-scripted",
         &["--max-concurrent-requests", "4"],
@@ -662,6 +679,7 @@ fn a_burst_leaves_nothing_behind() {
 /// starts at once (the layer-level stop is tested in `tests/pipeline.rs`).
 #[test]
 fn a_timed_out_request_frees_the_worker() {
+    let _one = heavy();
     let s = Server::start_model(
         "tiny-f32",
         &["--max-new-tokens-limit", "4000", "--request-timeout", "1"],

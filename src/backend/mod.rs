@@ -147,9 +147,11 @@ impl Backend {
                     DType::F16 => "AVX-512 FP16 or AMX-FP16",
                     _ => "AVX-512 BF16 or AMX",
                 };
+                let name = format!("{dtype:?}").to_lowercase();
                 Err(format!(
-                    "--dtype {}: oneDNN has no {dtype:?} products on this CPU (instruction set {}): they need                      {needs}. Use --dtype auto, which keeps bf16/f16 weights as stored and computes in f32                      (the f32 results, half the weight memory), or --backend candle to emulate {dtype:?} (slow)",
-                    format!("{dtype:?}").to_lowercase(),
+                    "--dtype {name}: oneDNN has no {name} products on this CPU (instruction set {}): they \
+                     need {needs}. Use --dtype auto, which keeps bf16/f16 weights as stored and computes in \
+                     f32 (the f32 results, half the weight memory), or --backend candle to emulate {name} (slow)",
                     lib.isa_name()
                 ))
             }

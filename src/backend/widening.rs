@@ -162,17 +162,35 @@ impl WideningLinear {
     ) -> Result<Tensor> {
         let n = self.out_dim;
         let mut out: Vec<f32> = Vec::with_capacity(rows * n);
+        if tile >= n {
+            // SAFETY: `out` has room for the rows × n result the one tile writes.
+            unsafe { products.run_into(x, &self.weight, self.bias.as_ref(), out.as_mut_ptr())? };
+            unsafe { out.set_len(rows * n) };
+            return Tensor::from_vec(out, (rows, n), &Device::Cpu);
+        }
+        // Several tiles: each is computed densely, then its rows are copied into its columns.
+        let mut block: Vec<f32> = Vec::with_capacity(rows * tile);
         for n0 in (0..n).step_by(tile) {
             let nb = tile.min(n - n0);
-            let w = widen(&self.weight.narrow(0, n0, nb)?)?;
+            // oneDNN widens and packs the tile itself, in one pass.
+            let w = self.weight.narrow(0, n0, nb)?;
             let bias = self
                 .bias
                 .as_ref()
                 .map(|b| b.narrow(0, n0, nb))
                 .transpose()?;
-            // SAFETY: `out` has room for rows·n; the tile writes the rows × nb block at column n0 with row
-            // stride n, inside that room.
-            unsafe { products.run_into(x, &w, bias.as_ref(), out.as_mut_ptr().add(n0), n)? };
+            // SAFETY: `block` has room for rows × nb ≤ rows × tile elements.
+            unsafe { products.run_into(x, &w, bias.as_ref(), block.as_mut_ptr())? };
+            unsafe { block.set_len(rows * nb) };
+            let dst = out.spare_capacity_mut();
+            dst.par_chunks_mut(n)
+                .zip(block.par_chunks(nb))
+                .for_each(|(d, b)| {
+                    for (d, b) in d[n0..n0 + nb].iter_mut().zip(b) {
+                        d.write(*b);
+                    }
+                });
+            block.clear();
         }
         // SAFETY: the tiles cover every column of every row.
         unsafe { out.set_len(rows * n) };
@@ -220,15 +238,19 @@ fn with_cpu_slice<T: candle_core::WithDType, R>(
 pub fn widen(t: &Tensor) -> Result<Tensor> {
     let t = t.contiguous()?;
     fn run<T: Elem>(src: &[T], dims: &[usize]) -> Result<Tensor> {
-        let mut out = vec![0f32; src.len()];
+        // Written once, not zeroed first.
+        let mut out: Vec<f32> = Vec::with_capacity(src.len());
         const CHUNK: usize = 1 << 16;
-        out.par_chunks_mut(CHUNK)
+        out.spare_capacity_mut()[..src.len()]
+            .par_chunks_mut(CHUNK)
             .zip(src.par_chunks(CHUNK))
             .for_each(|(o, s)| {
                 for (o, s) in o.iter_mut().zip(s) {
-                    *o = s.f();
+                    o.write(s.f());
                 }
             });
+        // SAFETY: every element up to src.len() was written above.
+        unsafe { out.set_len(src.len()) };
         Tensor::from_vec(out, dims, &Device::Cpu)
     }
     match t.dtype() {

@@ -140,8 +140,9 @@ const BASE_BYTES: u64 = 400 << 20;
 ///
 /// Counted from the shapes: the tensors alive at the widest point of a vision block (its MLP: input,
 /// normed input, gate|up, the product, the residual), of a decoder layer over the whole prompt, the KV
-/// cache, and a widened tile when weights are widened; times 1.5 for the allocator's reuse of freed blocks of
-/// other sizes (measured against peak RSS in docs/performance.md).
+/// cache, and a widened tile when weights are widened; times 1.25 for the allocator's reuse of freed blocks
+/// of other sizes. Measured against peak RSS (docs/performance.md): 1.26 GB above the weights for a 1080p
+/// call on the 7B shapes with 2 decoder layers, where this gives 1.6 GB.
 pub fn working_bytes(
     cfg: &ModelConfig,
     tensors: &[TensorInfo],
@@ -168,8 +169,9 @@ pub fn working_bytes(
     } else {
         0
     };
-    let run = (vision.max(layer + cache) + tile) * 3 / 2;
-    // Loading: the tensor as read, converted, and packed (or the parts of a fused product and their join).
+    let run = (vision.max(layer + cache) + tile) * 5 / 4;
+    // Loading: beside the weights loaded so far, the tensor as read and its converted or packed copy (or the
+    // parts of a fused product and their join).
     let largest = tensors
         .iter()
         .map(|t| {
@@ -178,7 +180,13 @@ pub fn working_bytes(
         })
         .max()
         .unwrap_or(0);
-    BASE_BYTES + run.max(3 * largest)
+    // A tensor kept as read is itself the weight; a converted one has its read copy beside it.
+    let copies = if tensors.iter().any(|t| t.dtype != storage) {
+        2
+    } else {
+        1
+    };
+    BASE_BYTES + run.max(copies * largest)
 }
 
 /// Picks the first candidate storage whose footprint fits `available`; with none fitting, an error that
@@ -233,13 +241,13 @@ pub fn plan(
             human(footprint(storage, p).total())
         );
     }
+    let storage = format!("{storage:?}").to_lowercase();
     Err(Error::Memory(format!(
-        "the model needs about {} ({} of {} weights + {} working set for images up to {} pixels), but {} \
+        "the model needs about {} ({} of {storage} weights + {} working set for images up to {} pixels), but {} \
          is available ({}); try {hint}a smaller model (e.g. Qwen/Qwen2.5-VL-3B-Instruct), or a machine with \
          more memory",
         human(f.total()),
         human(f.weights),
-        format!("{storage:?}").to_lowercase(),
         human(f.working),
         thousands(max_pixels),
         human(avail.bytes),
@@ -438,7 +446,7 @@ mod tests {
         );
         // Enough for the weights but not for the largest images: a smaller --max-pixels that fits is named.
         let weights = weight_bytes(&ts, DType::BF16, DType::F32) as f64 / GIB;
-        let e = plan(&cfg, &ts, &c, DType::F32, 12_845_056, gib(weights + 1.5)).unwrap_err();
+        let e = plan(&cfg, &ts, &c, DType::F32, 12_845_056, gib(weights + 2.0)).unwrap_err();
         let msg = e.to_string();
         let p: usize = msg
             .split("--max-pixels ")
@@ -447,7 +455,7 @@ mod tests {
             .and_then(|n| n.parse().ok())
             .unwrap_or_else(|| panic!("no --max-pixels in {msg}"));
         assert!(p < 12_845_056);
-        assert!(plan(&cfg, &ts, &c, DType::F32, p, gib(weights + 1.5)).is_ok());
+        assert!(plan(&cfg, &ts, &c, DType::F32, p, gib(weights + 2.0)).is_ok());
     }
 
     #[test]

@@ -314,8 +314,9 @@ mod tests {
     use crate::test_util::{max_abs, max_diff, rand};
 
     /// bf16 weights widened for f32 products give the f32 `Linear`'s results on the widened weights: bit for
-    /// bit where the same f32 product runs (candle, one tile or several), within f32 rounding where another
-    /// kernel does (the in-register kernel of decode, oneDNN on unpacked tiles).
+    /// bit where the same f32 product runs (candle, one tile), within f32 rounding where the sums run in
+    /// another order (candle's narrower products of several tiles, the in-register kernel of decode, oneDNN's
+    /// products of packed tiles).
     #[test]
     fn widened_bf16_weights_give_the_f32_results() {
         let (out, inp) = (70, 45);
@@ -346,7 +347,10 @@ mod tests {
                         assert_eq!(g.dtype(), DType::F32);
                         assert_eq!(g.dims(), e.dims());
                         let d = max_diff(&g, &e) / max_abs(&e);
-                        let exact = matches!(backend, Backend::Candle) && rows > DOT_MAX_ROWS;
+                        // One tile on candle is candle's own f32 product; with several, candle's gemm
+                        // blocks the narrower products differently (sums in another order).
+                        let exact =
+                            matches!(backend, Backend::Candle) && rows > DOT_MAX_ROWS && tile == 0;
                         if exact {
                             assert_eq!(
                                 d,

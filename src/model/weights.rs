@@ -207,17 +207,33 @@ impl ShardReader {
         let t = self.tensors.get(name).ok_or_else(|| {
             candle_core::Error::Msg(format!("cannot find tensor {name} in the checkpoint"))
         })?;
-        let mut bytes = vec![0u8; t.len];
-        self.files[t.file]
-            .read_exact_at(&mut bytes, t.start)
-            .map_err(|e| {
-                candle_core::Error::Msg(format!(
-                    "cannot read tensor {name} from {}: {e}",
-                    self.paths[t.file].display()
-                ))
-            })?;
-        let x = Tensor::from_raw_buffer(&bytes, t.dtype, &t.shape, dev)?;
-        drop(bytes);
+        // Read straight into the tensor's own buffer: no byte copy beside it (the embeddings and head of a
+        // 7B model are 1.1 GB each).
+        fn read_as<T: candle_core::WithDType + Default + Clone>(
+            file: &std::fs::File,
+            t: &StoredTensor,
+            dev: &Device,
+        ) -> std::io::Result<candle_core::Result<Tensor>> {
+            let mut v = vec![T::default(); t.len / std::mem::size_of::<T>()];
+            // SAFETY: `v` owns exactly `t.len` initialised bytes; every bit pattern is a valid value of
+            // these float types, and the file stores them little-endian, as this target does.
+            let bytes = unsafe { std::slice::from_raw_parts_mut(v.as_mut_ptr() as *mut u8, t.len) };
+            file.read_exact_at(bytes, t.start)?;
+            Ok(Tensor::from_vec(v, t.shape.as_slice(), dev))
+        }
+        let file = &self.files[t.file];
+        let read = match t.dtype {
+            DType::BF16 => read_as::<half::bf16>(file, t, dev),
+            DType::F16 => read_as::<half::f16>(file, t, dev),
+            DType::F32 => read_as::<f32>(file, t, dev),
+            _ => read_as::<f64>(file, t, dev),
+        };
+        let x = read.map_err(|e| {
+            candle_core::Error::Msg(format!(
+                "cannot read tensor {name} from {}: {e}",
+                self.paths[t.file].display()
+            ))
+        })??;
         x.to_dtype(dtype)
     }
 }

@@ -942,14 +942,40 @@ impl PackedLinear {
     }
 }
 
-/// The f32 products of widened weight tiles ([`super::widening`]): `out[:, n0..n0+nb] = act(x · tileᵀ + b)`
-/// written straight into the tile's columns of the output, primitives cached per (rows, tile width).
+/// The f32 products of half-precision weight tiles ([`super::widening`]): `act(x · tileᵀ + b)` as a dense
+/// `[rows, nb]` block (a strided destination would make oneDNN fall back to its reference matmul).
+///
+/// Each tile is widened and packed in one oneDNN reorder (bf16/f16 rows → f32 in the blocked layout the f32
+/// matmul prefers, into a per-thread buffer), so the product runs on packed weights as [`PackedLinear`]'s do:
+/// one pass over the tile instead of a widening pass plus the matmul's own repacking of unpacked weights. Where
+/// oneDNN has no such reorder, the tile is widened first and reordered from f32.
 pub struct TileProducts {
     lib: &'static OneDnn,
     in_dim: usize,
     bias: bool,
     gelu: bool,
-    by_shape: Mutex<HashMap<(usize, usize, usize), Arc<Primitive>>>,
+    /// Per (tile width, source dtype): the packed layout and the reorder into it.
+    packings: Mutex<HashMap<(usize, DType), Arc<TilePacking>>>,
+    by_shape: Mutex<HashMap<(usize, usize), Arc<Primitive>>>,
+}
+
+/// The blocked f32 layout of a tile and the reorder that fills it from the tile's rows.
+struct TilePacking {
+    packed: Md<'static>,
+    plain: Md<'static>,
+    reorder: Primitive,
+    bytes: usize,
+    /// The reorder reads f32 (the tile is widened first).
+    from_f32: bool,
+}
+
+// SAFETY: descriptors and primitives are immutable after creation (see `Primitive`).
+unsafe impl Send for TilePacking {}
+unsafe impl Sync for TilePacking {}
+
+thread_local! {
+    /// This thread's buffer for packed tiles, grown to the largest seen.
+    static TILE_BUFFER: std::cell::RefCell<Vec<u64>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 impl TileProducts {
@@ -959,81 +985,188 @@ impl TileProducts {
             in_dim,
             bias,
             gelu,
+            packings: Mutex::new(HashMap::new()),
             by_shape: Mutex::new(HashMap::new()),
         }
     }
 
-    fn descriptors(&self, rows: usize, nb: usize, ld: usize) -> Result<[Md<'_>; 4]> {
-        let (k, m, nb) = (self.in_dim as i64, rows as i64, nb as i64);
+    fn packing(&self, nb: usize, src: DType) -> Result<Arc<TilePacking>> {
+        if let Some(p) = self.packings.lock().expect("packings").get(&(nb, src)) {
+            return Ok(p.clone());
+        }
         let lib = self.lib;
-        Ok([
-            lib.md_tag(&[m, k], DNNL_F32, DNNL_AB)?,
+        let (k, n) = (self.in_dim as i64, nb as i64);
+        let any = lib.md_tag(&[k, n], DNNL_F32, DNNL_FORMAT_TAG_ANY)?;
+        let x = lib.md_tag(&[PACK_FOR_ROWS, k], DNNL_F32, DNNL_AB)?;
+        let y = lib.md_tag(&[PACK_FOR_ROWS, n], DNNL_F32, DNNL_AB)?;
+        let mut pd = std::ptr::null_mut();
+        check(
+            unsafe {
+                (lib.api.dnnl_matmul_primitive_desc_create)(
+                    &mut pd,
+                    lib.engine,
+                    x.md,
+                    any.md,
+                    std::ptr::null(),
+                    y.md,
+                    std::ptr::null_mut(),
+                )
+            },
+            "matmul_primitive_desc_create (tile packing)",
+        )?;
+        let mut packed = std::ptr::null_mut();
+        let cloned = check(
+            unsafe {
+                (lib.api.dnnl_memory_desc_clone)(
+                    &mut packed,
+                    (lib.api.dnnl_primitive_desc_query_md)(pd, DNNL_QUERY_WEIGHTS_MD, 0),
+                )
+            },
+            "memory_desc_clone",
+        );
+        unsafe { (lib.api.dnnl_primitive_desc_destroy)(pd) };
+        cloned?;
+        let packed = Md {
+            api: &lib.api,
+            md: packed,
+        };
+        let reorder_from = |d: c_int| -> Result<(Md<'static>, Primitive)> {
             // Logical K × nb over the tile's [nb, K] rows.
-            lib.md_strides(&[k, nb], DNNL_F32, &[1, k])?,
-            lib.md_tag(&[1, nb], DNNL_F32, DNNL_AB)?,
-            lib.md_strides(&[m, nb], DNNL_F32, &[ld as i64, 1])?,
-        ])
+            let plain = lib.md_strides(&[k, n], d, &[1, k])?;
+            let mut rpd = std::ptr::null_mut();
+            check(
+                unsafe {
+                    (lib.api.dnnl_reorder_primitive_desc_create)(
+                        &mut rpd,
+                        plain.md,
+                        lib.engine,
+                        packed.md,
+                        lib.engine,
+                        std::ptr::null_mut(),
+                    )
+                },
+                "reorder_primitive_desc_create (tile)",
+            )?;
+            let r = Primitive::from_pd(&lib.api, rpd);
+            unsafe { (lib.api.dnnl_primitive_desc_destroy)(rpd) };
+            Ok((plain, r?))
+        };
+        let ((plain, reorder), from_f32) = match reorder_from(dt(src)?) {
+            Ok(r) => (r, false),
+            Err(_) => (reorder_from(DNNL_F32)?, true),
+        };
+        let bytes = unsafe { (lib.api.dnnl_memory_desc_get_size)(packed.md) };
+        let p = Arc::new(TilePacking {
+            packed,
+            plain,
+            reorder,
+            bytes,
+            from_f32,
+        });
+        self.packings
+            .lock()
+            .expect("packings")
+            .insert((nb, src), p.clone());
+        Ok(p)
     }
 
-    /// Runs one tile: `x` `[rows, in]` f32 contiguous, `tile` `[nb, in]` f32 contiguous, `bias` `[nb]` f32.
+    fn primitive(&self, rows: usize, nb: usize, packing: &TilePacking) -> Result<Arc<Primitive>> {
+        let key = (rows, nb);
+        if let Some(p) = self.by_shape.lock().expect("tile cache").get(&key) {
+            return Ok(p.clone());
+        }
+        let lib = self.lib;
+        let (k, m, n) = (self.in_dim as i64, rows as i64, nb as i64);
+        let src = lib.md_tag(&[m, k], DNNL_F32, DNNL_AB)?;
+        let bias = lib.md_tag(&[1, n], DNNL_F32, DNNL_AB)?;
+        let dst = lib.md_tag(&[m, n], DNNL_F32, DNNL_AB)?;
+        let p = Arc::new(lib.matmul_primitive(
+            &src,
+            packing.packed.md,
+            self.bias.then_some(&bias),
+            &dst,
+            self.gelu,
+        )?);
+        let mut cache = self.by_shape.lock().expect("tile cache");
+        if cache.len() >= 64 {
+            // Prefill lengths vary per request; keep the cache from growing without bound.
+            cache.retain(|&(r, _), _| r == 1);
+        }
+        cache.insert(key, p.clone());
+        Ok(p)
+    }
+
+    /// The oneDNN implementation of the product of a `rows`-row input with an `nb`-channel tile, for logs
+    /// and tests.
+    pub fn implementation(&self, rows: usize, nb: usize) -> Result<String> {
+        let packing = self.packing(nb, DType::BF16)?;
+        Ok(self.primitive(rows, nb, &packing)?.implementation.clone())
+    }
+
+    /// Runs one tile: `x` `[rows, in]` f32 contiguous, `tile` `[nb, in]` bf16/f16 (or f32) contiguous, `bias`
+    /// `[nb]` f32.
     ///
     /// # Safety
-    /// `out` must point at `rows` rows of `ld ≥ nb` f32 elements each (the first element of the tile's
-    /// columns), writable and not read by anyone else while this runs.
+    /// `out` must point at `rows · nb` writable f32 elements that nobody else reads while this runs.
     pub unsafe fn run_into(
         &self,
         x: &Tensor,
         tile: &Tensor,
         bias: Option<&Tensor>,
         out: *mut f32,
-        ld: usize,
     ) -> Result<()> {
         let (rows, k) = x.dims2()?;
         let (nb, kt) = tile.dims2()?;
-        if k != self.in_dim || kt != k || bias.is_some() != self.bias || ld < nb {
+        if k != self.in_dim || kt != k || bias.is_some() != self.bias {
             return Err(err(format!(
-                "widened tile shapes do not match: x {:?}, tile {:?}",
+                "weight tile shapes do not match: x {:?}, tile {:?}",
                 x.dims(),
                 tile.dims()
             )));
         }
-        let [src, wei, bias_md, dst] = self.descriptors(rows, nb, ld)?;
-        let key = (rows, nb, ld);
-        let cached = self.by_shape.lock().expect("tile cache").get(&key).cloned();
-        let prim = match cached {
-            Some(p) => p,
-            None => {
-                let p = Arc::new(self.lib.matmul_primitive(
-                    &src,
-                    wei.md,
-                    self.bias.then_some(&bias_md),
-                    &dst,
-                    self.gelu,
-                )?);
-                let mut cache = self.by_shape.lock().expect("tile cache");
-                if cache.len() >= 64 {
-                    cache.retain(|&(r, _, _), _| r == 1);
-                }
-                cache.insert(key, p.clone());
-                p
-            }
+        let packing = self.packing(nb, tile.dtype())?;
+        let prim = self.primitive(rows, nb, &packing)?;
+        let tile = if packing.from_f32 {
+            super::widening::widen(tile)?
+        } else {
+            tile.contiguous()?
         };
-        let (sx, lx) = x.storage_and_layout();
-        let (sw, lw) = tile.storage_and_layout();
-        let mut args = vec![
-            (
-                DNNL_ARG_SRC,
-                src.md as const_dnnl_memory_desc_t,
-                data_ptr(&sx, lx)?,
-            ),
-            (DNNL_ARG_WEIGHTS, wei.md, data_ptr(&sw, lw)?),
-            (DNNL_ARG_DST, dst.md, out as *mut c_void),
-        ];
-        let bias_guard = bias.map(|b| b.storage_and_layout());
-        if let Some((sb, lb)) = &bias_guard {
-            args.push((DNNL_ARG_BIAS, bias_md.md, data_ptr(sb, lb)?));
-        }
-        self.lib.execute(&prim, &args, &[])
+        let lib = self.lib;
+        let (m, n) = (rows as i64, nb as i64);
+        let src = lib.md_tag(&[m, k as i64], DNNL_F32, DNNL_AB)?;
+        let bias_md = lib.md_tag(&[1, n], DNNL_F32, DNNL_AB)?;
+        let dst = lib.md_tag(&[m, n], DNNL_F32, DNNL_AB)?;
+        TILE_BUFFER.with(|buf| {
+            let mut buf = buf.borrow_mut();
+            if buf.len() * 8 < packing.bytes {
+                buf.resize(packing.bytes.div_ceil(8), 0);
+            }
+            let packed = buf.as_mut_ptr() as *mut c_void;
+            let (st, lt) = tile.storage_and_layout();
+            lib.execute(
+                &packing.reorder,
+                &[
+                    (DNNL_ARG_FROM, packing.plain.md, data_ptr(&st, lt)?),
+                    (DNNL_ARG_TO, packing.packed.md, packed),
+                ],
+                &[],
+            )?;
+            let (sx, lx) = x.storage_and_layout();
+            let mut args = vec![
+                (
+                    DNNL_ARG_SRC,
+                    src.md as const_dnnl_memory_desc_t,
+                    data_ptr(&sx, lx)?,
+                ),
+                (DNNL_ARG_WEIGHTS, packing.packed.md, packed),
+                (DNNL_ARG_DST, dst.md, out as *mut c_void),
+            ];
+            let bias_guard = bias.map(|b| b.storage_and_layout());
+            if let Some((sb, lb)) = &bias_guard {
+                args.push((DNNL_ARG_BIAS, bias_md.md, data_ptr(sb, lb)?));
+            }
+            lib.execute(&prim, &args, &[])
+        })
     }
 }
 
@@ -1247,6 +1380,16 @@ mod tests {
             library_candidates(&|v| (v == "GTA1_ONEDNN_LIBRARY").then(|| "/x/libdnnl.so.3".into()));
         assert_eq!(only, vec!["/x/libdnnl.so.3".to_string()]);
         std::fs::remove_dir_all(&root).unwrap();
+    }
+
+    #[test]
+    fn weight_tiles_run_on_optimised_kernels() {
+        let Some(lib) = lib() else { return };
+        let t = TileProducts::new(lib, 256, true, false);
+        for (rows, nb) in [(64, 128), (1000, 96), (5, 4681)] {
+            let name = t.implementation(rows, nb).unwrap();
+            assert!(!name.starts_with("ref"), "rows {rows} nb {nb}: {name}");
+        }
     }
 
     #[test]
