@@ -23,9 +23,13 @@ struct Report {
     decode: f32,
 }
 
-/// Runs [`check_checkpoint_on`] on every available backend (candle, and oneDNN when its library loads).
+/// Runs [`check_checkpoint_on`] on every available backend (candle, and oneDNN when its library loads) that has
+/// products in `dtype` on this CPU (oneDNN has no bf16 products on AVX2-only CPUs).
 fn check_checkpoint(name: &str, dtype: DType) {
-    for backend in Backend::available() {
+    for backend in Backend::available()
+        .into_iter()
+        .filter(|b| b.computes(dtype))
+    {
         check_checkpoint_on(name, dtype, backend);
     }
 }

@@ -137,12 +137,20 @@ impl Backend {
         }
     }
 
+    /// Whether this backend has products in `dtype` on this CPU (candle emulates every dtype it knows).
+    pub fn computes(&self, dtype: DType) -> bool {
+        match self {
+            Backend::Candle => true,
+            Backend::OneDnn(lib) => lib.computes(dtype),
+        }
+    }
+
     /// `--dtype` resolved, or a message saying why this CPU cannot compute in it and what works here
     /// (oneDNN has no bf16 or f16 products on CPUs without the instructions for them).
     pub fn compute_dtype(&self, choice: DTypeChoice) -> std::result::Result<DType, String> {
         let dtype = self.dtype(choice);
         match self {
-            Backend::OneDnn(lib) if !lib.computes(dtype) => {
+            Backend::OneDnn(lib) if !self.computes(dtype) => {
                 let needs = match dtype {
                     DType::F16 => "AVX-512 FP16 or AMX-FP16",
                     _ => "AVX-512 BF16 or AMX",

@@ -384,7 +384,10 @@ mod tests {
             Backend::Candle,
         )
         .unwrap();
-        for be in Backend::available() {
+        for be in Backend::available()
+            .into_iter()
+            .filter(|b| b.computes(DType::BF16))
+        {
             let got = attention(&bf(&q), &bf(&k), &bf(&v), Mask::Segments(&cu), 0.25, be).unwrap();
             assert_eq!(got.dtype(), DType::BF16);
             let d = max_diff(&want, &got.to_dtype(DType::F32).unwrap());

@@ -1239,7 +1239,10 @@ mod tests {
                 .unwrap();
             assert_eq!(empty.dims(), &[0, out]);
         }
-        // bf16 weights and inputs: within bf16 rounding of the f32 product.
+        // bf16 weights and inputs: within bf16 rounding of the f32 product (where this CPU has bf16 products).
+        if !lib.computes(DType::BF16) {
+            return;
+        }
         let want = Linear::new(
             w.clone(),
             Some(b.clone()),
@@ -1280,14 +1283,16 @@ mod tests {
         let row = rand(&[1, 16], 3).broadcast_as((5, 16)).unwrap();
         let got = lib.matmul(&row, &b2, DType::F32).unwrap();
         assert!(rel_diff(&got, &row.contiguous().unwrap().matmul(&b2).unwrap()) < 1e-6);
-        // bf16 in, f32 out.
-        let (ab, bb) = (
-            a.to_dtype(DType::BF16).unwrap(),
-            b.to_dtype(DType::BF16).unwrap(),
-        );
-        let got = lib.matmul(&ab, &bb.t().unwrap(), DType::F32).unwrap();
-        assert_eq!(got.dtype(), DType::F32);
-        assert!(rel_diff(&got, &want) < 1e-2);
+        // bf16 in, f32 out (where this CPU has bf16 products).
+        if lib.computes(DType::BF16) {
+            let (ab, bb) = (
+                a.to_dtype(DType::BF16).unwrap(),
+                b.to_dtype(DType::BF16).unwrap(),
+            );
+            let got = lib.matmul(&ab, &bb.t().unwrap(), DType::F32).unwrap();
+            assert_eq!(got.dtype(), DType::F32);
+            assert!(rel_diff(&got, &want) < 1e-2);
+        }
         // Rank 4 through permuted views, as the windowed attention reads token-major rows: [r, H, len, D]
         // from [r, len, H, D] storage, and the keys transposed in place.
         let rows = rand(&[2, 5, 3, 8], 4);
