@@ -383,6 +383,25 @@ mod tests {
         dot_kernel::<half::bf16>()(xs, ws, &mut fast, rows, k);
         // The same sums in the same order: vectorising does not change them.
         assert_eq!(portable, fast);
+        // Each build this CPU can run, not only the one chosen.
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2")
+                && std::is_x86_feature_detected!("fma")
+                && std::is_x86_feature_detected!("f16c")
+            {
+                let mut avx2 = vec![0f32; n * rows];
+                // SAFETY: the CPU has the features the function was compiled for.
+                unsafe { dot_block_avx2(xs, ws, &mut avx2, rows, k) };
+                assert_eq!(portable, avx2);
+            }
+            if crate::model::fused::has_avx512() {
+                let mut avx512 = vec![0f32; n * rows];
+                // SAFETY: as above.
+                unsafe { dot_block_avx512(xs, ws, &mut avx512, rows, k) };
+                assert_eq!(portable, avx512);
+            }
+        }
         // And they are the products: against candle's f32 product of the widened weight.
         let want = x
             .matmul(&w.to_dtype(DType::F32).unwrap().t().unwrap())
