@@ -140,33 +140,23 @@ def make_checkpoint_numpy(cfg, out, shard_bytes=5 << 30):
 def make_checkpoint(args):
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    if args.writer == "numpy":
-        cfg = json.loads((CONFIG_DIR / "config.json").read_text())
-        cfg["num_hidden_layers"] = args.layers
-        (out / "config.json").write_text(json.dumps(cfg, indent=1))
-        make_checkpoint_numpy(cfg, out)
-        for f in ["preprocessor_config.json", "generation_config.json"]:
-            shutil.copy(CONFIG_DIR / f, out / f)
-        for f in Path(args.tokenizer).iterdir():
-            if f.name.startswith(("tokenizer", "chat_template", "vocab", "merges")):
-                shutil.copy(f, out / f.name)
-        print(f"wrote {out}")
-        return
-    import torch
-    from transformers import Qwen2_5_VLConfig, Qwen2_5_VLForConditionalGeneration
-
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     cfg = json.loads((CONFIG_DIR / "config.json").read_text())
     cfg["num_hidden_layers"] = args.layers
     if "text_config" in cfg:
         cfg["text_config"]["num_hidden_layers"] = args.layers
-    config = Qwen2_5_VLConfig(**cfg)
-    torch.manual_seed(0)
-    with torch.device("cpu"):
-        model = Qwen2_5_VLForConditionalGeneration(config).to(torch.bfloat16)
-    # Random but well-scaled weights: N(0, 0.02) everywhere, norms at 1 (the default init).
-    model.save_pretrained(out, safe_serialization=True, max_shard_size="5GB")
+    if args.writer == "numpy":
+        (out / "config.json").write_text(json.dumps(cfg, indent=1))
+        make_checkpoint_numpy(cfg, out)
+    else:
+        import torch
+        from transformers import Qwen2_5_VLConfig, Qwen2_5_VLForConditionalGeneration
+
+        config = Qwen2_5_VLConfig(**cfg)
+        torch.manual_seed(0)
+        with torch.device("cpu"):
+            model = Qwen2_5_VLForConditionalGeneration(config).to(torch.bfloat16)
+        # Random but well-scaled weights: N(0, 0.02) everywhere, norms at 1 (the default init).
+        model.save_pretrained(out, safe_serialization=True, max_shard_size="5GB")
     for f in ["preprocessor_config.json", "generation_config.json"]:
         shutil.copy(CONFIG_DIR / f, out / f)
     for f in Path(args.tokenizer).iterdir():

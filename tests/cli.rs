@@ -336,21 +336,22 @@ fn models_lists_every_profile() {
     }
 }
 
+/// The oneDNN backend when its library loads (with `GTA1_REQUIRE_ONEDNN=1` its absence is a failure).
+fn onednn() -> Option<gta1::backend::Backend> {
+    gta1::backend::Backend::available()
+        .into_iter()
+        .find(|b| matches!(b, gta1::backend::Backend::OneDnn(_)))
+}
+
 /// The scripted checkpoint on each backend and dtype gives its answer; the choice is logged.
 #[test]
 fn every_backend_and_dtype_grounds_the_scripted_answer() {
     let model = fixtures().join("tiny-scripted");
     let expected = std::fs::read_to_string(model.join("EXPECTED_ANSWER")).unwrap();
     let mut configs = vec![("candle", "f32"), ("candle", "bf16")];
-    let onednn = gta1::backend::Backend::available()
-        .into_iter()
-        .find_map(|b| match b {
-            gta1::backend::Backend::OneDnn(lib) => Some(lib),
-            _ => None,
-        });
-    if let Some(lib) = onednn {
+    if let Some(onednn) = onednn() {
         configs.extend([("onednn", "f32"), ("auto", "auto")]);
-        if lib.computes(candle_core::DType::BF16) {
+        if onednn.computes(candle_core::DType::BF16) {
             configs.push(("onednn", "bf16"));
         }
     }
@@ -437,16 +438,10 @@ fn a_missing_onednn_is_an_error_for_onednn_and_a_warning_for_auto() {
 /// oneDNN's words.
 #[test]
 fn bf16_compute_without_the_instructions_is_refused_with_what_works() {
-    let Some(lib) = gta1::backend::Backend::available()
-        .into_iter()
-        .find_map(|b| match b {
-            gta1::backend::Backend::OneDnn(lib) => Some(lib),
-            _ => None,
-        })
-    else {
+    let Some(onednn) = onednn() else {
         return;
     };
-    if lib.computes(candle_core::DType::BF16) {
+    if onednn.computes(candle_core::DType::BF16) {
         return; // this CPU has bf16 products: covered by every_backend_and_dtype_grounds_the_scripted_answer
     }
     let out = gta1()

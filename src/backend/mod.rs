@@ -46,6 +46,15 @@ pub enum WeightsChoice {
 }
 
 impl WeightsChoice {
+    /// The explicit choice that names `d` (f32 for any dtype other than bf16 and f16).
+    pub fn of(d: DType) -> Self {
+        match d {
+            DType::BF16 => WeightsChoice::Bf16,
+            DType::F16 => WeightsChoice::F16,
+            _ => WeightsChoice::F32,
+        }
+    }
+
     pub fn dtype(self) -> Option<DType> {
         match self {
             WeightsChoice::Auto => None,

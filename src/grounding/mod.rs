@@ -138,18 +138,17 @@ impl Grounder {
             }
             Err(e) => return Err(e),
         };
-        let gib = footprint::human;
         tracing::info!(
             checkpoint = ?checkpoint,
             weights = ?plan.storage,
             compute = ?compute.dtype,
-            needed = %gib(plan.footprint.total()),
-            available = %available.as_ref().map_or("unknown".into(), |a| format!("{} ({})", gib(a.bytes), a.source)),
+            needed = %footprint::human(plan.footprint.total()),
+            available = %available.as_ref().map_or("unknown".into(), |a| format!("{} ({})", footprint::human(a.bytes), a.source)),
             "memory"
         );
         Ok(compute
             .clone()
-            .with_weights(crate::model::weights_choice(plan.storage)))
+            .with_weights(crate::backend::WeightsChoice::of(plan.storage)))
     }
 
     pub fn budget(&self, opts: &GroundOptions) -> PixelBudget {

@@ -123,25 +123,10 @@ impl Compute {
         }
     }
 
-    /// `self` on `backend`.
-    pub fn with_backend(mut self, backend: Backend) -> Self {
-        self.backend = backend;
-        self
-    }
-
     /// `self` keeping its weights in `weights`.
     pub fn with_weights(mut self, weights: WeightsChoice) -> Self {
         self.weights = weights;
         self
-    }
-}
-
-/// The `WeightsChoice` that names `d`.
-pub fn weights_choice(d: DType) -> WeightsChoice {
-    match d {
-        DType::BF16 => WeightsChoice::Bf16,
-        DType::F16 => WeightsChoice::F16,
-        _ => WeightsChoice::F32,
     }
 }
 

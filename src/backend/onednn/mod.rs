@@ -23,6 +23,30 @@ use std::sync::{Arc, Mutex, OnceLock};
 /// dominate a grounding call, and decode (M = 1) runs on the same layout at memory speed.
 const PACK_FOR_ROWS: i64 = 1024;
 
+/// Primitives per row count (or row count and tile width) kept for one weight: prefill lengths vary per
+/// request, so beyond this many the cache keeps only decode's.
+const ROWS_CACHE_LIMIT: usize = 64;
+
+/// The cached primitive for `key`, or the one `build` makes, cached; a full cache keeps only the entries
+/// of one row (decode's), whose row count is what `rows` reads from a key.
+fn cached_by_rows<K: std::hash::Hash + Eq + Copy>(
+    cache: &Mutex<HashMap<K, Arc<Primitive>>>,
+    key: K,
+    rows: fn(&K) -> usize,
+    build: impl FnOnce() -> Result<Primitive>,
+) -> Result<Arc<Primitive>> {
+    if let Some(p) = cache.lock().expect("primitive cache").get(&key) {
+        return Ok(p.clone());
+    }
+    let p = Arc::new(build()?);
+    let mut cache = cache.lock().expect("primitive cache");
+    if cache.len() >= ROWS_CACHE_LIMIT {
+        cache.retain(|k, _| rows(k) == 1);
+    }
+    cache.insert(key, p.clone());
+    Ok(p)
+}
+
 /// Cached primitives for [`OneDnn::matmul`] beyond which the cache is emptied (each is a few KB).
 const MATMUL_CACHE_LIMIT: usize = 4096;
 
@@ -254,6 +278,69 @@ impl OneDnn {
             "memory_desc_create_with_strides",
         )?;
         Ok(Md { api: &self.api, md })
+    }
+
+    /// The blocked layout oneDNN's matmul prefers for a `K × N` weight in dtype `d` (`format_tag any`,
+    /// queried from a primitive built for [`PACK_FOR_ROWS`] rows, never hard-coded: it differs between AMX,
+    /// AVX-512 BF16 and AVX-512).
+    fn preferred_weights(&self, k: i64, n: i64, d: c_int) -> Result<Md<'_>> {
+        let any = self.md_tag(&[k, n], d, DNNL_FORMAT_TAG_ANY)?;
+        let src = self.md_tag(&[PACK_FOR_ROWS, k], d, DNNL_AB)?;
+        let dst = self.md_tag(&[PACK_FOR_ROWS, n], d, DNNL_AB)?;
+        let mut pd = std::ptr::null_mut();
+        check(
+            unsafe {
+                (self.api.dnnl_matmul_primitive_desc_create)(
+                    &mut pd,
+                    self.engine,
+                    src.md,
+                    any.md,
+                    std::ptr::null(),
+                    dst.md,
+                    std::ptr::null_mut(),
+                )
+            },
+            "matmul_primitive_desc_create (packing)",
+        )?;
+        let mut md = std::ptr::null_mut();
+        let cloned = check(
+            unsafe {
+                (self.api.dnnl_memory_desc_clone)(
+                    &mut md,
+                    (self.api.dnnl_primitive_desc_query_md)(pd, DNNL_QUERY_WEIGHTS_MD, 0),
+                )
+            },
+            "memory_desc_clone",
+        );
+        unsafe { (self.api.dnnl_primitive_desc_destroy)(pd) };
+        cloned?;
+        Ok(Md { api: &self.api, md })
+    }
+
+    /// A reorder from memory laid out as `from` to memory laid out as `to` (with a dtype conversion when
+    /// they differ).
+    fn reorder_primitive(
+        &self,
+        from: const_dnnl_memory_desc_t,
+        to: const_dnnl_memory_desc_t,
+    ) -> Result<Primitive> {
+        let mut rpd = std::ptr::null_mut();
+        check(
+            unsafe {
+                (self.api.dnnl_reorder_primitive_desc_create)(
+                    &mut rpd,
+                    from,
+                    self.engine,
+                    to,
+                    self.engine,
+                    std::ptr::null_mut(),
+                )
+            },
+            "reorder_primitive_desc_create",
+        )?;
+        let r = Primitive::from_pd(&self.api, rpd);
+        unsafe { (self.api.dnnl_primitive_desc_destroy)(rpd) };
+        r
     }
 
     fn matmul_primitive(
@@ -771,40 +858,7 @@ impl PackedLinear {
         let (k, n) = (in_dim as i64, out_dim as i64);
         // Logical K×N; the checkpoint's [N, K] rows are the `ba` layout of it.
         let plain = lib.md_tag(&[k, n], d, DNNL_BA)?;
-        let any = lib.md_tag(&[k, n], d, DNNL_FORMAT_TAG_ANY)?;
-        let src = lib.md_tag(&[PACK_FOR_ROWS, k], d, DNNL_AB)?;
-        let dst = lib.md_tag(&[PACK_FOR_ROWS, n], d, DNNL_AB)?;
-        let mut pd = std::ptr::null_mut();
-        check(
-            unsafe {
-                (lib.api.dnnl_matmul_primitive_desc_create)(
-                    &mut pd,
-                    lib.engine,
-                    src.md,
-                    any.md,
-                    std::ptr::null(),
-                    dst.md,
-                    std::ptr::null_mut(),
-                )
-            },
-            "matmul_primitive_desc_create (packing)",
-        )?;
-        let mut weights_md = std::ptr::null_mut();
-        let cloned = check(
-            unsafe {
-                (lib.api.dnnl_memory_desc_clone)(
-                    &mut weights_md,
-                    (lib.api.dnnl_primitive_desc_query_md)(pd, DNNL_QUERY_WEIGHTS_MD, 0),
-                )
-            },
-            "memory_desc_clone",
-        );
-        unsafe { (lib.api.dnnl_primitive_desc_destroy)(pd) };
-        cloned?;
-        let packed_md = Md {
-            api: &lib.api,
-            md: weights_md,
-        };
+        let packed_md = lib.preferred_weights(k, n, d)?;
         let mut weights = std::ptr::null_mut();
         check(
             unsafe {
@@ -832,23 +886,7 @@ impl PackedLinear {
             by_rows: Mutex::new(HashMap::new()),
         };
         std::mem::forget(packed_md); // owned by `this` now, destroyed in its Drop
-        let mut rpd = std::ptr::null_mut();
-        check(
-            unsafe {
-                (lib.api.dnnl_reorder_primitive_desc_create)(
-                    &mut rpd,
-                    plain.md,
-                    lib.engine,
-                    this.weights_md,
-                    lib.engine,
-                    std::ptr::null_mut(),
-                )
-            },
-            "reorder_primitive_desc_create",
-        )?;
-        let reorder = Primitive::from_pd(&lib.api, rpd);
-        unsafe { (lib.api.dnnl_primitive_desc_destroy)(rpd) };
-        let reorder = reorder?;
+        let reorder = lib.reorder_primitive(plain.md, this.weights_md)?;
         let (s, l) = weight.storage_and_layout();
         let p = data_ptr(&s, l)?;
         lib.execute(
@@ -869,34 +907,26 @@ impl PackedLinear {
     }
 
     fn primitive(&self, rows: usize) -> Result<Arc<Primitive>> {
-        if let Some(p) = self.by_rows.lock().expect("primitive cache").get(&rows) {
-            return Ok(p.clone());
-        }
-        let d = dt(self.dtype)?;
-        let src = self
-            .lib
-            .md_tag(&[rows as i64, self.in_dim as i64], d, DNNL_AB)?;
-        let dst = self
-            .lib
-            .md_tag(&[rows as i64, self.out_dim as i64], d, DNNL_AB)?;
-        let bias = match self.bias {
-            Some(_) => Some(self.lib.md_tag(&[1, self.out_dim as i64], d, DNNL_AB)?),
-            None => None,
-        };
-        let p = Arc::new(self.lib.matmul_primitive(
-            &src,
-            self.weights_md,
-            bias.as_ref(),
-            &dst,
-            self.gelu,
-        )?);
-        let mut cache = self.by_rows.lock().expect("primitive cache");
-        if cache.len() >= 64 {
-            // Prefill lengths vary per request; keep the cache from growing without bound.
-            cache.retain(|&r, _| r == 1);
-        }
-        cache.insert(rows, p.clone());
-        Ok(p)
+        cached_by_rows(
+            &self.by_rows,
+            rows,
+            |&r| r,
+            || {
+                let d = dt(self.dtype)?;
+                let src = self
+                    .lib
+                    .md_tag(&[rows as i64, self.in_dim as i64], d, DNNL_AB)?;
+                let dst = self
+                    .lib
+                    .md_tag(&[rows as i64, self.out_dim as i64], d, DNNL_AB)?;
+                let bias = match self.bias {
+                    Some(_) => Some(self.lib.md_tag(&[1, self.out_dim as i64], d, DNNL_AB)?),
+                    None => None,
+                };
+                self.lib
+                    .matmul_primitive(&src, self.weights_md, bias.as_ref(), &dst, self.gelu)
+            },
+        )
     }
 
     /// `x: [rows, in]` → `[rows, out]` in the weight's dtype (`x` is converted to it when it differs).
@@ -996,60 +1026,12 @@ impl TileProducts {
         }
         let lib = self.lib;
         let (k, n) = (self.in_dim as i64, nb as i64);
-        let any = lib.md_tag(&[k, n], DNNL_F32, DNNL_FORMAT_TAG_ANY)?;
-        let x = lib.md_tag(&[PACK_FOR_ROWS, k], DNNL_F32, DNNL_AB)?;
-        let y = lib.md_tag(&[PACK_FOR_ROWS, n], DNNL_F32, DNNL_AB)?;
-        let mut pd = std::ptr::null_mut();
-        check(
-            unsafe {
-                (lib.api.dnnl_matmul_primitive_desc_create)(
-                    &mut pd,
-                    lib.engine,
-                    x.md,
-                    any.md,
-                    std::ptr::null(),
-                    y.md,
-                    std::ptr::null_mut(),
-                )
-            },
-            "matmul_primitive_desc_create (tile packing)",
-        )?;
-        let mut packed = std::ptr::null_mut();
-        let cloned = check(
-            unsafe {
-                (lib.api.dnnl_memory_desc_clone)(
-                    &mut packed,
-                    (lib.api.dnnl_primitive_desc_query_md)(pd, DNNL_QUERY_WEIGHTS_MD, 0),
-                )
-            },
-            "memory_desc_clone",
-        );
-        unsafe { (lib.api.dnnl_primitive_desc_destroy)(pd) };
-        cloned?;
-        let packed = Md {
-            api: &lib.api,
-            md: packed,
-        };
+        let packed = lib.preferred_weights(k, n, DNNL_F32)?;
         let reorder_from = |d: c_int| -> Result<(Md<'static>, Primitive)> {
             // Logical K × nb over the tile's [nb, K] rows.
             let plain = lib.md_strides(&[k, n], d, &[1, k])?;
-            let mut rpd = std::ptr::null_mut();
-            check(
-                unsafe {
-                    (lib.api.dnnl_reorder_primitive_desc_create)(
-                        &mut rpd,
-                        plain.md,
-                        lib.engine,
-                        packed.md,
-                        lib.engine,
-                        std::ptr::null_mut(),
-                    )
-                },
-                "reorder_primitive_desc_create (tile)",
-            )?;
-            let r = Primitive::from_pd(&lib.api, rpd);
-            unsafe { (lib.api.dnnl_primitive_desc_destroy)(rpd) };
-            Ok((plain, r?))
+            let r = lib.reorder_primitive(plain.md, packed.md)?;
+            Ok((plain, r))
         };
         let ((plain, reorder), from_f32) = match reorder_from(dt(src)?) {
             Ok(r) => (r, false),
@@ -1071,29 +1053,25 @@ impl TileProducts {
     }
 
     fn primitive(&self, rows: usize, nb: usize, packing: &TilePacking) -> Result<Arc<Primitive>> {
-        let key = (rows, nb);
-        if let Some(p) = self.by_shape.lock().expect("tile cache").get(&key) {
-            return Ok(p.clone());
-        }
-        let lib = self.lib;
-        let (k, m, n) = (self.in_dim as i64, rows as i64, nb as i64);
-        let src = lib.md_tag(&[m, k], DNNL_F32, DNNL_AB)?;
-        let bias = lib.md_tag(&[1, n], DNNL_F32, DNNL_AB)?;
-        let dst = lib.md_tag(&[m, n], DNNL_F32, DNNL_AB)?;
-        let p = Arc::new(lib.matmul_primitive(
-            &src,
-            packing.packed.md,
-            self.bias.then_some(&bias),
-            &dst,
-            self.gelu,
-        )?);
-        let mut cache = self.by_shape.lock().expect("tile cache");
-        if cache.len() >= 64 {
-            // Prefill lengths vary per request; keep the cache from growing without bound.
-            cache.retain(|&(r, _), _| r == 1);
-        }
-        cache.insert(key, p.clone());
-        Ok(p)
+        cached_by_rows(
+            &self.by_shape,
+            (rows, nb),
+            |&(r, _)| r,
+            || {
+                let lib = self.lib;
+                let (k, m, n) = (self.in_dim as i64, rows as i64, nb as i64);
+                let src = lib.md_tag(&[m, k], DNNL_F32, DNNL_AB)?;
+                let bias = lib.md_tag(&[1, n], DNNL_F32, DNNL_AB)?;
+                let dst = lib.md_tag(&[m, n], DNNL_F32, DNNL_AB)?;
+                lib.matmul_primitive(
+                    &src,
+                    packing.packed.md,
+                    self.bias.then_some(&bias),
+                    &dst,
+                    self.gelu,
+                )
+            },
+        )
     }
 
     /// The oneDNN implementation of the product of a `rows`-row input with an `nb`-channel tile, for logs
