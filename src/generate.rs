@@ -117,6 +117,27 @@ pub fn token_logprob(logits: &[f32], token: u32, k: usize) -> TokenLogprob {
     }
 }
 
+/// The repetition penalty of `candle_transformers::utils::apply_repeat_penalty` (a logit of a token already
+/// seen is divided by `penalty` when non-negative, multiplied when negative) computed where `logits` lie, so
+/// that on a GPU the vocabulary's logits never cross to the host: only the seen ids go up.
+fn penalize_on_device(logits: &Tensor, penalty: f32, seen: &[u32]) -> candle_core::Result<Tensor> {
+    let vocab = logits.dim(0)? as u32;
+    let mut ids: Vec<u32> = seen.iter().copied().filter(|&t| t < vocab).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    if ids.is_empty() {
+        return Ok(logits.clone());
+    }
+    let idx = Tensor::new(ids.as_slice(), logits.device())?;
+    let vals = logits.index_select(&idx, 0)?;
+    // A tensor, not a scalar: candle turns `x / scalar` into `x * (1 / scalar)`, which rounds differently.
+    let p = Tensor::new(&[penalty], logits.device())?;
+    let penalized = vals
+        .ge(0f32)?
+        .where_cond(&vals.broadcast_div(&p)?, &vals.broadcast_mul(&p)?)?;
+    logits.scatter(&idx, &penalized, 0)
+}
+
 /// Generates from the logits of the last prompt position. `context` is the prompt's ids (for the repetition
 /// penalty). `on_token` sees each kept token and returns `false` to cancel.
 pub fn generate(
@@ -127,7 +148,8 @@ pub fn generate(
     params: &SamplingParams,
     mut on_token: impl FnMut(u32) -> bool,
 ) -> Result<Generation> {
-    let mut proc = LogitsProcessor::from_sampling(params.seed, params.sampling());
+    let sampling = params.sampling();
+    let mut proc = LogitsProcessor::from_sampling(params.seed, sampling.clone());
     let mut tokens = Vec::new();
     let mut seen: Vec<u32> = context.to_vec();
     let mut logits = first_logits;
@@ -138,14 +160,24 @@ pub fn generate(
             Some(_) => Some(logits.to_vec1::<f32>()?),
             None => None,
         };
+        let on_gpu = crate::backend::device::device_path(logits.device());
         if params.repetition_penalty != 1.0 {
-            logits = candle_transformers::utils::apply_repeat_penalty(
-                &logits,
-                params.repetition_penalty,
-                &seen,
-            )?;
+            logits = if on_gpu {
+                penalize_on_device(&logits, params.repetition_penalty, &seen)?
+            } else {
+                candle_transformers::utils::apply_repeat_penalty(
+                    &logits,
+                    params.repetition_penalty,
+                    &seen,
+                )?
+            };
         }
-        let tok = proc.sample(&logits)?;
+        let tok = match (on_gpu, &sampling) {
+            // Greedy on a GPU: only the chosen id crosses to the host.
+            (true, Sampling::ArgMax) => logits.argmax(0)?.to_scalar::<u32>()?,
+            (true, _) => proc.sample(&logits.to_device(&candle_core::Device::Cpu)?)?,
+            (false, _) => proc.sample(&logits)?,
+        };
         if params.stop_ids.contains(&tok) {
             finish = FinishReason::Stop;
             break;
@@ -168,4 +200,39 @@ pub fn generate(
         finish,
         logprobs,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candle_core::Device;
+
+    /// The device-side penalty gives candle's host-side one bit for bit (here both on the CPU), repeated and
+    /// out-of-vocabulary ids included.
+    #[test]
+    fn the_device_penalty_is_candles_penalty() {
+        let logits: Vec<f32> = (0..50).map(|i| (i as f32 - 20.3) * 0.77).collect();
+        let t = Tensor::new(logits.as_slice(), &Device::Cpu).unwrap();
+        for (penalty, seen) in [
+            (1.05f32, vec![3u32, 3, 20, 49, 7]),
+            (1.3, vec![0, 26, 26, 26]),
+            (0.9, vec![]),
+        ] {
+            let want = candle_transformers::utils::apply_repeat_penalty(&t, penalty, &seen)
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap();
+            let mut with_oov = seen.clone();
+            with_oov.push(1000);
+            let got = penalize_on_device(&t, penalty, &with_oov)
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap();
+            assert_eq!(
+                want.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                got.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                "penalty {penalty}, seen {seen:?}"
+            );
+        }
+    }
 }

@@ -1,7 +1,9 @@
 //! The `gta1` command line: argument parsing and wiring only.
 
 use clap::{Args, Parser, Subcommand};
-use gta1::backend::{configure_threads, Backend, BackendKind, DTypeChoice, WeightsChoice};
+use gta1::backend::device::{DeviceChoice, DeviceInfo};
+use gta1::backend::{configure_threads, BackendKind, DTypeChoice, WeightsChoice};
+use gta1::model::footprint::human;
 use gta1::grounding::hub::{resolve_model, DEFAULT_MODEL};
 use gta1::grounding::profile::{Profile, DEFAULT_PROFILE};
 use gta1::grounding::{GroundOptions, GroundResult, Grounder};
@@ -246,38 +248,31 @@ struct ComputeArgs {
     /// Worker threads for the products and element-wise ops (default: the cores available).
     #[arg(long, env = "GTA1_THREADS")]
     threads: Option<usize>,
-    /// Device: cpu (the only one this build supports).
-    #[arg(long, env = "GTA1_DEVICE", default_value = "cpu")]
+    /// Device: auto (the first CUDA GPU when this build has CUDA and the driver shows one, else the CPU), cpu,
+    /// cuda or cuda:N.
+    #[arg(long, env = "GTA1_DEVICE", default_value = "auto")]
     device: String,
 }
 
 impl ComputeArgs {
-    /// Sets the thread pools, loads the backend and picks the dtype; logs what was chosen.
+    /// Sets the thread pools, opens the device, loads the backend and picks the dtype; logs what was chosen.
     fn resolve(&self) -> CliResult<Compute> {
-        let device = match self.device.as_str() {
-            "cpu" => candle_core::Device::Cpu,
-            other if other.starts_with("cuda") || other.starts_with("metal") => {
-                return Err(usage(format!(
-                    "--device {other}: this build has no GPU support; use --device cpu"
-                )))
-            }
-            other => return Err(usage(format!("--device {other}: use cpu"))),
-        };
+        let device: DeviceChoice = self.device.parse().map_err(usage)?;
         let threads = configure_threads(self.threads);
-        let backend = Backend::select(self.backend).map_err(usage)?;
-        let dtype = backend.compute_dtype(self.dtype).map_err(usage)?;
+        let compute = Compute::resolve(device, self.backend, self.dtype, self.weights_dtype)
+            .map_err(usage)?;
+        let info = DeviceInfo::of(&compute.device);
         tracing::info!(
-            backend = %backend.describe(),
-            dtype = ?dtype,
+            device = %info.device,
+            gpu = info.name.as_deref().unwrap_or("-"),
+            gpu_memory_free = %info.memory_free.map_or("-".into(), human),
+            gpu_memory_total = %info.memory_total.map_or("-".into(), human),
+            backend = %compute.backend.describe_on(&compute.device),
+            dtype = ?compute.dtype,
             threads,
             "compute"
         );
-        Ok(Compute {
-            device,
-            dtype,
-            backend,
-            weights: self.weights_dtype,
-        })
+        Ok(compute)
     }
 }
 

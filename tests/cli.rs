@@ -318,6 +318,46 @@ fn usage_and_input_errors_exit_2_with_a_message() {
     }
 }
 
+/// `--device`: an unknown name, a GPU asked of a build without CUDA (how to build with it), a GPU where the
+/// driver shows none ("no CUDA device", as on a machine with the stub driver library), oneDNN named for a GPU:
+/// each exits 2 with what to do. `--device cpu` and the default (auto) ground on the CPU in every other test.
+#[test]
+fn device_requests_that_cannot_be_met_say_what_to_do() {
+    let model = fixtures().join("tiny-scripted");
+    let image = fixtures().join("image_a.png");
+    let run = |extra: &[&str]| {
+        let out = gta1()
+            .args(["ground", "--model"])
+            .arg(&model)
+            .arg("--image")
+            .arg(&image)
+            .args(extra)
+            .arg("x")
+            .output()
+            .unwrap();
+        (out.status.code(), String::from_utf8_lossy(&out.stderr).to_string())
+    };
+    let (code, err) = run(&["--device", "tpu"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--device tpu") && err.contains("cuda:N"), "{err}");
+    let gpus = gta1::backend::device::test_gpus();
+    let (code, err) = run(&["--device", "cuda"]);
+    if !gta1::backend::device::CUDA_BUILT {
+        assert_eq!(code, Some(2), "{err}");
+        assert!(err.contains("--features cuda") && err.contains("--device cpu"), "{err}");
+    } else if gpus.is_empty() {
+        assert_eq!(code, Some(2), "{err}");
+        assert!(err.contains("no CUDA device"), "{err}");
+        let (code, err) = run(&["--device", "cpu", "--json"]);
+        assert_eq!(code, Some(0), "{err}");
+    } else {
+        assert_eq!(code, Some(0), "{err}");
+        let (code, err) = run(&["--device", "cuda", "--backend", "onednn"]);
+        assert_eq!(code, Some(2), "{err}");
+        assert!(err.contains("oneDNN computes on the CPU only"), "{err}");
+    }
+}
+
 #[test]
 fn models_lists_every_profile() {
     let out = gta1().arg("models").output().unwrap();

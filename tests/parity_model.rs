@@ -24,27 +24,35 @@ struct Report {
 }
 
 /// Runs [`check_checkpoint_on`] on every available backend (candle, and oneDNN when its library loads) that has
-/// products in `dtype` on this CPU (oneDNN has no bf16 products on AVX2-only CPUs).
+/// products in `dtype` on this CPU (oneDNN has no bf16 products on AVX2-only CPUs), and on a GPU when this
+/// build has CUDA and one is present (`GTA1_REQUIRE_CUDA=1`: must be), with the same criteria.
 fn check_checkpoint(name: &str, dtype: DType) {
     for backend in Backend::available()
         .into_iter()
         .filter(|b| b.computes(dtype))
     {
-        check_checkpoint_on(name, dtype, backend);
+        check_checkpoint_on(name, dtype, backend, &Device::Cpu);
+    }
+    for gpu in gta1::backend::device::test_gpus() {
+        check_checkpoint_on(name, dtype, Backend::Candle, &gpu);
     }
 }
 
-fn check_checkpoint_on(name: &str, dtype: DType, backend: Backend) -> Report {
+fn check_checkpoint_on(name: &str, dtype: DType, backend: Backend, device: &Device) -> Report {
     let dir = fixtures().join(name);
     let files = CheckpointFiles::open(&dir).unwrap();
     let compute = Compute {
-        device: Device::Cpu,
+        device: device.clone(),
         dtype,
         backend,
         weights: Default::default(),
     };
     let model = Qwen25VL::load(&dir, &files.config, &compute).unwrap();
-    let name = &format!("{name} on {}", backend.name());
+    let name = &format!(
+        "{name} on {} ({})",
+        backend.name(),
+        gta1::backend::device::label(device)
+    );
     let prompts = PromptBuilder::from_dir(&dir, files.config.image_token_id).unwrap();
     let processor = ImageProcessor::new(files.preprocessor.clone());
     let refs = load_refs(&dir.join("reference.safetensors"));
@@ -251,6 +259,18 @@ fn f32_top2_gap(
     let mut v = logits.to_vec1::<f32>().unwrap();
     v.sort_by(|a, b| b.total_cmp(a));
     v[0] - v[1]
+}
+
+/// The GPU's code path — candle ops for attention and every element-wise pass, greedy sampling where the
+/// logits lie — here on the CPU (no GPU is needed to check every line a GPU runs but its CUDA kernels): the
+/// f32 and bf16 criteria as above.
+#[test]
+fn the_gpu_code_path_meets_the_same_criteria_on_the_cpu() {
+    gta1::backend::device::with_device_path(|| {
+        check_checkpoint_on("tiny-f32", DType::F32, Backend::Candle, &Device::Cpu);
+        check_checkpoint_on("tiny-tied-v5", DType::F32, Backend::Candle, &Device::Cpu);
+        check_checkpoint_on("tiny-bf16", DType::BF16, Backend::Candle, &Device::Cpu);
+    });
 }
 
 #[test]

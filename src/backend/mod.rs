@@ -4,10 +4,11 @@
 //! [`crate::model::attention::attention`]; everything else stays plain candle, so the model code has one shape
 //! whatever computes its products.
 
+pub mod device;
 pub mod onednn;
 pub mod widening;
 
-use candle_core::{DType, Result, Tensor};
+use candle_core::{DType, Device, Result, Tensor};
 use onednn::OneDnn;
 
 /// `--backend`: which library computes the matrix products.
@@ -107,6 +108,39 @@ impl Backend {
         }
     }
 
+    /// `--backend` for a model on `device`: on a GPU the products run on candle's CUDA backend (cuBLAS), and
+    /// oneDNN, a CPU library, is refused if named.
+    pub fn select_for(kind: BackendKind, device: &Device) -> std::result::Result<Backend, String> {
+        if device.is_cpu() {
+            return Self::select(kind);
+        }
+        match kind {
+            BackendKind::Onednn => Err(format!(
+                "--backend onednn: oneDNN computes on the CPU only; on --device {} the products run on \
+                 cuBLAS (use --backend auto or candle)",
+                device::label(device)
+            )),
+            BackendKind::Auto | BackendKind::Candle => Ok(Backend::Candle),
+        }
+    }
+
+    /// `--dtype` for a model on `device`: on a GPU, auto is bf16 where the GPU computes it (compute capability
+    /// 8.0 and later: A100, H100, ...), else f32; every explicit dtype is taken as asked. On the CPU,
+    /// [`Self::compute_dtype`].
+    pub fn compute_dtype_for(
+        &self,
+        choice: DTypeChoice,
+        device: &Device,
+    ) -> std::result::Result<DType, String> {
+        if device.is_cpu() {
+            return self.compute_dtype(choice);
+        }
+        Ok(match choice {
+            DTypeChoice::Auto if device::gpu_computes_bf16(device) => DType::BF16,
+            other => self.dtype(other),
+        })
+    }
+
     /// The backend the environment asks for (`GTA1_BACKEND`, default auto), for tests and benches.
     pub fn from_env() -> std::result::Result<Backend, String> {
         let kind = match std::env::var("GTA1_BACKEND").as_deref() {
@@ -173,6 +207,14 @@ impl Backend {
                 ))
             }
             _ => Ok(dtype),
+        }
+    }
+
+    /// [`Self::describe`] for a model on `device` (on a GPU: candle's CUDA backend, cuBLAS).
+    pub fn describe_on(&self, device: &Device) -> String {
+        match self {
+            Backend::Candle if device::is_gpu(device) => "candle (CUDA, cuBLAS)".into(),
+            _ => self.describe(),
         }
     }
 

@@ -181,7 +181,9 @@ pub struct Engine {
 /// Device, backend and dtypes of the loaded model.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct ComputeInfo {
-    pub device: String,
+    /// `cpu` or `cuda:N`, and on a GPU its name and memory (total, and free once the model was loaded).
+    #[serde(flatten)]
+    pub device: crate::backend::device::DeviceInfo,
     pub backend: String,
     /// The dtype of activations and products.
     pub dtype: String,
@@ -193,11 +195,8 @@ impl ComputeInfo {
     pub fn of(model: &crate::model::Qwen25VL) -> Self {
         let name = |d: candle_core::DType| format!("{d:?}").to_lowercase();
         Self {
-            device: match model.device() {
-                candle_core::Device::Cpu => "cpu".into(),
-                other => format!("{other:?}").to_lowercase(),
-            },
-            backend: model.backend().describe(),
+            device: crate::backend::device::DeviceInfo::of(model.device()),
+            backend: model.backend().describe_on(model.device()),
             dtype: name(model.dtype()),
             weights_dtype: name(model.storage_dtype()),
         }

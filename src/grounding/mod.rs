@@ -93,14 +93,21 @@ impl Grounder {
         // Checked before the weights load; the config files are read once.
         let files = crate::model::config::CheckpointFiles::open(dir)?;
         profile.check_architecture(&files.config, dir)?;
-        let compute = Self::plan_memory(dir, &files.config, &profile, compute)?;
+        // On a GPU the prefix cache lives in device memory: its bound must fit beside the model there.
+        let reserve = if compute.device.is_cpu() {
+            0
+        } else {
+            caches.prefix_bytes as u64
+        };
+        let compute = Self::plan_memory(dir, &files.config, &profile, compute, reserve)?;
         let pipeline = Pipeline::from_files(dir, files, &compute, caches)?;
         crate::memory::keep_freed_memory_for_reuse();
         Ok(Self { pipeline, profile })
     }
 
     /// Decides the weights' dtype from the shards' headers and checks that weights and working set (for
-    /// images up to the profile's `max_pixels`) fit the memory available; returns `compute` with the choice.
+    /// images up to the profile's `max_pixels`) fit the memory available (on a GPU: its free memory, less
+    /// `reserve` and what CUDA keeps); returns `compute` with the choice.
     /// An automatic choice that cannot fit is refused before any weight is read; an explicit
     /// `--weights-dtype` that seems not to fit is only warned about.
     fn plan_memory(
@@ -108,14 +115,16 @@ impl Grounder {
         config: &crate::model::config::ModelConfig,
         profile: &Profile,
         compute: &Compute,
+        reserve: u64,
     ) -> Result<Compute> {
         use crate::model::footprint;
         let files = crate::model::weights::weight_files(dir)?;
         let tensors = crate::model::weights::tensor_infos(&files)?;
         let checkpoint = footprint::checkpoint_dtype(&tensors);
-        let candidates = footprint::storage_candidates(compute.weights, checkpoint, compute.dtype)
+        let candidates = compute
+            .storage_candidates(checkpoint)
             .map_err(Error::Input)?;
-        let available = footprint::available_memory();
+        let available = footprint::available_on(&compute.device, reserve);
         let plan = match footprint::plan(
             config,
             &tensors,

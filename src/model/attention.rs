@@ -53,6 +53,9 @@ pub fn attention(
 ) -> Result<Tensor> {
     // The scale is applied to the f32 scores inside the softmax kernel (as the reference scales the scores,
     // §7.2), which costs no pass of its own.
+    if crate::backend::device::device_path(q.device()) {
+        return on_device(q, k, v, mask, scale);
+    }
     let scale = scale as f32;
     match q.dtype() {
         DType::F32 => attention_in::<f32>(q, k, v, mask, scale, backend),
@@ -253,6 +256,152 @@ fn write_token_major<T: Elem>(
     Ok(())
 }
 
+/// Upper bound on the elements of one f32 score block on a GPU: 64 Mi = 256 MiB (with its softmax and the
+/// weights in the model dtype, under 0.7 GiB in flight), which keeps a 1080p full-attention block to a few dozen
+/// query chunks.
+pub const DEVICE_SCORE_BUDGET: usize = 64 << 20;
+
+fn device_budget() -> usize {
+    match BUDGET_OVERRIDE.with(|b| b.get()) {
+        0 => DEVICE_SCORE_BUDGET,
+        n => n,
+    }
+}
+
+/// [`attention`] on candle ops alone, for GPUs (where the CPU kernels above cannot reach the data): the
+/// reference's eager order (spec §7.2) — scores in the model dtype, scaled and soft-maxed in f32, the weights
+/// cast back to the model dtype for the product with `v`. The same batching and query chunks as on the CPU
+/// bound every score block by [`DEVICE_SCORE_BUDGET`]; the causal mask is a bias of one chunk's
+/// `queries × keys`, never the sequence's N×N. Runs on any device (the tests run it on the CPU).
+pub fn on_device(q: &Tensor, k: &Tensor, v: &Tensor, mask: Mask, scale: f64) -> Result<Tensor> {
+    match mask {
+        Mask::Segments(cu) => segments_on_device(q, k, v, cu, scale),
+        Mask::Causal { offset } => causal_on_device(q, k, v, offset, scale),
+    }
+}
+
+/// `q·kᵀ·scale` over the last two dimensions (equal batch dimensions): the product in the model dtype, the
+/// scores in f32.
+fn scaled_scores(q: &Tensor, k: &Tensor, scale: f64) -> Result<Tensor> {
+    q.matmul(&k.t()?)?.to_dtype(DType::F32)? * scale
+}
+
+/// `softmax(scores)·v`: the weights cast to v's dtype before the product, as the reference casts them.
+fn weighted(scores: &Tensor, v: &Tensor) -> Result<Tensor> {
+    candle_nn::ops::softmax_last_dim(scores)?
+        .to_dtype(v.dtype())?
+        .matmul(v)
+}
+
+fn segments_on_device(q: &Tensor, k: &Tensor, v: &Tensor, cu: &[usize], scale: f64) -> Result<Tensor> {
+    let (s, h, d) = q.dims3()?;
+    let groups = h / k.dim(1)?;
+    let (k, v) = if groups > 1 {
+        (repeat_kv(k, groups)?, repeat_kv(v, groups)?)
+    } else {
+        (k.clone(), v.clone())
+    };
+    let mut pieces = Vec::new();
+    let mut i = 0;
+    while i + 1 < cu.len() {
+        let len = cu[i + 1] - cu[i];
+        let mut j = i + 1;
+        while j + 1 < cu.len() && cu[j + 1] - cu[j] == len {
+            j += 1;
+        }
+        let (start, runs) = (cu[i], j - i);
+        i = j;
+        if len == 0 {
+            continue;
+        }
+        if h * len * len <= device_budget() {
+            // Whole segments, as many per batch as fit: `[r, H, len, D]` head-major copies of the rows.
+            let per_batch = (device_budget() / (h * len * len)).clamp(1, runs);
+            let mut r0 = 0;
+            while r0 < runs {
+                let r = per_batch.min(runs - r0);
+                let a = start + r0 * len;
+                let rows = |t: &Tensor| -> Result<Tensor> {
+                    t.narrow(0, a, r * len)?
+                        .reshape((r, len, h, d))?
+                        .transpose(1, 2)?
+                        .contiguous()
+                };
+                let o = weighted(&scaled_scores(&rows(q)?, &rows(&k)?, scale)?, &rows(&v)?)?; // [r, H, len, D]
+                pieces.push(o.transpose(1, 2)?.reshape((r * len, h * d))?);
+                r0 += r;
+            }
+            continue;
+        }
+        // Long segments (full attention over a large image): all heads, queries in chunks that see the whole
+        // segment.
+        let chunk = (device_budget() / (h * len)).max(1);
+        for r in 0..runs {
+            let a = start + r * len;
+            let head_major = |t: &Tensor, from: usize, n: usize| -> Result<Tensor> {
+                t.narrow(0, from, n)?.transpose(0, 1)?.contiguous() // [H, n, D]
+            };
+            let (kh, vh) = (head_major(&k, a, len)?, head_major(&v, a, len)?);
+            let mut q0 = 0;
+            while q0 < len {
+                let c = chunk.min(len - q0);
+                let o = weighted(&scaled_scores(&head_major(q, a + q0, c)?, &kh, scale)?, &vh)?; // [H, c, D]
+                pieces.push(o.transpose(0, 1)?.reshape((c, h * d))?);
+                q0 += c;
+            }
+        }
+    }
+    if pieces.is_empty() {
+        return Tensor::zeros((s, h * d), q.dtype(), q.device());
+    }
+    Tensor::cat(&pieces, 0)
+}
+
+fn causal_on_device(q: &Tensor, k: &Tensor, v: &Tensor, offset: usize, scale: f64) -> Result<Tensor> {
+    let (s, h, d) = q.dims3()?;
+    let kvh = k.dim(1)?;
+    let groups = h / kvh;
+    // Head-major copies; query head j reads KV head j / groups through the `[KVH, groups·c, D]` view, so the
+    // KV heads are never repeated.
+    let qh = q.transpose(0, 1)?.contiguous()?; // [H, S, D]
+    let kh = k.transpose(0, 1)?.contiguous()?; // [KVH, T, D]
+    let vh = v.transpose(0, 1)?.contiguous()?;
+    let t = kh.dim(1)?;
+    let chunk = (device_budget() / (h * t).max(1)).clamp(1, s.max(1));
+    let mut pieces = Vec::new();
+    let mut a = 0;
+    while a < s {
+        let c = chunk.min(s - a);
+        let first = offset + a; // absolute position of the chunk's first query
+        let kv_len = (first + c).min(t);
+        let q_c = qh.narrow(1, a, c)?.contiguous()?.reshape((kvh, groups * c, d))?;
+        let (k_c, v_c) = (kh.narrow(1, 0, kv_len)?, vh.narrow(1, 0, kv_len)?);
+        // Query i sees keys 0..=first + i: only a chunk of several queries needs a mask.
+        let bias = if c > 1 {
+            let keys = Tensor::arange(0u32, kv_len as u32, q.device())?.reshape((1, kv_len))?;
+            let queries = Tensor::arange(first as u32, (first + c) as u32, q.device())?.reshape((c, 1))?;
+            let hidden = keys.broadcast_gt(&queries)?.to_dtype(DType::F32)?;
+            Some((hidden * -1e30)?.reshape((1, 1, c, kv_len))?)
+        } else {
+            None
+        };
+        // Narrowed keys and values keep the cache's batch stride: made contiguous for the batched products.
+        let (k_c, v_c) = (k_c.contiguous()?, v_c.contiguous()?);
+        let mut scores = scaled_scores(&q_c, &k_c, scale)?; // [KVH, groups·c, kv_len]
+        if let Some(b) = bias {
+            // One chunk's bias, broadcast over the query heads of each KV head.
+            scores = scores
+                .reshape((kvh, groups, c, kv_len))?
+                .broadcast_add(&b)?
+                .reshape((kvh, groups * c, kv_len))?;
+        }
+        let o = weighted(&scores, &v_c)?; // [KVH, groups·c, D] = [H, c, D]
+        pieces.push(o.reshape((h, c, d))?.transpose(0, 1)?.reshape((c, h * d))?);
+        a += c;
+    }
+    Tensor::cat(&pieces, 0)
+}
+
 /// Token-major `[T, KVH, D]` → `[T, KVH·groups, D]`: query head j reads KV head j / groups.
 fn repeat_kv(x: &Tensor, groups: usize) -> Result<Tensor> {
     let (t, kvh, d) = x.dims3()?;
@@ -307,6 +456,7 @@ pub(crate) fn dense_reference(
 mod tests {
     use super::*;
     use crate::test_util::max_diff;
+    use candle_core::Device;
 
     fn rand(shape: (usize, usize, usize), seed: u64) -> Tensor {
         crate::test_util::rand(&[shape.0, shape.1, shape.2], seed, 1)
@@ -403,6 +553,63 @@ mod tests {
             .unwrap();
             let d = max_diff(&want_c, &got.to_dtype(DType::F32).unwrap());
             assert!(d < 2e-2, "{be:?}: {d}");
+        }
+    }
+
+    /// The candle-ops path that GPUs run, here on the CPU: every layout (batched windows, grouped KV heads,
+    /// long segments in query chunks, causal prefill in chunks with an offset, a decode step) against the
+    /// dense reference, with the default budget and with one small enough to force the chunks.
+    #[test]
+    fn the_device_path_matches_dense_in_every_layout() {
+        let q = rand((23, 4, 8), 31);
+        let (k, v) = (rand((23, 4, 8), 32), rand((23, 4, 8), 33));
+        let (k2, v2) = (rand((23, 2, 8), 34), rand((23, 2, 8), 35));
+        let cu = [0usize, 4, 8, 8, 12, 20, 23];
+        let seg = |i: usize| cu.windows(2).position(|w| w[0] <= i && i < w[1]).unwrap();
+        let q5 = rand((5, 4, 8), 36);
+        let q1 = rand((1, 4, 8), 37);
+        for budget in [0, 40] {
+            set_score_budget(budget);
+            for (k, v) in [(&k, &v), (&k2, &v2)] {
+                let want = dense_reference(&q, k, v, &|i, j| seg(i) == seg(j), 0.3).unwrap();
+                let got = on_device(&q, k, v, Mask::Segments(&cu), 0.3).unwrap();
+                assert!(max_diff(&want, &got) < 1e-6, "segments, budget {budget}");
+                let want = dense_reference(&q, k, v, &|i, j| j <= i, 0.3).unwrap();
+                let got = on_device(&q, k, v, Mask::Causal { offset: 0 }, 0.3).unwrap();
+                assert!(max_diff(&want, &got) < 1e-6, "causal, budget {budget}");
+                let (kc, vc) = (k.narrow(0, 0, 9).unwrap(), v.narrow(0, 0, 9).unwrap());
+                let want = dense_reference(&q5, &kc, &vc, &|i, j| j <= 4 + i, 0.5).unwrap();
+                let got = on_device(&q5, &kc, &vc, Mask::Causal { offset: 4 }, 0.5).unwrap();
+                assert!(max_diff(&want, &got) < 1e-6, "causal with offset, budget {budget}");
+                let want = dense_reference(&q1, &kc, &vc, &|_, _| true, 0.5).unwrap();
+                let got = on_device(&q1, &kc, &vc, Mask::Causal { offset: 8 }, 0.5).unwrap();
+                assert!(max_diff(&want, &got) < 1e-6, "decode step, budget {budget}");
+            }
+        }
+        set_score_budget(0);
+        // bf16 in, bf16 out, close to f32.
+        let bf = |t: &Tensor| t.to_dtype(DType::BF16).unwrap();
+        let want = dense_reference(&q, &k2, &v2, &|i, j| j <= i, 0.3).unwrap();
+        let got = on_device(&bf(&q), &bf(&k2), &bf(&v2), Mask::Causal { offset: 0 }, 0.3).unwrap();
+        assert_eq!(got.dtype(), DType::BF16);
+        assert!(max_diff(&want, &got) < 2e-2);
+    }
+
+    /// On a GPU (when this build has CUDA and one is present) [`attention`] takes the device path and agrees
+    /// with the CPU kernels.
+    #[test]
+    fn a_gpu_agrees_with_the_cpu_kernels() {
+        for gpu in crate::backend::device::test_gpus() {
+            let q = rand((40, 4, 16), 41);
+            let (k, v) = (rand((40, 2, 16), 42), rand((40, 2, 16), 43));
+            let on = |t: &Tensor| t.to_device(&gpu).unwrap();
+            let cu = [0usize, 16, 32, 40];
+            for mask in [Mask::Segments(&cu), Mask::Causal { offset: 0 }] {
+                let want = attention(&q, &k, &v, mask, 0.25, Backend::Candle).unwrap();
+                let got = attention(&on(&q), &on(&k), &on(&v), mask, 0.25, Backend::Candle).unwrap();
+                assert!(!got.device().is_cpu());
+                assert!(max_diff(&want, &got.to_device(&Device::Cpu).unwrap()) < 1e-5, "{mask:?}");
+            }
         }
     }
 }

@@ -286,6 +286,40 @@ pub fn available_memory() -> Option<Available> {
     }
 }
 
+/// Device memory a GPU keeps for itself beyond weights and working set: the CUDA context and cuBLAS's
+/// workspace (about 0.5 GiB on an H100), and the attention's score blocks in flight
+/// ([`crate::model::attention::DEVICE_SCORE_BUDGET`] in f32, its softmax, and the weights in the model dtype).
+pub const GPU_RESERVE: u64 =
+    (512 << 20) + (crate::model::attention::DEVICE_SCORE_BUDGET as u64) * (4 + 4 + 2);
+
+/// The memory a model on `device` may use, less `reserve` (what else must fit beside it, e.g. the prefix
+/// cache's bound): on the CPU [`available_memory`]; on a GPU its free device memory less [`GPU_RESERVE`].
+/// `GTA1_MEMORY_AVAILABLE` overrides both.
+pub fn available_on(device: &candle_core::Device, reserve: u64) -> Option<Available> {
+    let gpu = (!device.is_cpu() && std::env::var_os("GTA1_MEMORY_AVAILABLE").is_none())
+        .then(|| crate::backend::device::DeviceInfo::of(device));
+    let (bytes, source, reserve) = match gpu {
+        Some(info) => {
+            let free = info.memory_free?;
+            let name = info.name.unwrap_or_else(|| "GPU".into());
+            let source = format!("free memory of {} ({name})", info.device);
+            (free, source, reserve + GPU_RESERVE)
+        }
+        None => {
+            let a = available_memory()?;
+            (a.bytes, a.source, reserve)
+        }
+    };
+    Some(Available {
+        bytes: bytes.saturating_sub(reserve),
+        source: if reserve > 0 {
+            format!("{source}, less {} kept for caches and the device", human(reserve))
+        } else {
+            source
+        },
+    })
+}
+
 /// `20G`, `512M`, `1.5G`, `123456` (bytes).
 pub fn parse_size(s: &str) -> Option<u64> {
     let s = s.trim();

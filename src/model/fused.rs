@@ -51,8 +51,12 @@ impl Elem for half::f16 {
     }
 }
 
-/// The contiguous CPU data of `t` as `T`, or None (other devices and layouts use the unfused path).
+/// The contiguous CPU data of `t` as `T`, or None (other devices and layouts, and the device path, use the
+/// unfused path).
 fn with_slice<T: Elem, R>(t: &Tensor, f: impl FnOnce(&[T]) -> Result<R>) -> Option<Result<R>> {
+    if crate::backend::device::device_path(t.device()) {
+        return None;
+    }
     let (storage, layout) = t.storage_and_layout();
     let (a, b) = layout.contiguous_offsets()?;
     let Storage::Cpu(cpu) = &*storage else {

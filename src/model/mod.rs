@@ -123,6 +123,63 @@ impl Compute {
         }
     }
 
+    /// Resolves `--device`, `--backend`, `--dtype` and `--weights-dtype` (in that order: the device decides
+    /// what the others may be), or a message saying what cannot be and what to use instead.
+    pub fn resolve(
+        device: crate::backend::device::DeviceChoice,
+        backend: crate::backend::BackendKind,
+        dtype: crate::backend::DTypeChoice,
+        weights: WeightsChoice,
+    ) -> std::result::Result<Self, String> {
+        let device = device.open()?;
+        let backend = Backend::select_for(backend, &device)?;
+        let dtype = backend.compute_dtype_for(dtype, &device)?;
+        Ok(Self {
+            device,
+            dtype,
+            backend,
+            weights,
+        })
+    }
+
+    /// What the environment asks for (`GTA1_DEVICE`, `GTA1_BACKEND`, default auto), in `dtype`: for tests and
+    /// benches.
+    pub fn from_env(dtype: DType) -> std::result::Result<Self, String> {
+        let device: crate::backend::device::DeviceChoice = std::env::var("GTA1_DEVICE")
+            .unwrap_or_default()
+            .parse()?;
+        let device = device.open()?;
+        let backend = if device.is_cpu() {
+            Backend::from_env()?
+        } else {
+            Backend::Candle
+        };
+        Ok(Self {
+            device,
+            dtype,
+            backend,
+            weights: WeightsChoice::Auto,
+        })
+    }
+
+    /// The weights' storage dtypes allowed here ([`footprint::storage_candidates`]); on a GPU weights are kept
+    /// in the compute dtype (widening at each product is a CPU kernel).
+    pub fn storage_candidates(&self, checkpoint: DType) -> std::result::Result<Vec<DType>, String> {
+        if self.device.is_cpu() || self.weights.dtype().is_some_and(|d| d == self.dtype) {
+            return footprint::storage_candidates(self.weights, checkpoint, self.dtype);
+        }
+        match self.weights {
+            WeightsChoice::Auto => Ok(vec![self.dtype]),
+            other => Err(format!(
+                "--weights-dtype {}: on a GPU the weights are kept in the compute dtype ({}); use \
+                 --weights-dtype auto, or --dtype {} to compute in it",
+                other.name(),
+                format!("{:?}", self.dtype).to_lowercase(),
+                other.name()
+            )),
+        }
+    }
+
     /// `self` keeping its weights in `weights`.
     pub fn with_weights(mut self, weights: WeightsChoice) -> Self {
         self.weights = weights;
@@ -140,7 +197,8 @@ impl Qwen25VL {
             Some(d) => d,
             None => footprint::checkpoint_dtype(&weights::tensor_infos(&files)?),
         };
-        let storage = footprint::storage_candidates(compute.weights, checkpoint, compute.dtype)
+        let storage = compute
+            .storage_candidates(checkpoint)
             .map_err(Error::Input)?[0];
         let vb = weights::var_builder(&files, compute.dtype, &compute.device)?;
         let werr =

@@ -273,7 +273,7 @@ impl VisionTower {
         let unit = self.cfg.spatial_merge_size * self.cfg.spatial_merge_size;
         let x = self
             .patch_embed
-            .forward(&pixel_values.to_dtype(self.dtype)?)?;
+            .forward(&pixel_values.to_device(&self.device)?.to_dtype(self.dtype)?)?;
         let n = x.dim(0)?;
         let hidden = x.dim(1)?;
         let idx = index_tensor(&layout.window_index, &self.device)?;

@@ -234,6 +234,8 @@ impl Pipeline {
         let embeds = self
             .model
             .encode_images_until(&pv, &[input.grid_thw], cancelled)?;
+        // A GPU runs ops asynchronously: wait for them, so that the time is the vision tower's.
+        self.model.device().synchronize()?;
         t.vision += ms(start);
         t.cache.images_encoded += 1;
         if let Some(c) = self.images.lock().expect("image cache").as_mut() {
@@ -313,6 +315,7 @@ impl Pipeline {
             cache.insert(key, pre.state.snapshot(ids.len())?);
         }
         drop(cache);
+        self.model.device().synchronize()?;
         t.prefill += ms(start);
         Ok(pre)
     }

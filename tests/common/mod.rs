@@ -28,8 +28,9 @@ pub fn read_json(path: &std::path::Path) -> serde_json::Value {
 
 pub fn max_abs_diff(a: &Tensor, b: &Tensor) -> f32 {
     assert_eq!(a.dims(), b.dims(), "shape mismatch");
-    let a = a.to_dtype(candle_core::DType::F32).unwrap();
-    let b = b.to_dtype(candle_core::DType::F32).unwrap();
+    let cpu = candle_core::Device::Cpu;
+    let a = a.to_dtype(candle_core::DType::F32).unwrap().to_device(&cpu).unwrap();
+    let b = b.to_dtype(candle_core::DType::F32).unwrap().to_device(&cpu).unwrap();
     (a - b)
         .unwrap()
         .abs()
