@@ -153,7 +153,7 @@ def make_checkpoint(args):
 
         config = Qwen2_5_VLConfig(**cfg)
         torch.manual_seed(0)
-        with torch.device("cpu"):
+        with torch.device(args.device):  # cuda: random init on the GPU, much faster for 28 layers
             model = Qwen2_5_VLForConditionalGeneration(config).to(torch.bfloat16)
         # Random but well-scaled weights: N(0, 0.02) everywhere, norms at 1 (the default init).
         model.save_pretrained(out, safe_serialization=True, max_shard_size="5GB")
@@ -273,6 +273,7 @@ def main():
     m.add_argument("--layers", type=int, default=2)
     m.add_argument("--writer", choices=["transformers", "numpy"], default="transformers",
                    help="numpy: random bf16 shards written directly (no torch needed)")
+    m.add_argument("--device", default="cpu", help="where transformers initialises the weights (cpu or cuda)")
     r = sub.add_parser("run")
     r.add_argument("--checkpoint", required=True)
     r.add_argument("--gta1", default=str(ROOT / "target" / "release" / "gta1"))

@@ -3,10 +3,10 @@
 use clap::{Args, Parser, Subcommand};
 use gta1::backend::device::{DeviceChoice, DeviceInfo};
 use gta1::backend::{configure_threads, BackendKind, DTypeChoice, WeightsChoice};
-use gta1::model::footprint::human;
 use gta1::grounding::hub::{resolve_model, DEFAULT_MODEL};
 use gta1::grounding::profile::{Profile, DEFAULT_PROFILE};
 use gta1::grounding::{GroundOptions, GroundResult, Grounder};
+use gta1::model::footprint::human;
 use gta1::model::Compute;
 use gta1::pipeline::CacheConfig;
 use std::io::Read;

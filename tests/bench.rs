@@ -514,8 +514,20 @@ fn profiles_carry_the_published_figures() {
         (Some(94.0), None, Some(62.2))
     );
     assert_eq!(p("ui-tars-1.5-7b").screenspot_pro, Some(42.0));
-    // The paper's GTA1-32B is another (OpenCUA-based) checkpoint: no figures are borrowed.
-    assert_eq!(p("gta1-32b"), Default::default());
+    // The paper's GTA1-32B is the OpenCUA-based checkpoint: its figures are on gta1-32b, none are borrowed
+    // by the Qwen2.5-VL-based July release or by the OpenCUA-based 7B.
+    let g = p("gta1-32b");
+    assert_eq!(
+        (
+            g.screenspot_pro,
+            g.screenspot_v2,
+            g.osworld_g,
+            g.osworld_g_refined
+        ),
+        (Some(63.6), Some(95.2), Some(65.2), Some(72.2))
+    );
+    assert_eq!(p("gta1-32b-2507"), Default::default());
+    assert_eq!(p("gta1-7b-2510"), Default::default());
 }
 
 /// ScreenSpot-Pro on a mirror whose image files are half the `img_size` of the records: the point (native

@@ -5,8 +5,9 @@ mod common;
 use common::*;
 use std::process::Command;
 
+/// The binary built beside these tests, or `GTA1_BIN` (benches/gpu_check.sh runs these tests elsewhere).
 fn gta1() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_gta1"))
+    Command::new(std::env::var_os("GTA1_BIN").unwrap_or_else(|| env!("CARGO_BIN_EXE_gta1").into()))
 }
 
 fn tmp(name: &str) -> std::path::PathBuf {
@@ -335,16 +336,25 @@ fn device_requests_that_cannot_be_met_say_what_to_do() {
             .arg("x")
             .output()
             .unwrap();
-        (out.status.code(), String::from_utf8_lossy(&out.stderr).to_string())
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).to_string(),
+        )
     };
     let (code, err) = run(&["--device", "tpu"]);
     assert_eq!(code, Some(2), "{err}");
-    assert!(err.contains("--device tpu") && err.contains("cuda:N"), "{err}");
+    assert!(
+        err.contains("--device tpu") && err.contains("cuda:N"),
+        "{err}"
+    );
     let gpus = gta1::backend::device::test_gpus();
     let (code, err) = run(&["--device", "cuda"]);
     if !gta1::backend::device::CUDA_BUILT {
         assert_eq!(code, Some(2), "{err}");
-        assert!(err.contains("--features cuda") && err.contains("--device cpu"), "{err}");
+        assert!(
+            err.contains("--features cuda") && err.contains("--device cpu"),
+            "{err}"
+        );
     } else if gpus.is_empty() {
         assert_eq!(code, Some(2), "{err}");
         assert!(err.contains("no CUDA device"), "{err}");
@@ -365,6 +375,8 @@ fn models_lists_every_profile() {
     for name in [
         "gta1-7b",
         "gta1-32b",
+        "gta1-32b-2507",
+        "gta1-7b-2510",
         "gta1-72b",
         "ui-tars-1.5-7b",
         "qwen2.5-vl-3b",

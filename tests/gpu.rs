@@ -107,7 +107,8 @@ fn answers_agree_on(gpu: &Device) {
         let opts = GroundOptions::default();
         let ask = |g: &Grounder, instruction: &str| {
             let i = g.pipeline.inspect(&img, g.budget(&opts)).unwrap();
-            g.ground_one(&i, &img, instruction, &opts, &|| false).unwrap()
+            g.ground_one(&i, &img, instruction, &opts, &|| false)
+                .unwrap()
         };
         for dtype in [DType::F32, DType::BF16] {
             let warm = load(&compute(gpu, dtype), CacheConfig::default());

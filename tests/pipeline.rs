@@ -99,7 +99,6 @@ fn a_profile_for_another_architecture_is_refused() {
     }
     let mut cfg: serde_json::Value = read_json(&tmp.join("config.json"));
     cfg["architectures"] = serde_json::json!(["LlavaForConditionalGeneration"]);
-    cfg["model_type"] = serde_json::json!("llava");
     std::fs::write(tmp.join("config.json"), cfg.to_string()).unwrap();
     let e = Grounder::load(
         &tmp,
@@ -130,6 +129,21 @@ fn a_profile_for_another_architecture_is_refused() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("LlavaForConditionalGeneration"));
+    // A model family gta1 does not load is refused by its config, naming the file and what it loads.
+    cfg["model_type"] = serde_json::json!("llava");
+    std::fs::write(tmp.join("config.json"), cfg.to_string()).unwrap();
+    let e = Grounder::load(
+        &tmp,
+        Profile::load("gta1-7b").unwrap(),
+        &Compute::cpu(DType::F32),
+        CacheConfig::default(),
+    )
+    .err()
+    .expect("an unknown model_type is an error")
+    .to_string();
+    for part in ["config.json", "llava", "qwen2_5_vl", "opencua"] {
+        assert!(e.contains(part), "{part} missing in: {e}");
+    }
     std::fs::remove_dir_all(&tmp).unwrap();
 }
 

@@ -31,7 +31,8 @@ impl FromStr for DeviceChoice {
     type Err = String;
 
     fn from_str(s: &str) -> Result<Self, String> {
-        let bad = || format!("--device {s}: use auto, cpu, cuda or cuda:N (N the GPU's index, from 0)");
+        let bad =
+            || format!("--device {s}: use auto, cpu, cuda or cuda:N (N the GPU's index, from 0)");
         match s.trim().to_ascii_lowercase().as_str() {
             "auto" | "" => Ok(Self::Auto),
             "cpu" => Ok(Self::Cpu),
@@ -271,7 +272,10 @@ mod tests {
             return; // covered by the GPU check's `no CUDA device` case
         }
         let e = DeviceChoice::Cuda(0).open().unwrap_err();
-        assert!(e.contains("--features cuda") && e.contains("--device cpu"), "{e}");
+        assert!(
+            e.contains("--features cuda") && e.contains("--device cpu"),
+            "{e}"
+        );
         assert!(DeviceChoice::Auto.open().unwrap().is_cpu());
     }
 }

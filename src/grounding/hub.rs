@@ -7,13 +7,19 @@ use std::path::{Path, PathBuf};
 /// The model used when none is given.
 pub const DEFAULT_MODEL: &str = "HelloKKMe/GTA1-7B";
 
-const REQUIRED: &[&str] = &["config.json", "tokenizer.json"];
+const REQUIRED: &[&str] = &["config.json"];
+/// Fetched when the repository has them: configs, chat templates and every kind of tokenizer file
+/// (`tokenizer.json`; `vocab.json` + `merges.txt`; `tiktoken.model` with its `tokenization_*.py`).
 const OPTIONAL: &[&str] = &[
     "preprocessor_config.json",
     "generation_config.json",
     "tokenizer_config.json",
     "chat_template.jinja",
     "chat_template.json",
+    "tokenizer.json",
+    "vocab.json",
+    "merges.txt",
+    "tiktoken.model",
 ];
 
 /// Returns a directory holding the checkpoint: `model` itself when it is a directory, else the hub snapshot.
@@ -60,6 +66,15 @@ fn download(id: &str, revision: &str) -> Result<PathBuf> {
     }
     for f in OPTIONAL {
         let _ = repo.get(f);
+    }
+    // The tiktoken tokenizers' split pattern lives in a Python file whose name varies by checkpoint.
+    if let Ok(info) = repo.info() {
+        for s in info.siblings {
+            let name = s.rfilename;
+            if name.starts_with("tokenization_") && name.ends_with(".py") {
+                let _ = repo.get(&name);
+            }
+        }
     }
     let dir = dir.expect("config.json has a parent directory");
     match repo.get("model.safetensors.index.json") {

@@ -293,7 +293,13 @@ fn weighted(scores: &Tensor, v: &Tensor) -> Result<Tensor> {
         .matmul(v)
 }
 
-fn segments_on_device(q: &Tensor, k: &Tensor, v: &Tensor, cu: &[usize], scale: f64) -> Result<Tensor> {
+fn segments_on_device(
+    q: &Tensor,
+    k: &Tensor,
+    v: &Tensor,
+    cu: &[usize],
+    scale: f64,
+) -> Result<Tensor> {
     let (s, h, d) = q.dims3()?;
     let groups = h / k.dim(1)?;
     let (k, v) = if groups > 1 {
@@ -357,7 +363,13 @@ fn segments_on_device(q: &Tensor, k: &Tensor, v: &Tensor, cu: &[usize], scale: f
     Tensor::cat(&pieces, 0)
 }
 
-fn causal_on_device(q: &Tensor, k: &Tensor, v: &Tensor, offset: usize, scale: f64) -> Result<Tensor> {
+fn causal_on_device(
+    q: &Tensor,
+    k: &Tensor,
+    v: &Tensor,
+    offset: usize,
+    scale: f64,
+) -> Result<Tensor> {
     let (s, h, d) = q.dims3()?;
     let kvh = k.dim(1)?;
     let groups = h / kvh;
@@ -374,12 +386,16 @@ fn causal_on_device(q: &Tensor, k: &Tensor, v: &Tensor, offset: usize, scale: f6
         let c = chunk.min(s - a);
         let first = offset + a; // absolute position of the chunk's first query
         let kv_len = (first + c).min(t);
-        let q_c = qh.narrow(1, a, c)?.contiguous()?.reshape((kvh, groups * c, d))?;
+        let q_c = qh
+            .narrow(1, a, c)?
+            .contiguous()?
+            .reshape((kvh, groups * c, d))?;
         let (k_c, v_c) = (kh.narrow(1, 0, kv_len)?, vh.narrow(1, 0, kv_len)?);
         // Query i sees keys 0..=first + i: only a chunk of several queries needs a mask.
         let bias = if c > 1 {
             let keys = Tensor::arange(0u32, kv_len as u32, q.device())?.reshape((1, kv_len))?;
-            let queries = Tensor::arange(first as u32, (first + c) as u32, q.device())?.reshape((c, 1))?;
+            let queries =
+                Tensor::arange(first as u32, (first + c) as u32, q.device())?.reshape((c, 1))?;
             let hidden = keys.broadcast_gt(&queries)?.to_dtype(DType::F32)?;
             Some((hidden * -1e30)?.reshape((1, 1, c, kv_len))?)
         } else {
@@ -580,7 +596,10 @@ mod tests {
                 let (kc, vc) = (k.narrow(0, 0, 9).unwrap(), v.narrow(0, 0, 9).unwrap());
                 let want = dense_reference(&q5, &kc, &vc, &|i, j| j <= 4 + i, 0.5).unwrap();
                 let got = on_device(&q5, &kc, &vc, Mask::Causal { offset: 4 }, 0.5).unwrap();
-                assert!(max_diff(&want, &got) < 1e-6, "causal with offset, budget {budget}");
+                assert!(
+                    max_diff(&want, &got) < 1e-6,
+                    "causal with offset, budget {budget}"
+                );
                 let want = dense_reference(&q1, &kc, &vc, &|_, _| true, 0.5).unwrap();
                 let got = on_device(&q1, &kc, &vc, Mask::Causal { offset: 8 }, 0.5).unwrap();
                 assert!(max_diff(&want, &got) < 1e-6, "decode step, budget {budget}");
@@ -606,9 +625,13 @@ mod tests {
             let cu = [0usize, 16, 32, 40];
             for mask in [Mask::Segments(&cu), Mask::Causal { offset: 0 }] {
                 let want = attention(&q, &k, &v, mask, 0.25, Backend::Candle).unwrap();
-                let got = attention(&on(&q), &on(&k), &on(&v), mask, 0.25, Backend::Candle).unwrap();
+                let got =
+                    attention(&on(&q), &on(&k), &on(&v), mask, 0.25, Backend::Candle).unwrap();
                 assert!(!got.device().is_cpu());
-                assert!(max_diff(&want, &got.to_device(&Device::Cpu).unwrap()) < 1e-5, "{mask:?}");
+                assert!(
+                    max_diff(&want, &got.to_device(&Device::Cpu).unwrap()) < 1e-5,
+                    "{mask:?}"
+                );
             }
         }
     }

@@ -21,7 +21,10 @@ pub struct TextConfig {
     pub num_key_value_heads: usize,
     pub rms_norm_eps: f64,
     pub rope_theta: f64,
-    /// Split of the rotary half-dimension between the T, H and W axes (spec §4.3).
+    /// How token positions are numbered: M-RoPE's three axes, or one axis (OpenCUA-based checkpoints).
+    pub positions: Positions,
+    /// Split of the rotary half-dimension between the T, H and W axes (spec §4.3); with 1-D positions all of
+    /// it on T (every axis then carries the same position, which is 1-D RoPE).
     pub mrope_section: Vec<usize>,
     pub max_position_embeddings: usize,
 }
@@ -30,6 +33,27 @@ impl TextConfig {
     pub fn head_dim(&self) -> usize {
         self.hidden_size / self.num_attention_heads
     }
+}
+
+/// Position numbering of the decoder (spec §4.4), chosen as vLLM chooses it: M-RoPE exactly when the
+/// checkpoint's rope settings carry an `mrope_section`, else 1-D positions `0..L` over the expanded sequence.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Positions {
+    /// Three axes (T, H, W): image tokens take their grid coordinates (Qwen2.5-VL).
+    MRope,
+    /// One axis: token i is at position i, image tokens included (OpenCUA; Salesforce's OpenCUA-based GTA1
+    /// checkpoints, which declare `qwen2_5_vl` without `mrope_section`).
+    Linear,
+}
+
+/// The model families gta1 loads, by `model_type` of `config.json`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Family {
+    /// `qwen2_5_vl` (or no `model_type`, as in some hub configs): Qwen2.5-VL and its fine-tunes.
+    Qwen25VL,
+    /// `opencua`: Qwen2.5-VL's vision tower under `vision_config`, a Qwen2 decoder under `text_config`, the
+    /// image token named by `media_placeholder_token_id` (xlang-ai/OpenCUA, `configuration_opencua.py`).
+    OpenCua,
 }
 
 /// The vision tower hyper-parameters (spec §3).
@@ -79,6 +103,7 @@ pub struct ModelConfig {
     pub architectures: Vec<String>,
     /// `model_type` of `config.json` (e.g. `qwen2_5_vl`); empty when absent.
     pub model_type: String,
+    pub family: Family,
 }
 
 /// `preprocessor_config.json` (spec §1.1).
@@ -246,18 +271,36 @@ impl ModelConfig {
                 .chain([text_scope, root])
                 .collect(),
         };
-        let mrope_section = match rope.raw("mrope_section") {
-            Some(v) => {
-                usize_list(v).ok_or_else(|| rope.err("mrope_section", "a list of integers", v))?
-            }
-            None => {
+        let model_type = root
+            .get("model_type")
+            .and_then(|m| m.as_str())
+            .unwrap_or_default()
+            .to_string();
+        let family = match model_type.as_str() {
+            "qwen2_5_vl" | "" => Family::Qwen25VL,
+            "opencua" => Family::OpenCua,
+            other => {
                 return Err(Error::Config {
                     path: path.into(),
-                    message: "no `mrope_section` in `rope_scaling` or `rope_parameters`: \
-                              a Qwen2.5-VL checkpoint must define the M-RoPE sections"
-                        .into(),
+                    message: format!(
+                        "model_type `{other}` is not one gta1 loads: it serves Qwen2.5-VL-architecture \
+                         checkpoints, model_type `qwen2_5_vl` or `opencua`"
+                    ),
                 })
             }
+        };
+        let head_dim = {
+            let hidden = text.usize_or("hidden_size", 8192)?;
+            let heads = text.usize_or("num_attention_heads", 64)?.max(1);
+            hidden / heads
+        };
+        // vLLM's rule: M-RoPE exactly when the rope settings name its sections.
+        let (positions, mrope_section) = match rope.raw("mrope_section") {
+            Some(v) => (
+                Positions::MRope,
+                usize_list(v).ok_or_else(|| rope.err("mrope_section", "a list of integers", v))?,
+            ),
+            None => (Positions::Linear, vec![head_dim / 2, 0, 0]),
         };
         let text_cfg = TextConfig {
             vocab_size: text.usize_or("vocab_size", 152_064)?,
@@ -268,6 +311,7 @@ impl ModelConfig {
             num_key_value_heads: text.usize_or("num_key_value_heads", 8)?,
             rms_norm_eps: text.f64_or("rms_norm_eps", 1e-5)?,
             rope_theta: rope.f64_or("rope_theta", 1_000_000.0)?,
+            positions,
             mrope_section,
             max_position_embeddings: text.usize_or("max_position_embeddings", 32_768)?,
         };
@@ -302,8 +346,12 @@ impl ModelConfig {
         let id = |key: &str, default: u32| -> Result<u32> {
             Ok(top.usize_or(key, default as usize)? as u32)
         };
+        let image_token_id = match family {
+            Family::Qwen25VL => id("image_token_id", 151_655)?,
+            Family::OpenCua => id("media_placeholder_token_id", 151_664)?,
+        };
         let cfg = ModelConfig {
-            image_token_id: id("image_token_id", 151_655)?,
+            image_token_id,
             video_token_id: id("video_token_id", 151_656)?,
             vision_start_token_id: id("vision_start_token_id", 151_652)?,
             vision_end_token_id: id("vision_end_token_id", 151_653)?,
@@ -319,11 +367,8 @@ impl ModelConfig {
                         .collect()
                 })
                 .unwrap_or_default(),
-            model_type: root
-                .get("model_type")
-                .and_then(|m| m.as_str())
-                .unwrap_or_default()
-                .to_string(),
+            model_type,
+            family,
             text: text_cfg,
             vision: vision_cfg,
         };
@@ -623,12 +668,36 @@ mod tests {
         assert_eq!(cfg.text.rope_theta, 1e6);
     }
 
+    /// vLLM's rule: M-RoPE exactly when the rope settings name its sections, else 1-D positions (OpenCUA and
+    /// the OpenCUA-based GTA1 checkpoints); `opencua` configs name the image token
+    /// `media_placeholder_token_id`.
+    #[test]
+    fn no_mrope_section_means_1d_positions_and_opencua_names_its_image_token() {
+        let t = tiny_text();
+        let cfg =
+            parse(json!({"text_config": t.clone(), "vision_config": tiny_vision("in_chans")}))
+                .unwrap();
+        assert_eq!(cfg.text.positions, Positions::Linear);
+        assert_eq!(cfg.text.mrope_section, vec![cfg.text.head_dim() / 2, 0, 0]);
+        assert_eq!(cfg.family, Family::Qwen25VL);
+        let cfg = parse(json!({"model_type": "opencua", "text_config": t,
+                               "vision_config": tiny_vision("in_chans"),
+                               "media_placeholder_token_id": 4242}))
+        .unwrap();
+        assert_eq!(
+            (cfg.family, cfg.text.positions),
+            (Family::OpenCua, Positions::Linear)
+        );
+        assert_eq!(cfg.image_token_id, 4242);
+    }
+
     #[test]
     fn bad_configs_are_explained() {
         let mut t = tiny_text();
-        let e = parse(json!({"text_config": t.clone(), "vision_config": tiny_vision("in_chans")}))
-            .unwrap_err();
-        assert!(e.to_string().contains("mrope_section"), "{e}");
+        let e = parse(json!({"model_type": "llava", "text_config": t.clone(),
+                             "vision_config": tiny_vision("in_chans")}))
+        .unwrap_err();
+        assert!(e.to_string().contains("model_type `llava`"), "{e}");
         t["rope_scaling"] = json!({"mrope_section": [2, 3, 4]});
         let e = parse(json!({"text_config": t.clone(), "vision_config": tiny_vision("in_chans")}))
             .unwrap_err();

@@ -313,7 +313,10 @@ pub fn available_on(device: &candle_core::Device, reserve: u64) -> Option<Availa
     Some(Available {
         bytes: bytes.saturating_sub(reserve),
         source: if reserve > 0 {
-            format!("{source}, less {} kept for caches and the device", human(reserve))
+            format!(
+                "{source}, less {} kept for caches and the device",
+                human(reserve)
+            )
         } else {
             source
         },

@@ -145,9 +145,8 @@ impl Compute {
     /// What the environment asks for (`GTA1_DEVICE`, `GTA1_BACKEND`, default auto), in `dtype`: for tests and
     /// benches.
     pub fn from_env(dtype: DType) -> std::result::Result<Self, String> {
-        let device: crate::backend::device::DeviceChoice = std::env::var("GTA1_DEVICE")
-            .unwrap_or_default()
-            .parse()?;
+        let device: crate::backend::device::DeviceChoice =
+            std::env::var("GTA1_DEVICE").unwrap_or_default().parse()?;
         let device = device.open()?;
         let backend = if device.is_cpu() {
             Backend::from_env()?
@@ -260,8 +259,18 @@ impl Qwen25VL {
             .ok_or(Error::Cancelled)
     }
 
-    /// 3-axis positions of a prompt (spec §4.4).
+    /// 3-axis positions of a prompt (spec §4.4), or 1-D positions on all three axes when the checkpoint has no
+    /// M-RoPE ([`config::Positions::Linear`]).
     pub fn positions(&self, input_ids: &[u32], grids: &[[usize; 3]]) -> Result<PositionIds> {
+        if self.config.text.positions == config::Positions::Linear {
+            return rope::linear_positions(
+                input_ids,
+                grids,
+                self.config.vision.spatial_merge_size,
+                self.config.image_token_id,
+            )
+            .map_err(Error::Input);
+        }
         rope::rope_index(
             input_ids,
             grids,

@@ -130,6 +130,32 @@ pub fn rope_index(
     })
 }
 
+/// 1-D positions `0..L` on all three axes (so the M-RoPE tables give 1-D RoPE), `rope_delta` 0: OpenCUA's
+/// numbering, vLLM's for any checkpoint without `mrope_section`. The image tokens are still checked against the
+/// grids, as [`rope_index`] checks them.
+pub fn linear_positions(
+    input_ids: &[u32],
+    grids: &[[usize; 3]],
+    merge: usize,
+    image_token: u32,
+) -> std::result::Result<PositionIds, String> {
+    let unit = (merge * merge).max(1);
+    let want: usize = grids.iter().map(|g| g[0] * g[1] * g[2] / unit).sum();
+    let have = input_ids.iter().filter(|&&t| t == image_token).count();
+    if have != want {
+        return Err(format!(
+            "the prompt has {have} image tokens but the image grids {grids:?} need {want}"
+        ));
+    }
+    let p: Vec<i64> = (0..input_ids.len() as i64).collect();
+    Ok(PositionIds {
+        t: p.clone(),
+        h: p.clone(),
+        w: p,
+        rope_delta: 0,
+    })
+}
+
 /// The decoder's M-RoPE tables (spec §4.3).
 #[derive(Debug, Clone)]
 pub struct MRope {
@@ -212,6 +238,20 @@ mod tests {
         assert!(rope_index(&ids, &[], 2, IDS).is_err());
         assert!(rope_index(&ids, &[[1, 4, 4]], 2, IDS).is_err());
         assert!(rope_index(&ids, &[[1, 2, 4]], 2, IDS).is_ok());
+    }
+
+    #[test]
+    fn linear_positions_number_every_token_and_check_the_images() {
+        let mut ids = vec![5u32, 6, 7];
+        ids.extend(std::iter::repeat_n(1001, 6)); // a 1x4x6 grid: 6 merged tokens
+        ids.push(8);
+        let p = linear_positions(&ids, &[[1, 4, 6]], 2, 1001).unwrap();
+        assert_eq!(p.t, (0..10).collect::<Vec<i64>>());
+        assert_eq!((p.h.clone(), p.w.clone()), (p.t.clone(), p.t.clone()));
+        assert_eq!(p.rope_delta, 0);
+        assert_eq!(p.decode_position(10), 10);
+        assert!(linear_positions(&ids, &[[1, 4, 4]], 2, 1001).is_err());
+        assert!(linear_positions(&ids, &[], 2, 1001).is_err());
     }
 
     #[test]

@@ -58,7 +58,11 @@ pub fn weight_files(dir: &Path) -> Result<Vec<PathBuf>> {
 
 /// Maps a stored tensor name to the legacy name the model asks for (spec §5.2, loader rule).
 pub fn canonical_name(stored: &str) -> String {
-    if let Some(rest) = stored.strip_prefix("model.visual.") {
+    if let Some(rest) = stored
+        .strip_prefix("model.visual.")
+        .or_else(|| stored.strip_prefix("vision_tower."))
+        .or_else(|| stored.strip_prefix("model.vision_tower."))
+    {
         format!("visual.{rest}")
     } else if let Some(rest) = stored.strip_prefix("model.language_model.") {
         format!("model.{rest}")
@@ -286,6 +290,15 @@ mod tests {
             ("language_model.model.norm.weight", "model.norm.weight"),
             ("language_model.lm_head.weight", "lm_head.weight"),
             ("visual.merger.mlp.0.bias", "visual.merger.mlp.0.bias"),
+            // OpenCUA's layout (vLLM's opencua.py maps these to the same modules).
+            (
+                "vision_tower.blocks.1.mlp.up_proj.weight",
+                "visual.blocks.1.mlp.up_proj.weight",
+            ),
+            (
+                "vision_tower.merger.ln_q.weight",
+                "visual.merger.ln_q.weight",
+            ),
             ("model.embed_tokens.weight", "model.embed_tokens.weight"),
             ("lm_head.weight", "lm_head.weight"),
         ] {

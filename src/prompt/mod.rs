@@ -1,5 +1,9 @@
 //! Prompt construction (spec §2): render the checkpoint's chat template with minijinja, tokenise with the
-//! `tokenizers` crate, expand each image placeholder to its t·h·w/4 image tokens.
+//! `tokenizers` crate (loaded from any of the checkpoint's tokenizer files: [`tokenizer`]), expand each image
+//! placeholder (the config's image token: `<|image_pad|>`, or OpenCUA's `<|media_placeholder|>`) to its
+//! t·h·w/4 image tokens.
+
+pub mod tokenizer;
 
 use crate::error::{Error, Result};
 use serde::Serialize;
@@ -126,11 +130,9 @@ impl PromptBuilder {
         })
     }
 
-    /// Loads `tokenizer.json` and the chat template from a checkpoint directory.
+    /// Loads the tokenizer ([`tokenizer::load`]) and the chat template from a checkpoint directory.
     pub fn from_dir(dir: &Path, image_token_id: u32) -> Result<Self> {
-        let tok_path = dir.join("tokenizer.json");
-        let tokenizer = Tokenizer::from_file(&tok_path)
-            .map_err(|e| Error::Prompt(format!("cannot load {}: {e}", tok_path.display())))?;
+        let tokenizer = tokenizer::load(dir)?;
         Self::new(find_chat_template(dir)?, tokenizer, image_token_id)
     }
 

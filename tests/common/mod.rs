@@ -8,13 +8,21 @@ use sha2::{Digest, Sha256};
 use std::collections::HashMap;
 use std::path::PathBuf;
 
+/// The repository the tests read: where they were built, or `GTA1_REPO` (test executables built here and run
+/// on another machine, as benches/gpu_check.sh does).
+fn repo() -> PathBuf {
+    std::env::var_os("GTA1_REPO")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")))
+}
+
 pub fn fixtures() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures")
+    repo().join("tests/fixtures")
 }
 
 /// Real third-party files the tests read (tokenizer, screenshots, configs): `tests/data`, see its README.
 pub fn test_data() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data")
+    repo().join("tests/data")
 }
 
 pub fn load_refs(path: &std::path::Path) -> HashMap<String, Tensor> {
@@ -29,8 +37,16 @@ pub fn read_json(path: &std::path::Path) -> serde_json::Value {
 pub fn max_abs_diff(a: &Tensor, b: &Tensor) -> f32 {
     assert_eq!(a.dims(), b.dims(), "shape mismatch");
     let cpu = candle_core::Device::Cpu;
-    let a = a.to_dtype(candle_core::DType::F32).unwrap().to_device(&cpu).unwrap();
-    let b = b.to_dtype(candle_core::DType::F32).unwrap().to_device(&cpu).unwrap();
+    let a = a
+        .to_dtype(candle_core::DType::F32)
+        .unwrap()
+        .to_device(&cpu)
+        .unwrap();
+    let b = b
+        .to_dtype(candle_core::DType::F32)
+        .unwrap()
+        .to_device(&cpu)
+        .unwrap();
     (a - b)
         .unwrap()
         .abs()

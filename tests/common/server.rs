@@ -23,6 +23,15 @@ impl Server {
     }
 
     pub fn start_with_env(model: &str, extra: &[&str], env: &[(&str, &str)]) -> Server {
+        Self::start_profile(model, "gta1-7b", extra, env)
+    }
+
+    pub fn start_profile(
+        model: &str,
+        profile: &str,
+        extra: &[&str],
+        env: &[(&str, &str)],
+    ) -> Server {
         let mut child = Command::new(env!("CARGO_BIN_EXE_gta1"))
             .args([
                 "serve",
@@ -31,7 +40,7 @@ impl Server {
                 "--port",
                 "0",
                 "--profile",
-                "gta1-7b",
+                profile,
             ])
             .arg("--model")
             .arg(fixtures().join(model))
