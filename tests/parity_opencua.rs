@@ -77,6 +77,7 @@ fn check(name: &str, device: &Device) {
     let processor = ImageProcessor::new(files.preprocessor.clone());
     let refs = load_refs(&dir.join("reference.safetensors"));
     let meta = read_json(&dir.join("reference_prompts.json"));
+    let (mut worst_prompt, mut worst_decode) = (0f32, 0f32);
     for case in ["paper", "multi"] {
         let tag = format!("{name}/{case} on {}", gta1::backend::device::label(device));
         let r = |k: &str| refs[&format!("{case}.{k}")].clone();
@@ -139,6 +140,7 @@ fn check(name: &str, device: &Device) {
             .unwrap();
         let dp = max_abs_diff(&sampled(&tail), &r("logits_tail"));
         assert!(dp <= 1e-4, "{tag}: prompt logits max|Δ| = {dp}");
+        worst_prompt = worst_prompt.max(dp);
         let greedy: Vec<u32> = to_i64(&r("greedy_tokens"))
             .into_iter()
             .map(|x| x as u32)
@@ -153,6 +155,7 @@ fn check(name: &str, device: &Device) {
                 .unwrap();
             let d = max_abs_diff(&sampled(&lg), &want_steps.narrow(0, i, 1).unwrap());
             assert!(d <= 1e-4, "{tag}: decode step {i} logits max|Δ| = {d}");
+            worst_decode = worst_decode.max(d);
         }
         // Greedy decoding through the real loop.
         let pre = model
@@ -171,6 +174,10 @@ fn check(name: &str, device: &Device) {
             assert_eq!(answer, m["answer"].as_str().unwrap(), "{tag}: answer text");
         }
     }
+    eprintln!(
+        "{name} on {}: prompt logits max|Δ| {worst_prompt:.2e}, decode logits {worst_decode:.2e}",
+        gta1::backend::device::label(device)
+    );
 }
 
 #[test]

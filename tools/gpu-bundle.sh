@@ -9,10 +9,13 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 : "${CUDA_ROOT:?source the env.sh that tools/cuda-toolchain.sh wrote}"
+# A target directory of its own: the CUDA binary needs libcuda.so.1 to start, the everyday one must not.
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-target/cuda}"
+BIN="$CARGO_TARGET_DIR/release/gta1"
 OUTDIR=target/gpu-bundle
 rm -rf "$OUTDIR" && mkdir -p "$OUTDIR/bin"
 cargo build --release --locked --features cuda --bin gta1
-cp target/release/gta1 "$OUTDIR/bin/gta1"
+cp "$BIN" "$OUTDIR/bin/gta1"
 # Test executables: their paths from cargo's JSON messages.
 cargo test --release --locked --features cuda --no-run --lib --test gpu --test parity_model --test cli \
   --message-format json 2>/dev/null |
@@ -38,12 +41,12 @@ rm -rf "$OUTDIR/bin"
 echo "== the CUDA binary on this machine, against the stub driver (no GPU)"
 LIBS="${GTA1_CUDA_STUB:?}:${GTA1_CUDA_LIBS:?}"
 set +e
-err=$(LD_LIBRARY_PATH="$LIBS" target/release/gta1 ground --model tests/fixtures/tiny-scripted \
+err=$(LD_LIBRARY_PATH="$LIBS" "$BIN" ground --model tests/fixtures/tiny-scripted \
   --image tests/fixtures/image_a.png --device cuda "the Save button" 2>&1 >/dev/null)
 code=$?
 set -e
 echo "--device cuda: exit $code: $err"
 [ "$code" = 2 ] && grep -q "no CUDA device" <<<"$err" || { echo "error: expected exit 2 and 'no CUDA device'" >&2; exit 1; }
-LD_LIBRARY_PATH="$LIBS" target/release/gta1 ground --model tests/fixtures/tiny-scripted \
+LD_LIBRARY_PATH="$LIBS" "$BIN" ground --model tests/fixtures/tiny-scripted \
   --image tests/fixtures/image_a.png --device cpu --json "the Save button" > /dev/null
 echo "--device cpu: grounds. Bundle: $OUTDIR/gpu-bundle.tar.xz ($((size >> 20)) MiB)"
