@@ -39,8 +39,8 @@ pub fn load(dir: &Path) -> Result<Tokenizer> {
     )))
 }
 
-/// GPT-2-style files: byte-level BPE with the Qwen2 split pattern (what `Qwen2Tokenizer` applies to them),
-/// special tokens from `tokenizer_config.json`.
+/// GPT-2-style files: byte-level BPE with the Qwen2 split pattern and NFC normalisation (what
+/// `Qwen2Tokenizer` applies to them), special tokens from `tokenizer_config.json`.
 fn from_vocab_and_merges(dir: &Path, vocab: &Path, merges: &Path) -> Result<Tokenizer> {
     let bpe = BPE::from_file(&vocab.to_string_lossy(), &merges.to_string_lossy())
         .build()
@@ -52,6 +52,7 @@ fn from_vocab_and_merges(dir: &Path, vocab: &Path, merges: &Path) -> Result<Toke
             ))
         })?;
     let mut tokenizer = byte_level(bpe, QWEN2_PATTERN, &vocab.display().to_string())?;
+    tokenizer.with_normalizer(Some(tokenizers::normalizers::unicode::NFC));
     add_specials(&mut tokenizer, &added_tokens(dir)?)?;
     Ok(tokenizer)
 }
@@ -323,6 +324,60 @@ fn added_tokens(dir: &Path) -> Result<Vec<(u32, String, bool)>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `vocab.json` + `merges.txt` (as GPT-2-style checkpoints ship them) tokenise as the `tokenizer.json` they
+    /// were written from: the real Qwen2.5-VL tokenizer, split into the two files (and its special tokens into
+    /// `added_tokens_decoder`) here.
+    #[test]
+    fn vocab_and_merges_files_give_the_tokenizer_json_ids() {
+        let real = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/qwen2.5-vl-tokenizer");
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(real.join("tokenizer.json")).unwrap())
+                .unwrap();
+        let dir = std::env::temp_dir().join(format!("gta1-vocab-merges-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("vocab.json"), json["model"]["vocab"].to_string()).unwrap();
+        let mut merges = String::from("#version: 0.2\n");
+        for m in json["model"]["merges"].as_array().unwrap() {
+            merges.push_str(&format!(
+                "{} {}\n",
+                m[0].as_str().unwrap(),
+                m[1].as_str().unwrap()
+            ));
+        }
+        std::fs::write(dir.join("merges.txt"), merges).unwrap();
+        // The special tokens as transformers writes them beside such files.
+        let added: serde_json::Map<String, serde_json::Value> = json["added_tokens"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|t| {
+                (
+                    t["id"].to_string(),
+                    serde_json::json!({"content": t["content"], "special": t["special"]}),
+                )
+            })
+            .collect();
+        std::fs::write(
+            dir.join("tokenizer_config.json"),
+            serde_json::json!({"added_tokens_decoder": added}).to_string(),
+        )
+        .unwrap();
+        let want = load(&real).unwrap();
+        let got = load(&dir).unwrap();
+        for text in [
+            "click the blue Save button",
+            "<|im_start|>system\nYou are a helpful assistant.<|im_end|>\n<|vision_start|><|image_pad|><|vision_end|>",
+            "Numbers 1234567, CamelCase they'll  spaces\n\n\ttabs",
+            "中文：点击保存。 emoji 👍🏽 «quotes» — e\u{301}cole (NFC)",
+        ] {
+            let (a, b) = (want.encode(text, false).unwrap(), got.encode(text, false).unwrap());
+            assert_eq!(a.get_ids(), b.get_ids(), "{text:?}");
+            assert_eq!(got.decode(b.get_ids(), false).unwrap(), want.decode(a.get_ids(), false).unwrap());
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     #[test]
     fn pat_str_is_read_as_python_writes_it() {
