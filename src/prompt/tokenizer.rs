@@ -52,7 +52,9 @@ fn from_vocab_and_merges(dir: &Path, vocab: &Path, merges: &Path) -> Result<Toke
             ))
         })?;
     let mut tokenizer = byte_level(bpe, QWEN2_PATTERN, &vocab.display().to_string())?;
-    tokenizer.with_normalizer(Some(tokenizers::normalizers::unicode::NFC));
+    tokenizer
+        .with_normalizer(Some(tokenizers::normalizers::unicode::NFC))
+        .map_err(|e| Error::Prompt(format!("cannot set NFC normalisation: {e}")))?;
     add_specials(&mut tokenizer, &added_tokens(dir)?)?;
     Ok(tokenizer)
 }
