@@ -11,7 +11,8 @@ transformers mode (docs/performance.md has the targets).
     python benches/workload.py make-checkpoint --layers 28 --writer numpy --out /tmp/gta1-7b-28l
     python benches/workload.py run --checkpoint /tmp/gta1-7b-28l --gta1-configs auto:auto --torch-dtypes ""
 
-A `--gta1-configs` entry is backend:dtype[:weights-dtype], e.g. onednn:f32:f32 for f32 copies of the weights.
+A `--gta1-configs` entry is backend:dtype[:weights-dtype[:quantize]], e.g. onednn:f32:f32 for f32 copies of the
+weights, auto:auto:auto:int8 for int8 weights.
 
 `--tokenizer` (default tests/data/qwen2.5-vl-tokenizer) holds the real Qwen2.5-VL tokenizer and chat template.
 Needs torch, transformers 5.x, pillow, numpy, safetensors. Each configuration runs in its own process; peak RSS is
@@ -224,11 +225,12 @@ def run(args):
     rows = []
     print(f"CPU: {cpu_model()} ({', '.join(cpu_flags())}), {args.threads} threads, {os.cpu_count()} cores seen")
     for spec in args.gta1_configs.split(","):
-        backend, dtype, weights = (spec.split(":") + ["auto"])[:3]
+        backend, dtype, weights, quantize = (spec.split(":") + ["auto", "none"])[:4]
         cmd = timer + [
             args.gta1, "ground", "--model", args.checkpoint, "--profile", "gta1-7b", "--json",
             "--image", str(image), "--max-new-tokens", str(NEW_TOKENS), "--backend", backend,
-            "--dtype", dtype, "--weights-dtype", weights, "--threads", str(args.threads), INSTRUCTION,
+            "--dtype", dtype, "--weights-dtype", weights, "--quantize", quantize,
+            "--threads", str(args.threads), INSTRUCTION,
         ]
         # Exit 3 is "the answer has no point", the usual outcome with random weights.
         out, rss = run_child(cmd, env, ok=(0, 3))
@@ -236,7 +238,8 @@ def run(args):
         r = r[0] if isinstance(r, list) else r
         t = r["timings_ms"]
         rows.append({
-            "who": f"gta1 {backend} {dtype}" + (f" (weights {weights})" if weights != "auto" else ""),
+            "who": f"gta1 {backend} {dtype}" + (f" (weights {weights})" if weights != "auto" else "")
+                   + (f" --quantize {quantize}" if quantize != "none" else ""),
             "seconds": t["total"] / 1e3, "rss_mib": rss,
             "new_tokens": r["generated_tokens"],
             "stages": {k: round(v / 1e3, 2) for k, v in t.items() if isinstance(v, (int, float))},

@@ -2,6 +2,7 @@
 
 use clap::{Args, Parser, Subcommand};
 use gta1::backend::device::{DeviceChoice, DeviceInfo};
+use gta1::backend::int8::Quantize;
 use gta1::backend::{configure_threads, BackendKind, DTypeChoice, WeightsChoice};
 use gta1::grounding::hub::{resolve_model, DEFAULT_MODEL};
 use gta1::grounding::profile::{Profile, DEFAULT_PROFILE};
@@ -245,6 +246,11 @@ struct ComputeArgs {
     /// f16, f32.
     #[arg(long, env = "GTA1_WEIGHTS_DTYPE", value_enum, default_value_t = WeightsChoice::Auto)]
     weights_dtype: WeightsChoice,
+    /// Product weights as int8 with a scale per output channel (CPU only): none (default) or int8 (about half
+    /// the memory of bf16; integer products on oneDNN). Accuracy on a real checkpoint: measure it with
+    /// `gta1 bench`.
+    #[arg(long, env = "GTA1_QUANTIZE", value_enum, default_value_t = Quantize::None)]
+    quantize: Quantize,
     /// Worker threads for the products and element-wise ops (default: the cores available).
     #[arg(long, env = "GTA1_THREADS")]
     threads: Option<usize>,
@@ -260,6 +266,7 @@ impl ComputeArgs {
         let device: DeviceChoice = self.device.parse().map_err(usage)?;
         let threads = configure_threads(self.threads);
         let compute = Compute::resolve(device, self.backend, self.dtype, self.weights_dtype)
+            .and_then(|c| c.with_quantize(self.quantize))
             .map_err(usage)?;
         let info = DeviceInfo::of(&compute.device);
         tracing::info!(
@@ -269,6 +276,7 @@ impl ComputeArgs {
             gpu_memory_total = %info.memory_total.map_or("-".into(), human),
             backend = %compute.backend.describe_on(&compute.device),
             dtype = ?compute.dtype,
+            quantize = compute.quantize.name(),
             threads,
             "compute"
         );

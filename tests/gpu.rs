@@ -25,6 +25,7 @@ fn compute(device: &Device, dtype: DType) -> Compute {
         dtype,
         backend: Backend::Candle,
         weights: Default::default(),
+        quantize: Default::default(),
     }
 }
 

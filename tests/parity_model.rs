@@ -46,6 +46,7 @@ fn check_checkpoint_on(name: &str, dtype: DType, backend: Backend, device: &Devi
         dtype,
         backend,
         weights: Default::default(),
+        quantize: Default::default(),
     };
     let model = Qwen25VL::load(&dir, &files.config, &compute).unwrap();
     let name = &format!(
@@ -245,6 +246,7 @@ fn f32_top2_gap(
         dtype: DType::F32,
         backend,
         weights: Default::default(),
+        quantize: Default::default(),
     };
     let model = Qwen25VL::load(dir, &files.config, &compute).unwrap();
     let vis = vis.to_dtype(DType::F32).unwrap();

@@ -71,6 +71,7 @@ fn check(name: &str, device: &Device) {
         dtype: DType::F32,
         backend: Backend::Candle,
         weights: Default::default(),
+        quantize: Default::default(),
     };
     let model = Qwen25VL::load(&dir, &files.config, &compute).unwrap();
     let prompts = PromptBuilder::from_dir(&dir, files.config.image_token_id).unwrap();

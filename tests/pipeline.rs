@@ -17,6 +17,7 @@ fn grounder(model: &str, backend: Backend, caches: CacheConfig) -> Grounder {
         dtype: DType::F32,
         backend,
         weights: Default::default(),
+        quantize: Default::default(),
     };
     Grounder::load(
         &fixtures().join(model),

@@ -5,6 +5,7 @@
 //! whatever computes its products.
 
 pub mod device;
+pub mod int8;
 pub mod onednn;
 pub mod widening;
 

@@ -189,6 +189,8 @@ pub struct ComputeInfo {
     pub dtype: String,
     /// The dtype the weights are kept in (bf16 with f32 products: widened at each product).
     pub weights_dtype: String,
+    /// `none` or `int8` (product weights int8, `--quantize`).
+    pub quantize: &'static str,
 }
 
 impl ComputeInfo {
@@ -199,6 +201,7 @@ impl ComputeInfo {
             backend: model.backend().describe_on(model.device()),
             dtype: name(model.dtype()),
             weights_dtype: name(model.storage_dtype()),
+            quantize: model.quantize().name(),
         }
     }
 }

@@ -132,6 +132,7 @@ impl Grounder {
             compute.dtype,
             profile.max_pixels,
             available.clone(),
+            compute.quantize,
         ) {
             Ok(plan) => plan,
             Err(e) if compute.weights.dtype().is_some() => {
@@ -143,6 +144,7 @@ impl Grounder {
                     compute.dtype,
                     profile.max_pixels,
                     None,
+                    compute.quantize,
                 )?
             }
             Err(e) => return Err(e),
@@ -151,6 +153,7 @@ impl Grounder {
             checkpoint = ?checkpoint,
             weights = ?plan.storage,
             compute = ?compute.dtype,
+            quantize = compute.quantize.name(),
             needed = %footprint::human(plan.footprint.total()),
             available = %available.as_ref().map_or("unknown".into(), |a| format!("{} ({})", footprint::human(a.bytes), a.source)),
             "memory"

@@ -8,6 +8,7 @@
 //! kill the process half-way through loading.
 
 use super::config::ModelConfig;
+use crate::backend::int8::Quantize;
 use crate::backend::WeightsChoice;
 use crate::error::{Error, Result};
 use candle_core::DType;
@@ -133,6 +134,32 @@ pub fn weight_bytes(tensors: &[TensorInfo], storage: DType, compute: DType) -> u
         .sum()
 }
 
+/// Bytes of the weights with `--quantize int8`: every matrix one byte per element plus a scale and a sum per
+/// row, but the token embeddings (the first `[vocab, hidden]` matrix), which stay in `storage`; vectors in
+/// `compute`.
+pub fn int8_weight_bytes(
+    cfg: &ModelConfig,
+    tensors: &[TensorInfo],
+    storage: DType,
+    compute: DType,
+) -> u64 {
+    let mut embeddings_seen = false;
+    tensors
+        .iter()
+        .map(|t| {
+            let n: usize = t.shape.iter().product();
+            if t.shape.len() < 2 {
+                return (n * compute.size_in_bytes()) as u64;
+            }
+            if !embeddings_seen && t.shape[0] == cfg.text.vocab_size {
+                embeddings_seen = true;
+                return (n * storage.size_in_bytes()) as u64;
+            }
+            (n + 8 * t.shape[0]) as u64
+        })
+        .sum()
+}
+
 /// The process without the model (code, tokenizer, thread stacks, allocator slack).
 const BASE_BYTES: u64 = 400 << 20;
 
@@ -199,9 +226,13 @@ pub fn plan(
     compute: DType,
     max_pixels: usize,
     available: Option<Available>,
+    quantize: Quantize,
 ) -> Result<Plan> {
     let footprint = |storage: DType, pixels: usize| Footprint {
-        weights: weight_bytes(tensors, storage, compute),
+        weights: match quantize {
+            Quantize::Int8 => int8_weight_bytes(cfg, tensors, storage, compute),
+            Quantize::None => weight_bytes(tensors, storage, compute),
+        },
         working: working_bytes(cfg, tensors, pixels, compute, storage),
     };
     let Some(avail) = available else {
@@ -240,6 +271,16 @@ pub fn plan(
             "--max-pixels {p} (needs {}), or ",
             human(footprint(storage, p).total())
         );
+    }
+    if quantize == Quantize::None {
+        let int8 = int8_weight_bytes(cfg, tensors, storage, compute)
+            + working_bytes(cfg, tensors, max_pixels, compute, storage);
+        if int8 <= avail.bytes {
+            hint = format!(
+                "{hint}--quantize int8 (needs {}, int8 weights), or ",
+                human(int8)
+            );
+        }
     }
     let storage = format!("{storage:?}").to_lowercase();
     Err(Error::Memory(format!(
@@ -445,7 +486,16 @@ mod tests {
         assert!((15.0..16.5).contains(&w16), "{w16}");
         assert!((w32 / w16 - 2.0).abs() < 0.01);
         // GTA1's budget (4096·2160) fits 24 GiB with bf16 weights.
-        let p = plan(&cfg, &ts, &c, DType::F32, 4096 * 2160, gib(22.0)).unwrap();
+        let p = plan(
+            &cfg,
+            &ts,
+            &c,
+            DType::F32,
+            4096 * 2160,
+            gib(22.0),
+            Quantize::None,
+        )
+        .unwrap();
         assert_eq!(p.storage, DType::BF16);
         assert!(p.footprint.total() as f64 / GIB <= 22.0);
     }
@@ -454,12 +504,39 @@ mod tests {
     fn the_first_candidate_that_fits_is_chosen() {
         let (cfg, ts) = seven_b();
         let both = [DType::F32, DType::BF16];
-        let p = plan(&cfg, &ts, &both, DType::F32, 1920 * 1080, gib(64.0)).unwrap();
+        let p = plan(
+            &cfg,
+            &ts,
+            &both,
+            DType::F32,
+            1920 * 1080,
+            gib(64.0),
+            Quantize::None,
+        )
+        .unwrap();
         assert_eq!(p.storage, DType::F32);
-        let p = plan(&cfg, &ts, &both, DType::F32, 1920 * 1080, gib(22.0)).unwrap();
+        let p = plan(
+            &cfg,
+            &ts,
+            &both,
+            DType::F32,
+            1920 * 1080,
+            gib(22.0),
+            Quantize::None,
+        )
+        .unwrap();
         assert_eq!(p.storage, DType::BF16);
         // Unknown memory: the first.
-        let p = plan(&cfg, &ts, &both, DType::F32, 1920 * 1080, None).unwrap();
+        let p = plan(
+            &cfg,
+            &ts,
+            &both,
+            DType::F32,
+            1920 * 1080,
+            None,
+            Quantize::None,
+        )
+        .unwrap();
         assert_eq!(p.storage, DType::F32);
     }
 
@@ -468,7 +545,16 @@ mod tests {
         let (cfg, ts) = seven_b();
         let c = [DType::BF16];
         // Too little for the weights alone: no pixel budget helps.
-        let e = plan(&cfg, &ts, &c, DType::F32, 4096 * 2160, gib(8.0)).unwrap_err();
+        let e = plan(
+            &cfg,
+            &ts,
+            &c,
+            DType::F32,
+            4096 * 2160,
+            gib(8.0),
+            Quantize::None,
+        )
+        .unwrap_err();
         let msg = e.to_string();
         assert!(matches!(e, Error::Memory(_)));
         assert!(
@@ -483,7 +569,16 @@ mod tests {
         );
         // Enough for the weights but not for the largest images: a smaller --max-pixels that fits is named.
         let weights = weight_bytes(&ts, DType::BF16, DType::F32) as f64 / GIB;
-        let e = plan(&cfg, &ts, &c, DType::F32, 12_845_056, gib(weights + 2.0)).unwrap_err();
+        let e = plan(
+            &cfg,
+            &ts,
+            &c,
+            DType::F32,
+            12_845_056,
+            gib(weights + 2.0),
+            Quantize::None,
+        )
+        .unwrap_err();
         let msg = e.to_string();
         let p: usize = msg
             .split("--max-pixels ")
@@ -492,7 +587,16 @@ mod tests {
             .and_then(|n| n.parse().ok())
             .unwrap_or_else(|| panic!("no --max-pixels in {msg}"));
         assert!(p < 12_845_056);
-        assert!(plan(&cfg, &ts, &c, DType::F32, p, gib(weights + 2.0)).is_ok());
+        assert!(plan(
+            &cfg,
+            &ts,
+            &c,
+            DType::F32,
+            p,
+            gib(weights + 2.0),
+            Quantize::None
+        )
+        .is_ok());
     }
 
     #[test]

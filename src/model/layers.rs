@@ -4,6 +4,7 @@
 //! bf16 on AMX) or another weight storage (bf16 weights widened for f32 products) can be plugged in at this
 //! one seam without touching model code.
 
+use crate::backend::int8::{Int8Linear, Quantize};
 use crate::backend::onednn::PackedLinear;
 use crate::backend::widening::WideningLinear;
 use crate::backend::Backend;
@@ -26,6 +27,8 @@ pub struct Products {
     pub backend: Backend,
     pub compute: DType,
     pub storage: DType,
+    /// int8 weights (`--quantize int8`, CPU only).
+    pub quantize: Quantize,
 }
 
 impl Products {
@@ -35,7 +38,14 @@ impl Products {
             backend,
             compute,
             storage: compute,
+            quantize: Quantize::None,
         }
+    }
+
+    /// `self` without quantization: for the few weights kept in the compute dtype (the patch embedding).
+    pub fn unquantized(mut self) -> Self {
+        self.quantize = Quantize::None;
+        self
     }
 
     /// Whether weights stay narrower than the products and are widened at each one.
@@ -55,6 +65,8 @@ enum Kernel {
     OneDnn(Arc<PackedLinear>),
     /// A bf16/f16 weight kept as stored, widened for f32 products (on either backend).
     Widening(Arc<WideningLinear>),
+    /// An int8 weight with a scale per output channel (`--quantize int8`).
+    Int8(Arc<Int8Linear>),
 }
 
 /// `y = act(x Wᵀ + b)` over the last dimension.
@@ -77,7 +89,16 @@ impl Linear {
     ) -> Result<Self> {
         let out_dim = weight.dim(0)?;
         let gelu = epilogue == Epilogue::GeluErf;
-        let kernel = if products.widens() && weight.device().is_cpu() {
+        let cpu = !crate::backend::device::device_path(weight.device());
+        let kernel = if products.quantize == Quantize::Int8 && cpu {
+            let bias = bias.map(|b| b.to_dtype(products.compute)).transpose()?;
+            Kernel::Int8(Arc::new(Int8Linear::new(
+                &weight,
+                bias,
+                gelu,
+                products.backend,
+            )?))
+        } else if products.widens() && weight.device().is_cpu() {
             let weight = weight.to_dtype(products.storage)?;
             Kernel::Widening(Arc::new(WideningLinear::new(
                 weight,
@@ -162,6 +183,7 @@ impl Linear {
             Kernel::Candle { .. } => Ok("candle".into()),
             Kernel::OneDnn(p) => p.implementation(rows),
             Kernel::Widening(w) => Ok(w.implementation(rows)),
+            Kernel::Int8(q) => Ok(q.implementation(rows)),
         }
     }
 
@@ -171,6 +193,7 @@ impl Linear {
             Kernel::Candle { weight, .. } => weight.dtype(),
             Kernel::OneDnn(p) => p.dtype(),
             Kernel::Widening(w) => w.storage_dtype(),
+            Kernel::Int8(_) => DType::U8,
         }
     }
 }
@@ -221,6 +244,7 @@ impl Module for Linear {
             }
             Kernel::OneDnn(p) => p.forward(&x2)?,
             Kernel::Widening(w) => w.forward(&x2)?,
+            Kernel::Int8(q) => q.forward(&x2)?,
         };
         let mut out_dims = dims;
         *out_dims.last_mut().unwrap() = self.out_dim;

@@ -14,6 +14,7 @@ pub mod text;
 pub mod vision;
 pub mod weights;
 
+use crate::backend::int8::Quantize;
 use crate::backend::{Backend, WeightsChoice};
 use crate::error::{Error, Result};
 use candle_core::{DType, Device, Tensor};
@@ -95,6 +96,7 @@ pub struct Qwen25VL {
     pub config: ModelConfig,
     dtype: DType,
     storage: DType,
+    quantize: Quantize,
     device: Device,
     backend: Backend,
 }
@@ -110,6 +112,8 @@ pub struct Compute {
     /// The dtype of the product weights: auto is decided at load from the checkpoint (and, through
     /// [`footprint::plan`], the memory available).
     pub weights: WeightsChoice,
+    /// int8 product weights (`--quantize int8`, CPU only).
+    pub quantize: Quantize,
 }
 
 impl Compute {
@@ -120,7 +124,20 @@ impl Compute {
             dtype,
             backend: Backend::Candle,
             weights: WeightsChoice::Auto,
+            quantize: Quantize::None,
         }
+    }
+
+    /// `self` with `--quantize`; int8 is a CPU path (refused on a GPU with what to use instead).
+    pub fn with_quantize(mut self, quantize: Quantize) -> std::result::Result<Self, String> {
+        if quantize == Quantize::Int8 && !self.device.is_cpu() {
+            return Err(format!(
+                "--quantize int8 runs on the CPU only; on {} use --quantize none (bf16 weights)",
+                crate::backend::device::label(&self.device)
+            ));
+        }
+        self.quantize = quantize;
+        Ok(self)
     }
 
     /// Resolves `--device`, `--backend`, `--dtype` and `--weights-dtype` (in that order: the device decides
@@ -139,6 +156,7 @@ impl Compute {
             dtype,
             backend,
             weights,
+            quantize: Quantize::None,
         })
     }
 
@@ -158,6 +176,7 @@ impl Compute {
             dtype,
             backend,
             weights: WeightsChoice::Auto,
+            quantize: Quantize::None,
         })
     }
 
@@ -206,6 +225,7 @@ impl Qwen25VL {
             backend: compute.backend,
             compute: compute.dtype,
             storage,
+            quantize: compute.quantize,
         };
         let vision = VisionTower::load(vb.pp("visual"), &config.vision, products).map_err(werr)?;
         let text = TextModel::load(vb, &config.text, products).map_err(werr)?;
@@ -215,6 +235,7 @@ impl Qwen25VL {
             config: config.clone(),
             dtype: compute.dtype,
             storage,
+            quantize: compute.quantize,
             device: compute.device.clone(),
             backend: compute.backend,
         })
@@ -227,6 +248,10 @@ impl Qwen25VL {
 
     pub fn dtype(&self) -> DType {
         self.dtype
+    }
+    /// Whether the product weights are int8 (`--quantize int8`).
+    pub fn quantize(&self) -> Quantize {
+        self.quantize
     }
     pub fn device(&self) -> &Device {
         &self.device

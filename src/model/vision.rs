@@ -235,7 +235,7 @@ impl VisionTower {
             merged_dim,
         };
         Ok(Self {
-            patch_embed: Linear::new(w, None, Epilogue::None, products)?,
+            patch_embed: Linear::new(w, None, Epilogue::None, products.unquantized())?,
             blocks,
             merger,
             cfg: cfg.clone(),

@@ -23,6 +23,9 @@ pub const DNNL_SUCCESS: dnnl_status_t = 0;
 pub const DNNL_F16: c_int = 1;
 pub const DNNL_BF16: c_int = 2;
 pub const DNNL_F32: c_int = 3;
+pub const DNNL_S32: c_int = 4;
+pub const DNNL_S8: c_int = 5;
+pub const DNNL_U8: c_int = 6;
 
 // dnnl_format_tag_t
 pub const DNNL_FORMAT_TAG_ANY: c_int = 1;
@@ -60,6 +63,9 @@ pub const DNNL_CPU_ISA_AVX2: c_int = 0x7;
 pub const DNNL_CPU_ISA_AVX512_CORE: c_int = 0x27;
 pub const DNNL_CPU_ISA_AVX512_CORE_BF16: c_int = 0xe7;
 pub const DNNL_CPU_ISA_AVX512_CORE_AMX: c_int = 0xfef;
+/// The VNNI bits: `avx2_vnni` = 0x17, `avx512_core_vnni` = 0x67 (and every ISA above them has one).
+pub const DNNL_CPU_ISA_AVX2_VNNI_BIT: c_int = 0x10;
+pub const DNNL_CPU_ISA_AVX512_VNNI_BIT: c_int = 0x40;
 
 #[repr(C)]
 pub struct dnnl_version_t {

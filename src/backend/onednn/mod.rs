@@ -217,6 +217,14 @@ impl OneDnn {
         }
     }
 
+    /// Whether oneDNN's int8 products sum `u8 × s8` pairs straight into 32 bits (VNNI: AVX2-VNNI, AVX-512
+    /// VNNI and everything above it, AMX included), rather than through 16 bits (`vpmaddubsw`), which
+    /// saturates for `u8` above 127. Decided by the ISA oneDNN runs (which `ONEDNN_MAX_CPU_ISA` may hold below
+    /// the CPU's), not by the CPU.
+    pub fn int8_sums_in_32_bits(&self) -> bool {
+        self.isa & (DNNL_CPU_ISA_AVX2_VNNI_BIT | DNNL_CPU_ISA_AVX512_VNNI_BIT) != 0
+    }
+
     /// Whether the CPU computes bf16 products natively (AMX or AVX-512 BF16), i.e. bf16 is the fast dtype.
     pub fn native_bf16(&self) -> bool {
         self.isa & DNNL_CPU_ISA_AVX512_CORE_BF16 == DNNL_CPU_ISA_AVX512_CORE_BF16
@@ -284,9 +292,13 @@ impl OneDnn {
     /// queried from a primitive built for [`PACK_FOR_ROWS`] rows, never hard-coded: it differs between AMX,
     /// AVX-512 BF16 and AVX-512).
     fn preferred_weights(&self, k: i64, n: i64, d: c_int) -> Result<Md<'_>> {
-        let any = self.md_tag(&[k, n], d, DNNL_FORMAT_TAG_ANY)?;
-        let src = self.md_tag(&[PACK_FOR_ROWS, k], d, DNNL_AB)?;
-        let dst = self.md_tag(&[PACK_FOR_ROWS, n], d, DNNL_AB)?;
+        self.preferred_weights_for(k, n, [d, d, d])
+    }
+
+    fn preferred_weights_for(&self, k: i64, n: i64, dts: [c_int; 3]) -> Result<Md<'_>> {
+        let any = self.md_tag(&[k, n], dts[1], DNNL_FORMAT_TAG_ANY)?;
+        let src = self.md_tag(&[PACK_FOR_ROWS, k], dts[0], DNNL_AB)?;
+        let dst = self.md_tag(&[PACK_FOR_ROWS, n], dts[2], DNNL_AB)?;
         let mut pd = std::ptr::null_mut();
         check(
             unsafe {
@@ -969,6 +981,78 @@ impl PackedLinear {
                     .execute(&prim, &args, &[(DNNL_ARG_WEIGHTS, self.weights)])
             },
         )
+    }
+}
+
+/// The integer products of int8 weights ([`super::int8`]): `u8` activations `[rows, in]` times the `s8`
+/// weights `[out, in]` (row-major, as quantized from the checkpoint's rows, read in place: the caller keeps
+/// the one copy, which it also reads for outlier channels), summed exactly in `s32` `[rows, out]`. The caller
+/// quantizes the activations and turns the sums back into real numbers (scales, zero point, bias).
+pub struct Int8Products {
+    lib: &'static OneDnn,
+    in_dim: usize,
+    out_dim: usize,
+    by_rows: Mutex<HashMap<usize, Arc<Primitive>>>,
+}
+
+impl Int8Products {
+    pub fn new(lib: &'static OneDnn, out_dim: usize, in_dim: usize) -> Self {
+        Self {
+            lib,
+            in_dim,
+            out_dim,
+            by_rows: Mutex::new(HashMap::new()),
+        }
+    }
+
+    /// The oneDNN implementation used for `rows` rows, for logs and tests.
+    pub fn implementation(&self, rows: usize) -> Result<String> {
+        Ok(self.primitive(rows)?.implementation.clone())
+    }
+
+    fn mds(&self, rows: usize) -> Result<[Md<'_>; 3]> {
+        let (k, n) = (self.in_dim as i64, self.out_dim as i64);
+        Ok([
+            self.lib.md_tag(&[rows as i64, k], DNNL_U8, DNNL_AB)?,
+            // Logical K×N; the [N, K] rows are its `ba` layout.
+            self.lib.md_tag(&[k, n], DNNL_S8, DNNL_BA)?,
+            self.lib.md_tag(&[rows as i64, n], DNNL_S32, DNNL_AB)?,
+        ])
+    }
+
+    fn primitive(&self, rows: usize) -> Result<Arc<Primitive>> {
+        cached_by_rows(
+            &self.by_rows,
+            rows,
+            |&r| r,
+            || {
+                let [src, wei, dst] = self.mds(rows)?;
+                self.lib.matmul_primitive(&src, wei.md, None, &dst, false)
+            },
+        )
+    }
+
+    /// `xq: [rows, in]` (u8) times `q: [out, in]` (s8) → the exact sums `[rows, out]` (s32).
+    pub fn forward(&self, xq: &[u8], q: &[i8], rows: usize) -> Result<Vec<i32>> {
+        if xq.len() != rows * self.in_dim || q.len() != self.out_dim * self.in_dim {
+            return Err(err("int8 operands of the wrong size"));
+        }
+        let mut out = vec![0i32; rows * self.out_dim];
+        if rows == 0 {
+            return Ok(out);
+        }
+        let prim = self.primitive(rows)?;
+        let [src, wei, dst] = self.mds(rows)?;
+        self.lib.execute(
+            &prim,
+            &[
+                (DNNL_ARG_SRC, src.md, xq.as_ptr() as *mut c_void),
+                (DNNL_ARG_WEIGHTS, wei.md, q.as_ptr() as *mut c_void),
+                (DNNL_ARG_DST, dst.md, out.as_mut_ptr() as *mut c_void),
+            ],
+            &[],
+        )?;
+        Ok(out)
     }
 }
 
