@@ -175,13 +175,20 @@ impl Int8Linear {
         }
         let out_dtype = x.dtype();
         let xf = x.to_dtype(DType::F32)?.contiguous()?;
-        let xv = xf.flatten_all()?.to_vec1::<f32>()?;
-        let y = match &self.products {
-            Products::OneDnn { products, act_max } => {
-                self.integer(products, *act_max, &xv, rows)?
-            }
-            Products::Candle => self.widened(&self.q, &xf, &xv, rows)?,
+        // The rows where they lie: no copy of the activations.
+        let (storage, layout) = xf.storage_and_layout();
+        let Storage::Cpu(cpu) = &*storage else {
+            candle_core::bail!("int8 products run on the CPU");
         };
+        let (a, b) = layout
+            .contiguous_offsets()
+            .expect("a contiguous tensor has offsets");
+        let xv = &f32::cpu_storage_as_slice(cpu)?[a..b];
+        let y = match &self.products {
+            Products::OneDnn { products, act_max } => self.integer(products, *act_max, xv, rows)?,
+            Products::Candle => self.widened(&self.q, &xf, xv, rows)?,
+        };
+        drop(storage);
         let y = Tensor::from_vec(y, (rows, self.out_dim), &Device::Cpu)?;
         let y = if self.gelu { y.gelu_erf()? } else { y };
         y.to_dtype(out_dtype)
@@ -321,12 +328,26 @@ fn outlier_channels(x: &[f32], rows: usize, k: usize) -> Vec<usize> {
     if k < 16 || rows == 0 {
         return vec![];
     }
-    let mut colmax = vec![0f32; k];
-    for r in x.chunks(k) {
-        for (m, v) in colmax.iter_mut().zip(r) {
-            *m = m.max(v.abs());
-        }
-    }
+    let colmax = x
+        .par_chunks(k)
+        .fold(
+            || vec![0f32; k],
+            |mut m, r| {
+                for (m, v) in m.iter_mut().zip(r) {
+                    *m = m.max(v.abs());
+                }
+                m
+            },
+        )
+        .reduce(
+            || vec![0f32; k],
+            |mut a, b| {
+                for (x, y) in a.iter_mut().zip(b) {
+                    *x = x.max(y);
+                }
+                a
+            },
+        );
     let mut sorted = colmax.clone();
     let mid = k / 2;
     let (_, median, _) = sorted.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
