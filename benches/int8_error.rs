@@ -4,8 +4,10 @@
 //! logits (the prompt's last position and every decode step), top-1 agreement per step, both answers and the
 //! distance between their points in resized pixels (when both have one).
 //!
-//!     cargo bench --bench int8_error -- --model DIR --image SCREENSHOT [--steps 16]
+//!     cargo bench --bench int8_error -- --model DIR --image SCREENSHOT [--steps 16] [--against bf16]
 //!
+//! `--against bf16` compares bf16 products (unquantized) instead of int8: how sensitive the checkpoint itself is
+//! to a perturbation of that size, the yardstick for the int8 figures.
 //! The two models are loaded one after the other (never both in memory).
 
 use candle_core::{DType, Tensor};
@@ -28,13 +30,14 @@ fn run(
     dir: &std::path::Path,
     image: &[u8],
     quantize: Quantize,
+    dtype: DTypeChoice,
     forced: Option<&[u32]>,
     steps: usize,
 ) -> Run {
     let compute = Compute::resolve(
         gta1::backend::device::DeviceChoice::Cpu,
         BackendKind::Auto,
-        DTypeChoice::Auto,
+        dtype,
         WeightsChoice::Auto,
     )
     .unwrap()
@@ -91,8 +94,9 @@ fn run(
     tokens.push(argmax(logits.last().unwrap()));
     let answer = p.decode(&tokens).unwrap();
     eprintln!(
-        "{}: {} prompt tokens, {:.1} s, weights {:?} ({})",
+        "{} {:?}: {} prompt tokens, {:.1} s, weights {:?} ({})",
         quantize.name(),
+        p.model.dtype(),
         ids.len(),
         t.elapsed().as_secs_f64(),
         p.model.storage_dtype(),
@@ -141,9 +145,13 @@ fn main() {
     let steps: usize = arg("--steps").map_or(16, |s| s.parse().unwrap());
     let threads = configure_threads(None);
     let dir = PathBuf::from(model);
-    let full = run(&dir, &image, Quantize::None, None, steps);
+    let (quantize, dtype) = match arg("--against").as_deref() {
+        Some("bf16") => (Quantize::None, DTypeChoice::Bf16),
+        _ => (Quantize::Int8, DTypeChoice::Auto),
+    };
+    let full = run(&dir, &image, Quantize::None, DTypeChoice::Auto, None, steps);
     let forced: Vec<u32> = full.tokens[..steps].to_vec();
-    let int8 = run(&dir, &image, Quantize::Int8, Some(&forced), steps);
+    let int8 = run(&dir, &image, quantize, dtype, Some(&forced), steps);
     let cos: Vec<f64> = full
         .logits
         .iter()
@@ -177,7 +185,8 @@ fn main() {
             "logits_cosine_per_row": cos,
             "top1_agreement": format!("{agree}/{}", full.tokens.len()),
             "answer_unquantized": full.answer,
-            "answer_int8": int8.answer,
+            "against": format!("{} {dtype:?}", quantize.name()),
+            "answer_other": int8.answer,
             "point_distance": distance,
         })
     );

@@ -166,6 +166,51 @@ def make_checkpoint(args):
     print(f"wrote {out}")
 
 
+OUTLIER_CHANNELS = {7: 20.0, 300: 50.0, 901: 100.0, 1100: 60.0}
+NORMS = ("input_layernorm.weight", "post_attention_layernorm.weight", "norm1.weight", "norm2.weight",
+         "ln_q.weight", "model.norm.weight")
+
+
+def make_outliers(args):
+    """A variant of a bf16 checkpoint whose activations have outlier channels: in every RMSNorm weight the
+    channels of OUTLIER_CHANNELS are multiplied by 20-100x (how real LLMs' outlier channels arise). The other
+    shards are linked, the changed norms written to one extra shard that the index points them to (numpy only)."""
+    src, out = Path(args.checkpoint), Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    index = json.loads((src / "model.safetensors.index.json").read_text())
+    changed, header, blobs, offset = {}, {}, [], 0
+    for name, shard in sorted(index["weight_map"].items()):
+        if not name.endswith(NORMS):
+            continue
+        with open(src / shard, "rb") as f:
+            n = int.from_bytes(f.read(8), "little")
+            meta = json.loads(f.read(n))[name]
+            assert meta["dtype"] == "BF16", meta
+            a, b = meta["data_offsets"]
+            f.seek(8 + n + a)
+            raw = np.frombuffer(f.read(b - a), dtype="<u2").copy()
+        vals = (raw.astype(np.uint32) << 16).view(np.float32)
+        for c, scale in OUTLIER_CHANNELS.items():
+            if c < len(vals):
+                vals[c] *= scale
+        bits = vals.view(np.uint32)
+        raw = ((bits + 0x7FFF + ((bits >> 16) & 1)) >> 16).astype("<u2")  # round to nearest even
+        header[name] = {"dtype": "BF16", "shape": meta["shape"], "data_offsets": [offset, offset + raw.nbytes]}
+        blobs.append(raw.tobytes())
+        offset += raw.nbytes
+        changed[name] = "model-zz-outliers.safetensors"
+    h = json.dumps(header).encode()
+    h += b" " * (-len(h) % 8)
+    with open(out / "model-zz-outliers.safetensors", "wb") as f:
+        f.write(len(h).to_bytes(8, "little") + h + b"".join(blobs))
+    index["weight_map"].update(changed)
+    (out / "model.safetensors.index.json").write_text(json.dumps(index, indent=1))
+    for f in src.iterdir():
+        if f.name != "model.safetensors.index.json" and not (out / f.name).exists():
+            (out / f.name).symlink_to(f.resolve())
+    print(f"wrote {out}: {len(changed)} norm weights with channels {sorted(OUTLIER_CHANNELS)} scaled")
+
+
 def torch_call(args):
     """Child process: load in the given dtype, then time one grounding call (processor + generate)."""
     import torch
@@ -277,6 +322,9 @@ def main():
     m.add_argument("--writer", choices=["transformers", "numpy"], default="transformers",
                    help="numpy: random bf16 shards written directly (no torch needed)")
     m.add_argument("--device", default="cpu", help="where transformers initialises the weights (cpu or cuda)")
+    o = sub.add_parser("make-outliers", help="a variant with outlier channels in every RMSNorm weight")
+    o.add_argument("--checkpoint", required=True)
+    o.add_argument("--out", required=True)
     r = sub.add_parser("run")
     r.add_argument("--checkpoint", required=True)
     r.add_argument("--gta1", default=str(ROOT / "target" / "release" / "gta1"))
@@ -289,7 +337,8 @@ def main():
     c.add_argument("--dtype", required=True)
     c.add_argument("--threads", type=int, default=2)
     args = ap.parse_args()
-    {"make-checkpoint": make_checkpoint, "run": run, "torch-call": torch_call}[args.cmd](args)
+    {"make-checkpoint": make_checkpoint, "make-outliers": make_outliers, "run": run,
+     "torch-call": torch_call}[args.cmd](args)
 
 
 if __name__ == "__main__":
