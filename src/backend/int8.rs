@@ -80,6 +80,15 @@ fn activation_max(lib: &OneDnn) -> i32 {
     }
 }
 
+/// Round to nearest, ties to even, for |x| < 2²²: adding and taking away 1.5·2²³ leaves the rounded value
+/// (the float's last mantissa bit is then the units bit). Unlike `f32::round`, which is a library call per
+/// element on baseline x86-64 (SSE2, no `roundps`), this vectorises.
+#[inline(always)]
+fn round_even(x: f32) -> f32 {
+    const MAGIC: f32 = 12_582_912.0;
+    (x + MAGIC) - MAGIC
+}
+
 /// Rows of `w` (`[out, in]`, any float dtype, contiguous on the CPU) as int8 with a scale per row.
 fn quantize_weight(w: &Tensor) -> Result<(Vec<i8>, Vec<f32>)> {
     fn go<T: Elem>(v: &[T], k: usize) -> (Vec<i8>, Vec<f32>) {
@@ -157,6 +166,27 @@ impl Int8Linear {
         self.out_dim * (self.in_dim + 8)
     }
 
+    /// Rows `ids` of the weight, dequantized (`q[id] · s[id]`) as f32 `[ids, in]`: the lookup of an int8
+    /// token-embedding table (one scale per token), which may be the tied LM head's weight.
+    pub fn rows(&self, ids: &[u32]) -> Result<Tensor> {
+        let k = self.in_dim;
+        let mut out = vec![0f32; ids.len() * k];
+        for (o, &id) in out.chunks_mut(k.max(1)).zip(ids) {
+            let id = id as usize;
+            if id >= self.out_dim {
+                candle_core::bail!(
+                    "token id {id} is outside the table of {} rows",
+                    self.out_dim
+                );
+            }
+            let s = self.scales[id];
+            for (v, &q) in o.iter_mut().zip(&self.q[id * k..(id + 1) * k]) {
+                *v = q as f32 * s;
+            }
+        }
+        Tensor::from_vec(out, (ids.len(), k), &Device::Cpu)
+    }
+
     /// The oneDNN implementation for `rows` rows, or what runs on candle.
     pub fn implementation(&self, rows: usize) -> String {
         match &self.products {
@@ -202,38 +232,30 @@ impl Int8Linear {
         let k = self.in_dim;
         let zero = act_max + 1;
         let outliers = outlier_channels(x, rows, k);
-        let mut is_outlier = vec![false; k];
+        // 1 for the channels quantized, 0 for the outliers: one branch-free pass over each row.
+        let mut keep = vec![1f32; k];
         for &c in &outliers {
-            is_outlier[c] = true;
+            keep[c] = 0.0;
         }
         let mut xq = vec![0u8; rows * k];
         let mut row_scale = vec![0f32; rows];
+        let m = act_max as f32;
         xq.par_chunks_mut(k)
             .zip(row_scale.par_iter_mut())
             .zip(x.par_chunks(k))
             .for_each(|((qr, s), row)| {
                 let amax = row
                     .iter()
-                    .zip(&is_outlier)
-                    .filter(|(_, &o)| !o)
-                    .fold(0f32, |m, (v, _)| m.max(v.abs()));
-                *s = if amax > 0.0 {
-                    amax / act_max as f32
-                } else {
-                    1.0
-                };
+                    .zip(&keep)
+                    .fold(0f32, |a, (v, w)| a.max(v.abs() * w));
+                *s = if amax > 0.0 { amax / m } else { 1.0 };
                 let inv = 1.0 / *s;
-                let m = act_max as f32;
-                for ((o, v), &out) in qr.iter_mut().zip(row).zip(&is_outlier) {
-                    let q = if out {
-                        0
-                    } else {
-                        (v * inv).round().clamp(-m, m) as i32
-                    };
-                    *o = (q + zero) as u8;
+                for ((o, &v), &w) in qr.iter_mut().zip(row).zip(&keep) {
+                    // |v·inv| ≤ act_max by the scale's choice; the clamp only guards rounding.
+                    *o = (round_even((v * inv * w).clamp(-m, m)) as i32 + zero) as u8;
                 }
             });
-        let sums = p.forward(&xq, &self.q, rows)?;
+        let mut sums = p.forward(&xq, &self.q, rows)?;
         drop(xq);
         let n = self.out_dim;
         // The outlier columns in f32: x[:, outliers] · q[:, outliers]ᵀ (scaled per channel below).
@@ -251,20 +273,41 @@ impl Int8Linear {
             let wo = Tensor::from_vec(wo, (n, m), &Device::Cpu)?;
             Some(xo.matmul(&wo.t()?)?.flatten_all()?.to_vec1::<f32>()?)
         };
-        let mut y = vec![0f32; rows * n];
-        y.par_chunks_mut(n)
+        // Back to real numbers in place of the sums (same size): `(Σ - zp·Σq) · s_row · s[n] + b`.
+        let zero_sums: Vec<i32> = self.row_sums.iter().map(|&r| zero * r).collect();
+        let no_bias;
+        let bias = match &self.bias {
+            Some(b) => b.as_slice(),
+            None => {
+                no_bias = vec![0f32; n];
+                no_bias.as_slice()
+            }
+        };
+        sums.par_chunks_mut(n)
             .enumerate()
-            .zip(sums.par_chunks(n))
             .zip(row_scale.par_iter())
-            .for_each(|(((r, yr), sr), &rs)| {
-                for j in 0..n {
-                    let acc = sr[j] - zero * self.row_sums[j];
-                    let b = self.bias.as_ref().map_or(0.0, |b| b[j]);
-                    let e = extra.as_ref().map_or(0.0, |e| e[r * n + j]);
-                    yr[j] = (acc as f32 * rs + e) * self.scales[j] + b;
+            .for_each(|((r, sr), &rs)| match &extra {
+                None => {
+                    for (((v, &z), &sc), &b) in
+                        sr.iter_mut().zip(&zero_sums).zip(&self.scales).zip(bias)
+                    {
+                        *v = (((*v - z) as f32 * rs) * sc + b).to_bits() as i32;
+                    }
+                }
+                Some(e) => {
+                    let er = &e[r * n..(r + 1) * n];
+                    for ((((v, &z), &sc), &b), &e) in sr
+                        .iter_mut()
+                        .zip(&zero_sums)
+                        .zip(&self.scales)
+                        .zip(bias)
+                        .zip(er)
+                    {
+                        *v = (((*v - z) as f32 * rs + e) * sc + b).to_bits() as i32;
+                    }
                 }
             });
-        Ok(y)
+        Ok(sums.into_iter().map(|b| f32::from_bits(b as u32)).collect())
     }
 
     /// Weight-only: `x · (q·s)ᵀ + b` in f32, the int8 rows widened a tile at a time (many rows) or in registers
@@ -482,6 +525,37 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn rounding_is_to_nearest_even_over_the_activation_range() {
+        let mut x = -130.0f32;
+        while x <= 130.0 {
+            assert_eq!(round_even(x), x.round_ties_even(), "{x}");
+            x += 0.125;
+        }
+        assert_eq!(round_even(2.5), 2.0);
+        assert_eq!(round_even(-0.5), 0.0);
+        assert_eq!(round_even(63.4999), 63.0);
+    }
+
+    /// The lookup of an int8 embedding table: each row within half a step of its own scale, ids checked.
+    #[test]
+    fn table_rows_are_dequantized_with_their_own_scale() {
+        let w = rand(&[50, 24], 21, 1);
+        let l = Int8Linear::new(&w, None, false, Backend::Candle).unwrap();
+        let got = l.rows(&[3, 0, 49, 3]).unwrap().to_vec2::<f32>().unwrap();
+        let want = w.to_vec2::<f32>().unwrap();
+        for (g, id) in got.iter().zip([3usize, 0, 49, 3]) {
+            let amax = want[id].iter().fold(0f32, |m, v| m.max(v.abs()));
+            for (a, b) in g.iter().zip(&want[id]) {
+                assert!(
+                    (a - b).abs() <= amax / 127.0 / 2.0 + 1e-6,
+                    "row {id}: {a} vs {b}"
+                );
+            }
+        }
+        assert!(l.rows(&[50]).is_err());
     }
 
     #[test]

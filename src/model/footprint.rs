@@ -134,26 +134,15 @@ pub fn weight_bytes(tensors: &[TensorInfo], storage: DType, compute: DType) -> u
         .sum()
 }
 
-/// Bytes of the weights with `--quantize int8`: every matrix one byte per element plus a scale and a sum per
-/// row, but the token embeddings (the first `[vocab, hidden]` matrix), which stay in `storage`; vectors in
-/// `compute`.
-pub fn int8_weight_bytes(
-    cfg: &ModelConfig,
-    tensors: &[TensorInfo],
-    storage: DType,
-    compute: DType,
-) -> u64 {
-    let mut embeddings_seen = false;
+/// Bytes of the weights with `--quantize int8`: every matrix (the token embeddings included) one byte per
+/// element plus a scale and a sum per row; vectors in `compute`.
+pub fn int8_weight_bytes(tensors: &[TensorInfo], compute: DType) -> u64 {
     tensors
         .iter()
         .map(|t| {
             let n: usize = t.shape.iter().product();
             if t.shape.len() < 2 {
                 return (n * compute.size_in_bytes()) as u64;
-            }
-            if !embeddings_seen && t.shape[0] == cfg.text.vocab_size {
-                embeddings_seen = true;
-                return (n * storage.size_in_bytes()) as u64;
             }
             (n + 8 * t.shape[0]) as u64
         })
@@ -230,7 +219,7 @@ pub fn plan(
 ) -> Result<Plan> {
     let footprint = |storage: DType, pixels: usize| Footprint {
         weights: match quantize {
-            Quantize::Int8 => int8_weight_bytes(cfg, tensors, storage, compute),
+            Quantize::Int8 => int8_weight_bytes(tensors, compute),
             Quantize::None => weight_bytes(tensors, storage, compute),
         },
         working: working_bytes(cfg, tensors, pixels, compute, storage),
@@ -273,7 +262,7 @@ pub fn plan(
         );
     }
     if quantize == Quantize::None {
-        let int8 = int8_weight_bytes(cfg, tensors, storage, compute)
+        let int8 = int8_weight_bytes(tensors, compute)
             + working_bytes(cfg, tensors, max_pixels, compute, storage);
         if int8 <= avail.bytes {
             hint = format!(

@@ -173,6 +173,15 @@ impl Linear {
         Self::new(weight, bias, epilogue, products)
     }
 
+    /// A product on an int8 weight that is also used elsewhere (the tied LM head and its token embeddings).
+    pub fn from_int8(weight: Arc<Int8Linear>, epilogue: Epilogue, out_dim: usize) -> Self {
+        Self {
+            kernel: Kernel::Int8(weight),
+            epilogue,
+            out_dim,
+        }
+    }
+
     pub fn out_dim(&self) -> usize {
         self.out_dim
     }

@@ -5,10 +5,13 @@ use super::config::TextConfig;
 use super::fused::residual_add;
 use super::layers::{Epilogue, GatedMlp, Linear, Products, RmsNorm};
 use super::rope::{apply_rotary, MRope};
+use crate::backend::device::device_path;
+use crate::backend::int8::{Int8Linear, Quantize};
 use crate::backend::Backend;
 use candle_core::{DType, Module, Result, Tensor};
 use candle_nn::kv_cache::KvCache;
 use candle_nn::VarBuilder;
+use std::sync::Arc;
 
 struct SelfAttention {
     /// q, k and v projections as one product: columns `[q | k | v]`.
@@ -156,10 +159,17 @@ impl TextCache {
     }
 }
 
+/// The token-embedding table `[vocab, hidden]`.
+enum TokenEmbeddings {
+    /// In the storage dtype ([`Products::storage`]).
+    Table(Tensor),
+    /// int8 with a scale per token (`--quantize int8`); shared with the LM head when the two are tied.
+    Int8(Arc<Int8Linear>),
+}
+
 /// Embeddings, decoder layers, final norm and LM head.
 pub struct TextModel {
-    /// In the storage dtype ([`Products::storage`]).
-    embed_tokens: Tensor,
+    embed_tokens: TokenEmbeddings,
     /// The compute dtype.
     dtype: DType,
     layers: Vec<DecoderLayer>,
@@ -174,13 +184,21 @@ impl TextModel {
     /// `lm_head.weight` is absent (spec §4.6).
     pub fn load(vb: VarBuilder, cfg: &TextConfig, products: Products) -> Result<Self> {
         let m = vb.pp("model");
-        // Kept in the storage dtype (the table is as large as the head); rows are widened as they are looked up.
-        let embed_tokens = m.pp("embed_tokens").get_with_hints_dtype(
+        // Kept in the storage dtype (the table is as large as the head), or as int8 rows with a scale per token
+        // under `--quantize int8`; rows are widened as they are looked up.
+        let table = m.pp("embed_tokens").get_with_hints_dtype(
             (cfg.vocab_size, cfg.hidden_size),
             "weight",
             Default::default(),
             products.storage,
         )?;
+        let embed_tokens = if products.quantize == Quantize::Int8 && !device_path(vb.device()) {
+            let q = Int8Linear::new(&table, None, false, products.backend)?;
+            drop(table);
+            TokenEmbeddings::Int8(Arc::new(q))
+        } else {
+            TokenEmbeddings::Table(table)
+        };
         let layers = (0..cfg.num_hidden_layers)
             .map(|i| DecoderLayer::load(m.pp(format!("layers.{i}")), cfg, products))
             .collect::<Result<Vec<_>>>()?;
@@ -194,7 +212,14 @@ impl TextModel {
                 products,
             )?
         } else {
-            Linear::new(embed_tokens.clone(), None, Epilogue::None, products)?
+            match &embed_tokens {
+                TokenEmbeddings::Table(t) => {
+                    Linear::new(t.clone(), None, Epilogue::None, products)?
+                }
+                TokenEmbeddings::Int8(q) => {
+                    Linear::from_int8(q.clone(), Epilogue::None, cfg.vocab_size)
+                }
+            }
         };
         let rope = MRope::new(
             cfg.head_dim(),
@@ -224,10 +249,13 @@ impl TextModel {
 
     /// Token embeddings `[S, hidden]`.
     pub fn embed(&self, ids: &[u32]) -> Result<Tensor> {
-        let idx = Tensor::from_slice(ids, ids.len(), self.embed_tokens.device())?;
-        self.embed_tokens
-            .index_select(&idx, 0)?
-            .to_dtype(self.dtype)
+        match &self.embed_tokens {
+            TokenEmbeddings::Table(table) => {
+                let idx = Tensor::from_slice(ids, ids.len(), table.device())?;
+                table.index_select(&idx, 0)?.to_dtype(self.dtype)
+            }
+            TokenEmbeddings::Int8(q) => q.rows(ids)?.to_dtype(self.dtype),
+        }
     }
 
     /// Runs the new tokens' embeddings `x: [S, hidden]` at 3-axis positions `(t, h, w)` through the decoder,
