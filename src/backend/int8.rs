@@ -41,6 +41,8 @@ enum Products {
     OneDnn {
         products: Int8Products,
         act_max: i32,
+        /// `(act_max + 1) · Σ_k q[n, k]`: the zero point's share of each integer sum.
+        zero_sums: Vec<i32>,
     },
     /// Weight-only on candle: the int8 rows widened for f32 products.
     Candle,
@@ -53,8 +55,6 @@ pub struct Int8Linear {
     q: Vec<i8>,
     /// Per output channel.
     scales: Vec<f32>,
-    /// `Σ_k q[n, k]`: the zero point's share of each integer sum.
-    row_sums: Vec<i32>,
     bias: Option<Vec<f32>>,
     gelu: bool,
     in_dim: usize,
@@ -135,25 +135,28 @@ impl Int8Linear {
     ) -> Result<Self> {
         let (out_dim, in_dim) = weight.dims2()?;
         let (q, scales) = quantize_weight(weight)?;
-        let row_sums = q
-            .par_chunks(in_dim.max(1))
-            .map(|r| r.iter().map(|&x| x as i32).sum())
-            .collect();
         let bias = bias
             .map(|b| b.to_dtype(DType::F32)?.to_vec1::<f32>())
             .transpose()?;
         let products = match backend {
-            Backend::OneDnn(lib) => Products::OneDnn {
-                products: Int8Products::new(lib, out_dim, in_dim),
-                act_max: activation_max(lib),
-            },
+            Backend::OneDnn(lib) => {
+                let act_max = activation_max(lib);
+                let zero_sums = q
+                    .par_chunks(in_dim.max(1))
+                    .map(|r| (act_max + 1) * r.iter().map(|&x| x as i32).sum::<i32>())
+                    .collect();
+                Products::OneDnn {
+                    products: Int8Products::new(lib, out_dim, in_dim),
+                    act_max,
+                    zero_sums,
+                }
+            }
             Backend::Candle => Products::Candle,
         };
         Ok(Self {
             products,
             q,
             scales,
-            row_sums,
             bias,
             gelu,
             in_dim,
@@ -215,7 +218,11 @@ impl Int8Linear {
             .expect("a contiguous tensor has offsets");
         let xv = &f32::cpu_storage_as_slice(cpu)?[a..b];
         let y = match &self.products {
-            Products::OneDnn { products, act_max } => self.integer(products, *act_max, xv, rows)?,
+            Products::OneDnn {
+                products,
+                act_max,
+                zero_sums,
+            } => self.integer(products, *act_max, zero_sums, xv, rows)?,
             Products::Candle => self.widened(&self.q, &xf, xv, rows)?,
         };
         drop(storage);
@@ -228,7 +235,14 @@ impl Int8Linear {
     /// channels ([`outlier_channels`]) are left out of the integer product and added in f32 (their few
     /// columns of `x` times the same int8 weights), so that a handful of channels 20-100x the others does
     /// not flatten every other channel of their rows into a few quantization levels.
-    fn integer(&self, p: &Int8Products, act_max: i32, x: &[f32], rows: usize) -> Result<Vec<f32>> {
+    fn integer(
+        &self,
+        p: &Int8Products,
+        act_max: i32,
+        zero_sums: &[i32],
+        x: &[f32],
+        rows: usize,
+    ) -> Result<Vec<f32>> {
         let k = self.in_dim;
         let zero = act_max + 1;
         let outliers = outlier_channels(x, rows, k);
@@ -274,37 +288,30 @@ impl Int8Linear {
             Some(xo.matmul(&wo.t()?)?.flatten_all()?.to_vec1::<f32>()?)
         };
         // Back to real numbers in place of the sums (same size): `(Σ - zp·Σq) · s_row · s[n] + b`.
-        let zero_sums: Vec<i32> = self.row_sums.iter().map(|&r| zero * r).collect();
-        let no_bias;
+        let zeros;
         let bias = match &self.bias {
             Some(b) => b.as_slice(),
             None => {
-                no_bias = vec![0f32; n];
-                no_bias.as_slice()
+                zeros = vec![0f32; n];
+                zeros.as_slice()
             }
         };
+        let no_extra = vec![0f32; n];
         sums.par_chunks_mut(n)
             .enumerate()
             .zip(row_scale.par_iter())
-            .for_each(|((r, sr), &rs)| match &extra {
-                None => {
-                    for (((v, &z), &sc), &b) in
-                        sr.iter_mut().zip(&zero_sums).zip(&self.scales).zip(bias)
-                    {
-                        *v = (((*v - z) as f32 * rs) * sc + b).to_bits() as i32;
-                    }
-                }
-                Some(e) => {
-                    let er = &e[r * n..(r + 1) * n];
-                    for ((((v, &z), &sc), &b), &e) in sr
-                        .iter_mut()
-                        .zip(&zero_sums)
-                        .zip(&self.scales)
-                        .zip(bias)
-                        .zip(er)
-                    {
-                        *v = (((*v - z) as f32 * rs + e) * sc + b).to_bits() as i32;
-                    }
+            .for_each(|((r, sr), &rs)| {
+                let er = extra
+                    .as_ref()
+                    .map_or(&no_extra[..], |e| &e[r * n..(r + 1) * n]);
+                for ((((v, &z), &sc), &b), &e) in sr
+                    .iter_mut()
+                    .zip(zero_sums)
+                    .zip(&self.scales)
+                    .zip(bias)
+                    .zip(er)
+                {
+                    *v = (((*v - z) as f32 * rs + e) * sc + b).to_bits() as i32;
                 }
             });
         Ok(sums.into_iter().map(|b| f32::from_bits(b as u32)).collect())
