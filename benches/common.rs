@@ -25,7 +25,8 @@ pub fn with_random_weights<T>(
     with_random_weights_on(Backend::Candle, DType::F32, load)
 }
 
-/// [`with_random_weights`] computing on `backend` in `dtype` (the discovery load always runs on candle).
+/// [`with_random_weights`] computing on `backend` in `dtype` (the discovery load always runs on candle), with
+/// int8 weights under `GTA1_QUANTIZE=int8`.
 pub fn with_random_weights_on<T>(
     backend: Backend,
     dtype: DType,
@@ -51,9 +52,14 @@ pub fn with_random_weights_on<T>(
             )
         })
         .collect();
+    let mut products = Products::new(backend, dtype);
+    // `GTA1_QUANTIZE=int8`, as the server reads it: the same modules with int8 weights.
+    if std::env::var("GTA1_QUANTIZE").as_deref() == Ok("int8") {
+        products.quantize = gta1::backend::int8::Quantize::Int8;
+    }
     load(
         VarBuilder::from_tensors(tensors, dtype, &Device::Cpu),
-        Products::new(backend, dtype),
+        products,
     )
     .unwrap()
 }

@@ -2,7 +2,8 @@
 //! ten-sample minimum on a 2-core machine: the whole vision tower on a 1920×1080 screenshot (10,764 patches),
 //! one decoder layer prefill over 2,800 tokens, the LM head, and the peak resident memory of the vision pass.
 //!
-//! Run: `cargo bench --bench model_shapes` (prints a table). `GTA1_BENCH_RUNS` sets the repetitions (default 2).
+//! Run: `cargo bench --bench model_shapes` (prints a table). `GTA1_BENCH_RUNS` sets the repetitions (default 2);
+//! `GTA1_QUANTIZE=int8` builds the modules with int8 weights.
 
 mod common;
 

@@ -8,10 +8,15 @@
 //! element-wise step in the compute dtype. Where the CPU has no VNNI (AVX2, AVX-512 without VNNI), oneDNN sums
 //! `u8 × s8` pairs in 16 bits (`vpmaddubsw`), which saturates for `u8` above 127: activations are then held to
 //! 7 bits (|q| ≤ 63, `u8` ≤ 127), which can never saturate. On candle (any CPU, the portable path) the weights
-//! are int8 but the products f32 (weight-only): widened a tile at a time for many rows, in registers for few.
+//! are int8 and the products of many rows f32 (weight-only, widened a tile at a time). Decode's few rows run on
+//! either backend as 8-bit `i8 · i8` dots ([`dot_i8`]), summed in 32 bits.
+//!
+//! Input channels far larger than the rest are computed in f32 beside the integer product: those known at load
+//! from the gain of the RMSNorm before the product ([`ExactInputs`], f32 weight columns) and those found in
+//! each call's activations ([`outlier_channels`], against the int8 weights).
 
 use super::onednn::{Int8Products, OneDnn};
-use super::widening::{DOT_MAX_ROWS, TILE_ELEMENTS};
+use super::widening::{rows_from_channels, DOT_MAX_ROWS, TILE_ELEMENTS};
 use super::Backend;
 use crate::model::fused::Elem;
 use candle_core::{DType, Device, Result, Storage, Tensor, WithDType};
@@ -55,6 +60,10 @@ pub struct Int8Linear {
     q: Vec<i8>,
     /// Per output channel.
     scales: Vec<f32>,
+    /// Input channels kept out of the int8 weight (their `q` is 0) and multiplied in f32 ([`ExactInputs`]).
+    exact: Vec<usize>,
+    /// Their weight columns, f32 `[exact, out]` (each column contiguous over the output channels).
+    exact_w: Vec<f32>,
     bias: Option<Vec<f32>>,
     gelu: bool,
     in_dim: usize,
@@ -89,9 +98,101 @@ fn round_even(x: f32) -> f32 {
     (x + MAGIC) - MAGIC
 }
 
-/// Rows of `w` (`[out, in]`, any float dtype, contiguous on the CPU) as int8 with a scale per row.
-fn quantize_weight(w: &Tensor) -> Result<(Vec<i8>, Vec<f32>)> {
-    fn go<T: Elem>(v: &[T], k: usize) -> (Vec<i8>, Vec<f32>) {
+/// Quantizes one activation row to |q| ≤ `max` (its channels where `keep` is 0 set to 0), shifted by `zero`
+/// into `out`'s integer type (u8 for oneDNN's `u8·s8`, i8 with zero 0 for [`dot_i8`]); returns the row's scale.
+/// Branch-free, so that it vectorises.
+fn quantize_row<Q: QuantizedActivation>(
+    row: &[f32],
+    keep: &[f32],
+    max: f32,
+    zero: i32,
+    out: &mut [Q],
+) -> f32 {
+    let amax = row
+        .iter()
+        .zip(keep)
+        .fold(0f32, |a, (v, w)| a.max(v.abs() * w));
+    let s = if amax > 0.0 { amax / max } else { 1.0 };
+    let inv = 1.0 / s;
+    for ((o, &v), &w) in out.iter_mut().zip(row).zip(keep) {
+        // |v·inv| ≤ max by the scale's choice; the clamp only guards rounding.
+        *o = Q::from_i32(round_even((v * inv * w).clamp(-max, max)) as i32 + zero);
+    }
+    s
+}
+
+/// The integer types activations are quantized to.
+trait QuantizedActivation: Copy + Send {
+    fn from_i32(v: i32) -> Self;
+}
+
+impl QuantizedActivation for u8 {
+    #[inline(always)]
+    fn from_i32(v: i32) -> Self {
+        v as u8
+    }
+}
+
+impl QuantizedActivation for i8 {
+    #[inline(always)]
+    fn from_i32(v: i32) -> Self {
+        v as i8
+    }
+}
+
+/// `Σ a[i]·b[i]` exactly in i32 (|a|, |b| ≤ 127, so 16-bit products summed in 32 bits: `pmaddwd`); written to
+/// vectorise, and compiled again for AVX2 and AVX-512BW ([`dot_i8_kernel`]).
+#[inline(always)]
+fn dot_i8(a: &[i8], b: &[i8]) -> i32 {
+    const LANES: usize = 32;
+    let mut acc = [0i32; LANES];
+    let (ca, cb) = (a.chunks_exact(LANES), b.chunks_exact(LANES));
+    let tail: i32 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(&x, &y)| x as i32 * y as i32)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for i in 0..LANES {
+            acc[i] += (x[i] as i16 * y[i] as i16) as i32;
+        }
+    }
+    acc.iter().sum::<i32>() + tail
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn dot_i8_avx2(a: &[i8], b: &[i8]) -> i32 {
+    dot_i8(a, b)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx2")]
+unsafe fn dot_i8_avx512(a: &[i8], b: &[i8]) -> i32 {
+    dot_i8(a, b)
+}
+
+/// The widest build of [`dot_i8`] this CPU runs (the portable one is SSE2).
+fn dot_i8_kernel() -> fn(&[i8], &[i8]) -> i32 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx512bw") {
+            // SAFETY: chosen only where the CPU has the features the function was compiled for.
+            return |a, b| unsafe { dot_i8_avx512(a, b) };
+        }
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: as above.
+            return |a, b| unsafe { dot_i8_avx2(a, b) };
+        }
+    }
+    dot_i8
+}
+
+/// Rows of `w` (`[out, in]`, any float dtype, contiguous on the CPU) as int8 with a scale per row; the columns
+/// in `skip` are left out (0, and not counted in the scale).
+fn quantize_weight(w: &Tensor, skip: &[usize]) -> Result<(Vec<i8>, Vec<f32>)> {
+    fn go<T: Elem>(v: &[T], k: usize, keep: &[f32]) -> (Vec<i8>, Vec<f32>) {
         let n = v.len() / k.max(1);
         let mut q = vec![0i8; v.len()];
         let mut scales = vec![0f32; n];
@@ -99,16 +200,21 @@ fn quantize_weight(w: &Tensor) -> Result<(Vec<i8>, Vec<f32>)> {
             .zip(scales.par_iter_mut())
             .zip(v.par_chunks(k))
             .for_each(|((qr, s), row)| {
-                let amax = row.iter().fold(0f32, |m, x| m.max(x.f().abs()));
+                let amax = row
+                    .iter()
+                    .zip(keep)
+                    .fold(0f32, |m, (x, w)| m.max(x.f().abs() * w));
                 *s = if amax > 0.0 { amax / 127.0 } else { 1.0 };
                 let inv = 1.0 / *s;
-                for (o, x) in qr.iter_mut().zip(row) {
-                    *o = (x.f() * inv).round().clamp(-127.0, 127.0) as i8;
+                for ((o, x), w) in qr.iter_mut().zip(row).zip(keep) {
+                    *o = (x.f() * inv * w).round().clamp(-127.0, 127.0) as i8;
                 }
             });
         (q, scales)
     }
     let (_, k) = w.dims2()?;
+    let keep = keep_mask(k, skip);
+    let keep = keep.as_slice();
     let w = w.contiguous()?;
     let (storage, layout) = w.storage_and_layout();
     let Storage::Cpu(cpu) = &*storage else {
@@ -118,9 +224,9 @@ fn quantize_weight(w: &Tensor) -> Result<(Vec<i8>, Vec<f32>)> {
         .contiguous_offsets()
         .expect("a contiguous tensor has offsets");
     Ok(match w.dtype() {
-        DType::F32 => go(&f32::cpu_storage_as_slice(cpu)?[a..b], k),
-        DType::BF16 => go(&half::bf16::cpu_storage_as_slice(cpu)?[a..b], k),
-        DType::F16 => go(&half::f16::cpu_storage_as_slice(cpu)?[a..b], k),
+        DType::F32 => go(&f32::cpu_storage_as_slice(cpu)?[a..b], k, keep),
+        DType::BF16 => go(&half::bf16::cpu_storage_as_slice(cpu)?[a..b], k, keep),
+        DType::F16 => go(&half::f16::cpu_storage_as_slice(cpu)?[a..b], k, keep),
         other => candle_core::bail!("cannot quantize a {other:?} weight"),
     })
 }
@@ -133,8 +239,34 @@ impl Int8Linear {
         gelu: bool,
         backend: Backend,
     ) -> Result<Self> {
+        Self::with_exact_inputs(weight, bias, gelu, backend, ExactInputs::default())
+    }
+
+    /// [`Self::new`] with the weight columns of `exact`'s input channels kept in f32.
+    pub fn with_exact_inputs(
+        weight: &Tensor,
+        bias: Option<Tensor>,
+        gelu: bool,
+        backend: Backend,
+        exact: ExactInputs,
+    ) -> Result<Self> {
         let (out_dim, in_dim) = weight.dims2()?;
-        let (q, scales) = quantize_weight(weight)?;
+        let exact: Vec<usize> = exact.channels().filter(|&c| c < in_dim).collect();
+        let exact_w = if exact.is_empty() {
+            vec![]
+        } else {
+            let cols = Tensor::new(
+                exact.iter().map(|&c| c as u32).collect::<Vec<_>>(),
+                weight.device(),
+            )?;
+            weight
+                .index_select(&cols, 1)?
+                .t()?
+                .to_dtype(DType::F32)?
+                .flatten_all()?
+                .to_vec1::<f32>()?
+        };
+        let (q, scales) = quantize_weight(weight, &exact)?;
         let bias = bias
             .map(|b| b.to_dtype(DType::F32)?.to_vec1::<f32>())
             .transpose()?;
@@ -157,6 +289,8 @@ impl Int8Linear {
             products,
             q,
             scales,
+            exact,
+            exact_w,
             bias,
             gelu,
             in_dim,
@@ -164,9 +298,9 @@ impl Int8Linear {
         })
     }
 
-    /// Bytes the weight takes (int8 plus a scale and a sum per channel).
+    /// Bytes the weight takes (int8 plus a scale and a sum per channel, and the exact columns).
     pub fn bytes(&self) -> usize {
-        self.out_dim * (self.in_dim + 8)
+        self.out_dim * (self.in_dim + 8) + self.exact_w.len() * 4
     }
 
     /// Rows `ids` of the weight, dequantized (`q[id] · s[id]`) as f32 `[ids, in]`: the lookup of an int8
@@ -218,6 +352,9 @@ impl Int8Linear {
             .expect("a contiguous tensor has offsets");
         let xv = &f32::cpu_storage_as_slice(cpu)?[a..b];
         let y = match &self.products {
+            // Decode's few rows on every backend: oneDNN's int8 matmul would repack the whole weight at each
+            // call, and a dot per channel reads it once.
+            _ if rows <= DOT_MAX_ROWS => self.few_rows(xv, rows),
             Products::OneDnn {
                 products,
                 act_max,
@@ -231,10 +368,9 @@ impl Int8Linear {
         y.to_dtype(out_dtype)
     }
 
-    /// W8A8: per-row activation scales, integer products, one pass back to f32 (with the bias). Outlier input
-    /// channels ([`outlier_channels`]) are left out of the integer product and added in f32 (their few
-    /// columns of `x` times the same int8 weights), so that a handful of channels 20-100x the others does
-    /// not flatten every other channel of their rows into a few quantization levels.
+    /// W8A8: per-row activation scales, integer products, one pass back to f32 (with the bias). The columns
+    /// [`Self::outside`] names are left out of the integer product and added in f32, so that a handful of
+    /// channels 20-100x the others does not flatten every other channel of their rows into a few levels.
     fn integer(
         &self,
         p: &Int8Products,
@@ -245,49 +381,20 @@ impl Int8Linear {
     ) -> Result<Vec<f32>> {
         let k = self.in_dim;
         let zero = act_max + 1;
-        let outliers = outlier_channels(x, rows, k);
-        // 1 for the channels quantized, 0 for the outliers: one branch-free pass over each row.
-        let mut keep = vec![1f32; k];
-        for &c in &outliers {
-            keep[c] = 0.0;
-        }
+        let outside = self.outside(x, rows);
+        let keep = keep_mask(k, &outside.channels());
         let mut xq = vec![0u8; rows * k];
         let mut row_scale = vec![0f32; rows];
         let m = act_max as f32;
         xq.par_chunks_mut(k)
             .zip(row_scale.par_iter_mut())
             .zip(x.par_chunks(k))
-            .for_each(|((qr, s), row)| {
-                let amax = row
-                    .iter()
-                    .zip(&keep)
-                    .fold(0f32, |a, (v, w)| a.max(v.abs() * w));
-                *s = if amax > 0.0 { amax / m } else { 1.0 };
-                let inv = 1.0 / *s;
-                for ((o, &v), &w) in qr.iter_mut().zip(row).zip(&keep) {
-                    // |v·inv| ≤ act_max by the scale's choice; the clamp only guards rounding.
-                    *o = (round_even((v * inv * w).clamp(-m, m)) as i32 + zero) as u8;
-                }
-            });
+            .for_each(|((qr, s), row)| *s = quantize_row(row, &keep, m, zero, qr));
         let mut sums = p.forward(&xq, &self.q, rows)?;
         drop(xq);
         let n = self.out_dim;
-        // The outlier columns in f32: x[:, outliers] · q[:, outliers]ᵀ (scaled per channel below).
-        let extra = if outliers.is_empty() {
-            None
-        } else {
-            let m = outliers.len();
-            let xo: Vec<f32> = (0..rows)
-                .flat_map(|r| outliers.iter().map(move |&c| x[r * k + c]))
-                .collect();
-            let wo: Vec<f32> = (0..n)
-                .flat_map(|j| outliers.iter().map(move |&c| self.q[j * k + c] as f32))
-                .collect();
-            let xo = Tensor::from_vec(xo, (rows, m), &Device::Cpu)?;
-            let wo = Tensor::from_vec(wo, (n, m), &Device::Cpu)?;
-            Some(xo.matmul(&wo.t()?)?.flatten_all()?.to_vec1::<f32>()?)
-        };
-        // Back to real numbers in place of the sums (same size): `(Σ - zp·Σq) · s_row · s[n] + b`.
+        // Back to real numbers in place of the sums (same size): `(Σ - zp·Σq) · s_row · s[n] + b`, plus the
+        // outside columns' f32 share.
         let zeros;
         let bias = match &self.bias {
             Some(b) => b.as_slice(),
@@ -296,85 +403,247 @@ impl Int8Linear {
                 zeros.as_slice()
             }
         };
-        let no_extra = vec![0f32; n];
         sums.par_chunks_mut(n)
-            .enumerate()
+            .zip(x.par_chunks(k))
             .zip(row_scale.par_iter())
-            .for_each(|((r, sr), &rs)| {
-                let er = extra
-                    .as_ref()
-                    .map_or(&no_extra[..], |e| &e[r * n..(r + 1) * n]);
-                for ((((v, &z), &sc), &b), &e) in sr
-                    .iter_mut()
-                    .zip(zero_sums)
-                    .zip(&self.scales)
-                    .zip(bias)
-                    .zip(er)
-                {
-                    *v = (((*v - z) as f32 * rs + e) * sc + b).to_bits() as i32;
-                }
-            });
+            .for_each_init(
+                || vec![0f32; n],
+                |extra, ((sr, xr), &rs)| {
+                    outside.row(xr, extra);
+                    for ((((v, &z), &sc), &b), &e) in sr
+                        .iter_mut()
+                        .zip(zero_sums)
+                        .zip(&self.scales)
+                        .zip(bias)
+                        .zip(extra.iter())
+                    {
+                        *v = ((*v - z) as f32 * rs * sc + b + e).to_bits() as i32;
+                    }
+                },
+            );
         Ok(sums.into_iter().map(|b| f32::from_bits(b as u32)).collect())
     }
 
-    /// Weight-only: `x · (q·s)ᵀ + b` in f32, the int8 rows widened a tile at a time (many rows) or in registers
-    /// (few rows, as decode has).
+    /// The input channels an int8 product leaves to f32, with their weight columns: the exact inputs (against
+    /// their f32 columns) and the activations' outlier channels ([`outlier_channels`], against their int8
+    /// weights `q·s`).
+    fn outside(&self, x: &[f32], rows: usize) -> Outside<'_> {
+        let (k, n) = (self.in_dim, self.out_dim);
+        let channels = outlier_channels(x, rows, k, &self.exact);
+        let columns = channels
+            .iter()
+            .flat_map(|&c| (0..n).map(move |j| self.q[j * k + c] as f32 * self.scales[j]))
+            .collect();
+        Outside {
+            exact: (&self.exact, &self.exact_w),
+            outliers: (channels, columns),
+            n,
+        }
+    }
+
+    /// The exact inputs alone (weight-only products need no outlier channels).
+    fn exact_only(&self) -> Outside<'_> {
+        Outside {
+            exact: (&self.exact, &self.exact_w),
+            outliers: (vec![], vec![]),
+            n: self.out_dim,
+        }
+    }
+
+    /// W8A8 for a few rows (decode): each row quantized to 8 bits (|q| ≤ 127, the full range: [`dot_i8`] sums
+    /// in 32 bits and cannot saturate), one integer dot per output channel and row, read off each weight row
+    /// once for all rows; the outlier channels and exact inputs in f32 as in [`Self::integer`].
+    fn few_rows(&self, x: &[f32], rows: usize) -> Vec<f32> {
+        let (k, n) = (self.in_dim, self.out_dim);
+        // The outlier channels' share is read off each weight row as it passes (gathering their columns
+        // would cost more than the few rows' products).
+        let outliers = outlier_channels(x, rows, k, &self.exact);
+        let exact = self.exact_only();
+        let keep = keep_mask(k, &[&outliers[..], &self.exact[..]].concat());
+        let mut xq = vec![0i8; rows * k];
+        let mut row_scale = vec![0f32; rows];
+        for ((qr, s), row) in xq
+            .chunks_mut(k.max(1))
+            .zip(&mut row_scale)
+            .zip(x.chunks(k.max(1)))
+        {
+            *s = quantize_row(row, &keep, 127.0, 0, qr);
+        }
+        let dot = dot_i8_kernel();
+        // Output channels in blocks of 64: enough blocks for every thread, each weight block 64 rows long.
+        const BLOCK: usize = 64;
+        let mut by_channel = vec![0f32; n * rows];
+        by_channel
+            .par_chunks_mut(BLOCK * rows)
+            .zip(self.q.par_chunks(BLOCK * k.max(1)))
+            .enumerate()
+            .for_each(|(b, (o, wb))| {
+                for (i, (o, wr)) in o.chunks_exact_mut(rows).zip(wb.chunks_exact(k)).enumerate() {
+                    let j = b * BLOCK + i;
+                    let (sc, bias) = (self.scales[j], self.bias.as_ref().map_or(0.0, |b| b[j]));
+                    for (r, o) in o.iter_mut().enumerate() {
+                        let xr = &x[r * k..(r + 1) * k];
+                        let sum = dot(&xq[r * k..(r + 1) * k], wr);
+                        let outlying: f32 = outliers.iter().map(|&c| xr[c] * wr[c] as f32).sum();
+                        *o = (sum as f32 * row_scale[r] + outlying) * sc + bias + exact.at(xr, j);
+                    }
+                }
+            });
+        rows_from_channels(by_channel, rows, n)
+    }
+
+    /// Weight-only for many rows: `x · (q·s)ᵀ + b` in f32, the int8 rows widened a tile at a time, plus the
+    /// exact inputs' f32 columns.
     fn widened(&self, q: &[i8], xf: &Tensor, x: &[f32], rows: usize) -> Result<Vec<f32>> {
         let (k, n) = (self.in_dim, self.out_dim);
         let mut y = vec![0f32; rows * n];
-        if rows <= DOT_MAX_ROWS {
-            let cols: Vec<Vec<f32>> = (0..n)
-                .into_par_iter()
-                .map(|j| {
-                    let w = &q[j * k..(j + 1) * k];
-                    (0..rows)
-                        .map(|r| {
-                            let xr = &x[r * k..(r + 1) * k];
-                            let dot: f32 = xr.iter().zip(w).map(|(a, &b)| a * b as f32).sum();
-                            dot * self.scales[j]
-                        })
-                        .collect()
-                })
-                .collect();
-            for (j, col) in cols.iter().enumerate() {
-                for r in 0..rows {
-                    y[r * n + j] = col[r];
-                }
-            }
-        } else {
-            let tile = (TILE_ELEMENTS / k.max(1)).clamp(1, n);
-            let mut j0 = 0;
-            while j0 < n {
-                let nb = tile.min(n - j0);
-                let mut w = vec![0f32; nb * k];
-                w.par_chunks_mut(k).enumerate().for_each(|(i, wr)| {
-                    let s = self.scales[j0 + i];
-                    for (o, &v) in wr.iter_mut().zip(&q[(j0 + i) * k..(j0 + i + 1) * k]) {
-                        *o = v as f32 * s;
-                    }
-                });
-                let wt = Tensor::from_vec(w, (nb, k), &Device::Cpu)?;
-                let part = xf.matmul(&wt.t()?)?.flatten_all()?.to_vec1::<f32>()?;
-                for r in 0..rows {
-                    y[r * n + j0..r * n + j0 + nb].copy_from_slice(&part[r * nb..(r + 1) * nb]);
-                }
-                j0 += nb;
-            }
-        }
-        if let Some(b) = &self.bias {
-            y.par_chunks_mut(n).for_each(|yr| {
-                for (v, bb) in yr.iter_mut().zip(b) {
-                    *v += bb;
+        let tile = (TILE_ELEMENTS / k.max(1)).clamp(1, n);
+        let mut j0 = 0;
+        while j0 < n {
+            let nb = tile.min(n - j0);
+            let mut w = vec![0f32; nb * k];
+            w.par_chunks_mut(k).enumerate().for_each(|(i, wr)| {
+                let s = self.scales[j0 + i];
+                for (o, &v) in wr.iter_mut().zip(&q[(j0 + i) * k..(j0 + i + 1) * k]) {
+                    *o = v as f32 * s;
                 }
             });
+            let wt = Tensor::from_vec(w, (nb, k), &Device::Cpu)?;
+            let part = xf.matmul(&wt.t()?)?.flatten_all()?.to_vec1::<f32>()?;
+            for r in 0..rows {
+                y[r * n + j0..r * n + j0 + nb].copy_from_slice(&part[r * nb..(r + 1) * nb]);
+            }
+            j0 += nb;
         }
+        let exact = self.exact_only();
+        let no_bias = vec![0f32; n];
+        let bias = self.bias.as_deref().unwrap_or(&no_bias);
+        y.par_chunks_mut(n).zip(x.par_chunks(k)).for_each_init(
+            || vec![0f32; n],
+            |extra, (yr, xr)| {
+                exact.row(xr, extra);
+                for ((v, bb), e) in yr.iter_mut().zip(bias).zip(extra.iter()) {
+                    *v += bb + e;
+                }
+            },
+        );
         Ok(y)
     }
 }
 
+/// Input channels computed in f32 beside an int8 product, each with its weight column over the `n` outputs:
+/// the exact inputs' (borrowed from the weight) and this call's outlier channels'.
+struct Outside<'a> {
+    exact: (&'a [usize], &'a [f32]),
+    outliers: (Vec<usize>, Vec<f32>),
+    n: usize,
+}
+
+impl Outside<'_> {
+    fn parts(&self) -> impl Iterator<Item = (usize, &[f32])> + '_ {
+        let n = self.n.max(1);
+        let (ec, ew) = self.exact;
+        let (oc, ow) = (&self.outliers.0, &self.outliers.1);
+        ec.iter()
+            .zip(ew.chunks_exact(n))
+            .chain(oc.iter().zip(ow.chunks_exact(n)))
+            .map(|(&c, w)| (c, w))
+    }
+
+    /// Every channel left out of the integer product.
+    fn channels(&self) -> Vec<usize> {
+        self.parts().map(|(c, _)| c).collect()
+    }
+
+    fn is_empty(&self) -> bool {
+        self.exact.0.is_empty() && self.outliers.0.is_empty()
+    }
+
+    /// `out[j] = Σ_c x[c] · column_c[j]` for one row `x` (one pass over `out` per channel); `out` is left
+    /// alone when there are no channels (it starts, and stays, zero).
+    fn row(&self, x: &[f32], out: &mut [f32]) {
+        if self.is_empty() {
+            return;
+        }
+        out.fill(0.0);
+        for (c, col) in self.parts() {
+            let v = x[c];
+            for (o, w) in out.iter_mut().zip(col) {
+                *o += v * w;
+            }
+        }
+    }
+
+    /// The share of output channel `j` for one row `x`.
+    #[inline]
+    fn at(&self, x: &[f32], j: usize) -> f32 {
+        if self.is_empty() {
+            return 0.0;
+        }
+        self.parts().map(|(c, w)| x[c] * w[j]).sum()
+    }
+}
+
+/// 1 for the channels kept, 0 for those in `skip`: multiplied in, so that the passes stay branch-free.
+fn keep_mask(k: usize, skip: &[usize]) -> Vec<f32> {
+    let mut keep = vec![1f32; k];
+    for &c in skip {
+        keep[c] = 0.0;
+    }
+    keep
+}
+
+/// Input channels whose weight columns an int8 product keeps in f32, known at load: the largest channels of
+/// the RMSNorm gain its input comes from (over 6x the median |gain|, the largest first, at most [`Self::MAX`]).
+/// LLM activations' outlier channels come largely from such gains; these are exact whatever the activations,
+/// where [`outlier_channels`] finds the others at run time (and multiplies them by the int8 weights).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ExactInputs {
+    len: usize,
+    channels: [u32; ExactInputs::MAX],
+}
+
+impl ExactInputs {
+    pub const MAX: usize = 16;
+
+    /// From a norm's gain; `repeat` concatenated copies of its channels (the vision merger's input is four
+    /// normed patches side by side), the largest gains first, up to [`Self::MAX`].
+    pub fn from_gain(gain: &[f32], repeat: usize) -> Self {
+        let mut out = Self::default();
+        if gain.len() < 16 {
+            return out;
+        }
+        let mut mags: Vec<f32> = gain.iter().map(|g| g.abs()).collect();
+        let mid = mags.len() / 2;
+        let median = *mags.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
+        let mut big: Vec<usize> = (0..gain.len())
+            .filter(|&c| gain[c].abs() > 6.0 * median && median > 0.0)
+            .collect();
+        big.sort_by(|&a, &b| gain[b].abs().total_cmp(&gain[a].abs()));
+        for c in big {
+            for copy in 0..repeat {
+                if out.len < Self::MAX {
+                    out.channels[out.len] = (copy * gain.len() + c) as u32;
+                    out.len += 1;
+                }
+            }
+        }
+        out
+    }
+
+    pub fn channels(&self) -> impl Iterator<Item = usize> + '_ {
+        self.channels[..self.len].iter().map(|&c| c as usize)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+}
+
 /// Input channels of `x` (`[rows, k]`) whose largest magnitude is over 6x the median channel's (at most 1 in
-/// 16 of them, the largest first): what LLM activations' outlier channels look like. They are computed in f32.
-fn outlier_channels(x: &[f32], rows: usize, k: usize) -> Vec<usize> {
+/// 16 of them, the largest first), other than those in `skip`: what LLM activations' outlier channels look
+/// like. They are computed in f32.
+fn outlier_channels(x: &[f32], rows: usize, k: usize, skip: &[usize]) -> Vec<usize> {
     if k < 16 || rows == 0 {
         return vec![];
     }
@@ -398,6 +667,10 @@ fn outlier_channels(x: &[f32], rows: usize, k: usize) -> Vec<usize> {
                 a
             },
         );
+    let mut colmax = colmax;
+    for &c in skip {
+        colmax[c] = 0.0;
+    }
     let mut sorted = colmax.clone();
     let mid = k / 2;
     let (_, median, _) = sorted.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
@@ -506,9 +779,126 @@ mod tests {
             assert!(c > 0.9995, "{be:?}: {c}");
         }
         assert_eq!(
-            outlier_channels(&x.flatten_all().unwrap().to_vec1::<f32>().unwrap(), rows, k),
+            outlier_channels(
+                &x.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
+                rows,
+                k,
+                &[]
+            ),
             vec![901, 1100, 300, 7]
         );
+    }
+
+    /// A norm gain's large channels become exact inputs, the largest first, tiled for side-by-side copies and
+    /// capped; a flat gain has none.
+    #[test]
+    fn exact_inputs_are_the_largest_gains() {
+        let mut gain = vec![1f32; 64];
+        gain[9] = 20.0;
+        gain[40] = -90.0;
+        gain[3] = 5.0; // under 6x the median
+        let e = ExactInputs::from_gain(&gain, 1);
+        assert_eq!(e.channels().collect::<Vec<_>>(), vec![40, 9]);
+        let e = ExactInputs::from_gain(&gain, 4);
+        assert_eq!(
+            e.channels().collect::<Vec<_>>(),
+            vec![40, 104, 168, 232, 9, 73, 137, 201]
+        );
+        assert!(ExactInputs::from_gain(&[1.0; 64], 1).is_empty());
+        let mut many = vec![1f32; 256];
+        for g in many.iter_mut().take(40) {
+            *g = 50.0;
+        }
+        assert_eq!(
+            ExactInputs::from_gain(&many, 1).channels().count(),
+            ExactInputs::MAX
+        );
+    }
+
+    /// The exact inputs' columns stay f32: an input living only on those channels, however large, gives the
+    /// f32 product; with the other channels too, the large channels cost no accuracy (on every backend, for
+    /// decode's few rows and for many).
+    #[test]
+    fn exact_input_columns_are_multiplied_in_f32() {
+        let (k, n) = (128usize, 48usize);
+        let w = rand(&[n, k], 31, 1);
+        let b = rand(&[n], 32, 1);
+        let mut gain = vec![1f32; k];
+        gain[5] = 80.0;
+        gain[70] = 30.0;
+        let exact = ExactInputs::from_gain(&gain, 1);
+        for rows in [1usize, 3, 40] {
+            let mut only = vec![0f32; rows * k];
+            let mut mixed = rand(&[rows, k], 33, 1)
+                .flatten_all()
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap();
+            for r in 0..rows {
+                only[r * k + 5] = 80.0 + r as f32;
+                only[r * k + 70] = -30.0;
+                mixed[r * k + 5] *= 80.0;
+                mixed[r * k + 70] *= 30.0;
+            }
+            for be in Backend::available() {
+                let l =
+                    Int8Linear::with_exact_inputs(&w, Some(b.clone()), false, be, exact).unwrap();
+                for (x, tolerance) in [(&only, 1e-6f32), (&mixed, 1e-2)] {
+                    let x = Tensor::from_vec(x.clone(), (rows, k), &Device::Cpu).unwrap();
+                    let want = x
+                        .matmul(&w.t().unwrap())
+                        .unwrap()
+                        .broadcast_add(&b)
+                        .unwrap();
+                    let got = l.forward(&x).unwrap();
+                    let d =
+                        crate::test_util::max_diff(&got, &want) / crate::test_util::max_abs(&want);
+                    assert!(d < tolerance, "{be:?} rows {rows}: {d}");
+                }
+            }
+        }
+        let plain = Int8Linear::new(&w, None, false, Backend::Candle).unwrap();
+        let l = Int8Linear::with_exact_inputs(&w, None, false, Backend::Candle, exact).unwrap();
+        assert_eq!(l.bytes(), plain.bytes() + 2 * n * 4);
+    }
+
+    /// Activations with the outlier channels a norm's gain makes (×20-100 on four channels): the error of
+    /// the int8 product with those channels' weight columns exact against that with them found at run time
+    /// (against int8 weights), measured (printed) and ordered.
+    #[test]
+    fn exact_inputs_cut_the_error_of_gain_outliers() {
+        let (rows, k, n) = (64usize, 1280usize, 256usize);
+        let mut gain = vec![1f32; k];
+        for (c, f) in [(7usize, 20f32), (300, 50.0), (901, 100.0), (1100, 60.0)] {
+            gain[c] = f;
+        }
+        let g = Tensor::new(gain.as_slice(), &Device::Cpu).unwrap();
+        let x = rand(&[rows, k], 41, 1).broadcast_mul(&g).unwrap();
+        let w = rand(&[n, k], 42, 1);
+        let want = x.matmul(&w.t().unwrap()).unwrap();
+        for be in Backend::available() {
+            for rows in [2usize, rows] {
+                let x = x.narrow(0, 0, rows).unwrap();
+                let want_rows = want.narrow(0, 0, rows).unwrap();
+                let err = |l: &Int8Linear| {
+                    let got = l.forward(&x).unwrap();
+                    let d = (got - &want_rows)
+                        .unwrap()
+                        .sqr()
+                        .unwrap()
+                        .sum_all()
+                        .unwrap();
+                    let e = want_rows.sqr().unwrap().sum_all().unwrap();
+                    (d.to_scalar::<f32>().unwrap() / e.to_scalar::<f32>().unwrap()).sqrt()
+                };
+                let found = err(&Int8Linear::new(&w, None, false, be).unwrap());
+                let exact = ExactInputs::from_gain(&gain, 1);
+                let known =
+                    err(&Int8Linear::with_exact_inputs(&w, None, false, be, exact).unwrap());
+                eprintln!("gain outliers, {be:?}, {rows} rows: relative error {found:.2e} found at run time, {known:.2e} exact");
+                assert!(known < found, "{be:?} rows {rows}: {known} vs {found}");
+            }
+        }
     }
 
     /// The worst case for 16-bit pair sums: every activation and weight at its largest magnitude, same sign.
@@ -529,6 +919,37 @@ mod tests {
                     .unwrap();
                 for v in got {
                     assert!((v - sign * k as f32).abs() < 1e-3 * k as f32, "{be:?}: {v}");
+                }
+            }
+        }
+    }
+
+    /// Every build of the integer dot this CPU runs gives the exact sum, at the extremes and with tails.
+    #[test]
+    fn every_integer_dot_build_is_exact() {
+        for len in [0usize, 1, 31, 32, 33, 100, 3584] {
+            let a: Vec<i8> = (0..len)
+                .map(|i| ((i * 37 % 255) as i32 - 127) as i8)
+                .collect();
+            let b: Vec<i8> = (0..len)
+                .map(|i| ((i * 91 % 255) as i32 - 127) as i8)
+                .collect();
+            let want: i32 = a.iter().zip(&b).map(|(&x, &y)| x as i32 * y as i32).sum();
+            assert_eq!(dot_i8(&a, &b), want, "len {len}");
+            assert_eq!(dot_i8_kernel()(&a, &b), want, "len {len}");
+            let top = vec![127i8; len];
+            let bottom = vec![-127i8; len];
+            assert_eq!(dot_i8_kernel()(&top, &bottom), -16129 * len as i32);
+            assert_eq!(dot_i8_kernel()(&bottom, &bottom), 16129 * len as i32);
+            #[cfg(target_arch = "x86_64")]
+            {
+                if std::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU has the features the function was compiled for.
+                    assert_eq!(unsafe { dot_i8_avx2(&a, &b) }, want);
+                }
+                if std::is_x86_feature_detected!("avx512bw") {
+                    // SAFETY: as above.
+                    assert_eq!(unsafe { dot_i8_avx512(&a, &b) }, want);
                 }
             }
         }
@@ -568,7 +989,7 @@ mod tests {
     #[test]
     fn weights_are_one_byte_and_rows_keep_their_own_scale() {
         let w = Tensor::new(&[[1f32, -2.0, 0.5], [100.0, 50.0, -25.0]], &Device::Cpu).unwrap();
-        let (q, s) = quantize_weight(&w.to_dtype(DType::BF16).unwrap()).unwrap();
+        let (q, s) = quantize_weight(&w.to_dtype(DType::BF16).unwrap(), &[]).unwrap();
         assert_eq!(q, vec![64, -127, 32, 127, 64, -32]);
         assert!((s[0] - 2.0 / 127.0).abs() < 1e-7 && (s[1] - 100.0 / 127.0).abs() < 1e-6);
         let l = Int8Linear::new(&w, None, false, Backend::Candle).unwrap();

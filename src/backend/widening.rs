@@ -335,6 +335,12 @@ fn dot_rows<W: Elem>(x: &[f32], w: &[W], rows: usize, k: usize) -> Vec<f32> {
         .par_chunks_mut(BLOCK * rows)
         .zip(w.par_chunks(BLOCK * k))
         .for_each(|(o, wb)| kernel(x, wb, o, rows, k));
+    rows_from_channels(by_channel, rows, n)
+}
+
+/// `[n, rows]` results of a few rows' dot products (channel-major, as the dot kernels write them) as
+/// `[rows, n]`.
+pub(crate) fn rows_from_channels(by_channel: Vec<f32>, rows: usize, n: usize) -> Vec<f32> {
     if rows == 1 {
         return by_channel;
     }

@@ -135,7 +135,8 @@ pub fn weight_bytes(tensors: &[TensorInfo], storage: DType, compute: DType) -> u
 }
 
 /// Bytes of the weights with `--quantize int8`: every matrix (the token embeddings included) one byte per
-/// element plus a scale and a sum per row; vectors in `compute`.
+/// element plus a scale and a sum per row (and room for the f32 columns of its exact inputs); vectors in
+/// `compute`.
 pub fn int8_weight_bytes(tensors: &[TensorInfo], compute: DType) -> u64 {
     tensors
         .iter()
@@ -144,7 +145,8 @@ pub fn int8_weight_bytes(tensors: &[TensorInfo], compute: DType) -> u64 {
             if t.shape.len() < 2 {
                 return (n * compute.size_in_bytes()) as u64;
             }
-            (n + 8 * t.shape[0]) as u64
+            // int8 plus a scale and a sum per channel, and at most `ExactInputs::MAX` f32 columns.
+            (n + (8 + 4 * crate::backend::int8::ExactInputs::MAX) * t.shape[0]) as u64
         })
         .sum()
 }

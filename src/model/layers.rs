@@ -4,7 +4,7 @@
 //! bf16 on AMX) or another weight storage (bf16 weights widened for f32 products) can be plugged in at this
 //! one seam without touching model code.
 
-use crate::backend::int8::{Int8Linear, Quantize};
+use crate::backend::int8::{ExactInputs, Int8Linear, Quantize};
 use crate::backend::onednn::PackedLinear;
 use crate::backend::widening::WideningLinear;
 use crate::backend::Backend;
@@ -29,6 +29,8 @@ pub struct Products {
     pub storage: DType,
     /// int8 weights (`--quantize int8`, CPU only).
     pub quantize: Quantize,
+    /// Under int8, the input channels whose weight columns stay f32 (set by [`Products::reading`]).
+    pub exact_inputs: ExactInputs,
 }
 
 impl Products {
@@ -39,7 +41,19 @@ impl Products {
             compute,
             storage: compute,
             quantize: Quantize::None,
+            exact_inputs: ExactInputs::default(),
         }
+    }
+
+    /// `self` for the products that read `norm`'s output (in `repeat` copies side by side): under int8 the
+    /// weight columns of the norm's largest gains stay f32 ([`ExactInputs`]), since those channels are the
+    /// activations' outliers.
+    pub fn reading(mut self, norm: &RmsNorm, repeat: usize) -> Result<Self> {
+        if self.quantize == Quantize::Int8 {
+            let gain = norm.weight.to_dtype(DType::F32)?.to_vec1::<f32>()?;
+            self.exact_inputs = ExactInputs::from_gain(&gain, repeat);
+        }
+        Ok(self)
     }
 
     /// `self` without quantization: for the few weights kept in the compute dtype (the patch embedding).
@@ -92,11 +106,12 @@ impl Linear {
         let cpu = !crate::backend::device::device_path(weight.device());
         let kernel = if products.quantize == Quantize::Int8 && cpu {
             let bias = bias.map(|b| b.to_dtype(products.compute)).transpose()?;
-            Kernel::Int8(Arc::new(Int8Linear::new(
+            Kernel::Int8(Arc::new(Int8Linear::with_exact_inputs(
                 &weight,
                 bias,
                 gelu,
                 products.backend,
+                products.exact_inputs,
             )?))
         } else if products.widens() && weight.device().is_cpu() {
             let weight = weight.to_dtype(products.storage)?;
@@ -305,13 +320,14 @@ pub struct GatedMlp {
 }
 
 impl GatedMlp {
-    /// Loads `{prefix}.gate_proj`, `up_proj` and `down_proj`.
+    /// Loads `{prefix}.gate_proj`, `up_proj` and `down_proj`; the input is `norm`'s output.
     pub fn load(
         vb: VarBuilder,
         hidden: usize,
         intermediate: usize,
         bias: bool,
         products: Products,
+        norm: &RmsNorm,
     ) -> Result<Self> {
         Ok(Self {
             gate_up: Linear::load_fused(
@@ -320,7 +336,7 @@ impl GatedMlp {
                 hidden,
                 &[intermediate, intermediate],
                 bias,
-                products,
+                products.reading(norm, 1)?,
             )?,
             down: Linear::load(vb.pp("down_proj"), intermediate, hidden, bias, products)?,
             intermediate,
@@ -328,8 +344,26 @@ impl GatedMlp {
     }
 }
 
-impl Module for GatedMlp {
-    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+/// Under int8 (the mode for machines short of memory), f32 elements the `[gate | up]` block and its activation
+/// may take at once (512 MiB): a decoder prefill's MLP (2,800 × 3 × 18,944 elements, 637 MB) runs in two
+/// blocks of rows instead of one; a 1080p screenshot's vision MLP (10,764 × 3 × 3,420) stays one. Elsewhere the
+/// MLP is one block: fewer rows per product cost oneDNN 10-15 % of its speed (`int8_speed`, 5,382 vs 10,764
+/// rows, AMD EPYC Zen 3), which int8 pays only where the intermediate is largest.
+pub const MLP_BLOCK_ELEMENTS: usize = 128 << 20;
+
+impl GatedMlp {
+    /// Rows per block for `rows` rows: all of them, or under int8 the fewest even blocks within
+    /// [`MLP_BLOCK_ELEMENTS`] (at least 256 rows each).
+    fn block_rows(&self, rows: usize) -> usize {
+        if self.gate_up.storage_dtype() != DType::U8 {
+            return rows;
+        }
+        let per_row = 3 * self.intermediate.max(1);
+        let blocks = (rows * per_row).div_ceil(MLP_BLOCK_ELEMENTS).max(1);
+        rows.div_ceil(blocks).max(256)
+    }
+
+    fn forward_rows(&self, x: &Tensor) -> Result<Tensor> {
         let gu = self.gate_up.forward(x)?;
         if let Some(h) = super::fused::silu_mul(&gu, self.intermediate) {
             return self.down.forward(&h?);
@@ -337,6 +371,28 @@ impl Module for GatedMlp {
         let g = gu.narrow(D::Minus1, 0, self.intermediate)?.silu()?;
         let u = gu.narrow(D::Minus1, self.intermediate, self.intermediate)?;
         self.down.forward(&(g * u)?)
+    }
+}
+
+impl Module for GatedMlp {
+    /// Rows are independent: under int8 many rows run in blocks (see [`MLP_BLOCK_ELEMENTS`]), joined at the
+    /// end.
+    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        self.forward_in_blocks(x, self.block_rows(x.dim(0)?))
+    }
+}
+
+impl GatedMlp {
+    fn forward_in_blocks(&self, x: &Tensor, block: usize) -> Result<Tensor> {
+        let rows = x.dim(0)?;
+        if rows <= block || x.rank() != 2 {
+            return self.forward_rows(x);
+        }
+        let parts = (0..rows)
+            .step_by(block)
+            .map(|r| self.forward_rows(&x.narrow(0, r, block.min(rows - r))?))
+            .collect::<Result<Vec<_>>>()?;
+        Tensor::cat(&parts, 0)
     }
 }
 
@@ -426,6 +482,56 @@ mod tests {
             let x = rand(&[9, inp], 3, 1);
             let (g, e) = (got.forward(&x).unwrap(), want.forward(&x).unwrap());
             assert!(max_diff(&g, &e) / max_abs(&e) < 1e-6);
+        }
+    }
+
+    /// The MLP's blocks of rows give the one-block results on every backend and weight kind (the last block
+    /// shorter, down to decode's few rows).
+    #[test]
+    fn mlp_blocks_of_rows_give_the_whole_pass() {
+        let (hidden, inter) = (48, 40);
+        let gu = rand(&[2 * inter, hidden], 4, 1);
+        let down = rand(&[hidden, inter], 5, 1);
+        for backend in Backend::available() {
+            let f32_products = Products::new(backend, DType::F32);
+            let widened = Products {
+                storage: DType::BF16,
+                ..f32_products
+            };
+            let int8 = Products {
+                quantize: Quantize::Int8,
+                ..f32_products
+            };
+            for (products, tolerance) in [(f32_products, 1e-6), (widened, 1e-6), (int8, 3e-2)] {
+                let mlp = GatedMlp {
+                    gate_up: Linear::new(gu.clone(), None, Epilogue::None, products).unwrap(),
+                    down: Linear::new(down.clone(), None, Epilogue::None, products).unwrap(),
+                    intermediate: inter,
+                };
+                let x = rand(&[38, hidden], 6, 1);
+                // One block unless int8; int8 splits only past the budget.
+                assert_eq!(
+                    mlp.block_rows(100_000),
+                    if products.quantize == Quantize::Int8 {
+                        100_000usize.div_ceil((100_000 * 3 * inter).div_ceil(MLP_BLOCK_ELEMENTS))
+                    } else {
+                        100_000
+                    }
+                );
+                assert_eq!(
+                    mlp.block_rows(38),
+                    38.max(if products.quantize == Quantize::Int8 {
+                        256
+                    } else {
+                        0
+                    })
+                );
+                let whole = mlp.forward_rows(&x).unwrap();
+                let blocks = mlp.forward_in_blocks(&x, 7).unwrap();
+                assert_eq!(blocks.dims(), whole.dims());
+                let d = max_diff(&blocks, &whole) / max_abs(&whole);
+                assert!(d < tolerance, "{} {products:?}: {d}", backend.name());
+            }
         }
     }
 }

@@ -226,9 +226,12 @@ impl Qwen25VL {
             compute: compute.dtype,
             storage,
             quantize: compute.quantize,
+            exact_inputs: Default::default(),
         };
+        // The text model first: its token table and head are the largest tensors, and each is read whole
+        // before it is quantized, so the load peaks lowest while little else is in memory.
+        let text = TextModel::load(vb.clone(), &config.text, products).map_err(werr)?;
         let vision = VisionTower::load(vb.pp("visual"), &config.vision, products).map_err(werr)?;
-        let text = TextModel::load(vb, &config.text, products).map_err(werr)?;
         Ok(Self {
             vision,
             text,

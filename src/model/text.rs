@@ -24,7 +24,8 @@ struct SelfAttention {
 }
 
 impl SelfAttention {
-    fn load(vb: VarBuilder, cfg: &TextConfig, products: Products) -> Result<Self> {
+    /// The input is `norm`'s output.
+    fn load(vb: VarBuilder, cfg: &TextConfig, products: Products, norm: &RmsNorm) -> Result<Self> {
         let hd = cfg.head_dim();
         let h = cfg.hidden_size;
         let kv = cfg.num_key_value_heads * hd;
@@ -36,7 +37,7 @@ impl SelfAttention {
                 h,
                 &[qd, kv, kv],
                 true,
-                products,
+                products.reading(norm, 1)?,
             )?,
             o: Linear::load(vb.pp("o_proj"), qd, h, false, products)?,
             backend: products.backend,
@@ -86,11 +87,13 @@ pub struct DecoderLayer {
 impl DecoderLayer {
     pub fn load(vb: VarBuilder, cfg: &TextConfig, products: Products) -> Result<Self> {
         let (h, i) = (cfg.hidden_size, cfg.intermediate_size);
+        let input_norm = RmsNorm::load(vb.pp("input_layernorm"), h, cfg.rms_norm_eps)?;
+        let post_norm = RmsNorm::load(vb.pp("post_attention_layernorm"), h, cfg.rms_norm_eps)?;
         Ok(Self {
-            input_norm: RmsNorm::load(vb.pp("input_layernorm"), h, cfg.rms_norm_eps)?,
-            attn: SelfAttention::load(vb.pp("self_attn"), cfg, products)?,
-            post_norm: RmsNorm::load(vb.pp("post_attention_layernorm"), h, cfg.rms_norm_eps)?,
-            mlp: GatedMlp::load(vb.pp("mlp"), h, i, false, products)?,
+            attn: SelfAttention::load(vb.pp("self_attn"), cfg, products, &input_norm)?,
+            mlp: GatedMlp::load(vb.pp("mlp"), h, i, false, products, &post_norm)?,
+            input_norm,
+            post_norm,
         })
     }
 
@@ -199,9 +202,8 @@ impl TextModel {
         } else {
             TokenEmbeddings::Table(table)
         };
-        let layers = (0..cfg.num_hidden_layers)
-            .map(|i| DecoderLayer::load(m.pp(format!("layers.{i}")), cfg, products))
-            .collect::<Result<Vec<_>>>()?;
+        // The head before the layers: under int8 it is read whole (as large as the table) and quantized, and
+        // the load peaks lowest while little else is in memory.
         let norm = RmsNorm::load(m.pp("norm"), cfg.hidden_size, cfg.rms_norm_eps)?;
         let lm_head = if vb.contains_tensor("lm_head.weight") {
             Linear::load(
@@ -209,7 +211,7 @@ impl TextModel {
                 cfg.hidden_size,
                 cfg.vocab_size,
                 false,
-                products,
+                products.reading(&norm, 1)?,
             )?
         } else {
             match &embed_tokens {
@@ -221,6 +223,9 @@ impl TextModel {
                 }
             }
         };
+        let layers = (0..cfg.num_hidden_layers)
+            .map(|i| DecoderLayer::load(m.pp(format!("layers.{i}")), cfg, products))
+            .collect::<Result<Vec<_>>>()?;
         let rope = MRope::new(
             cfg.head_dim(),
             cfg.rope_theta,

@@ -146,17 +146,25 @@ impl VisionBlock {
     pub fn load(vb: VarBuilder, cfg: &VisionConfig, products: Products) -> Result<Self> {
         let hd = cfg.hidden_size;
         let id = cfg.intermediate_size;
+        let norm1 = RmsNorm::load(vb.pp("norm1"), hd, VISION_EPS)?;
+        let norm2 = RmsNorm::load(vb.pp("norm2"), hd, VISION_EPS)?;
         Ok(Self {
-            norm1: RmsNorm::load(vb.pp("norm1"), hd, VISION_EPS)?,
-            norm2: RmsNorm::load(vb.pp("norm2"), hd, VISION_EPS)?,
             attn: VisionAttention {
-                qkv: Linear::load(vb.pp("attn.qkv"), hd, 3 * hd, true, products)?,
+                qkv: Linear::load(
+                    vb.pp("attn.qkv"),
+                    hd,
+                    3 * hd,
+                    true,
+                    products.reading(&norm1, 1)?,
+                )?,
                 proj: Linear::load(vb.pp("attn.proj"), hd, hd, true, products)?,
                 backend: products.backend,
                 heads: cfg.num_heads,
                 head_dim: cfg.head_dim(),
             },
-            mlp: GatedMlp::load(vb.pp("mlp"), hd, id, true, products)?,
+            mlp: GatedMlp::load(vb.pp("mlp"), hd, id, true, products, &norm2)?,
+            norm1,
+            norm2,
         })
     }
 
@@ -216,14 +224,15 @@ impl VisionTower {
             .map(|i| VisionBlock::load(vb.pp(format!("blocks.{i}")), cfg, products))
             .collect::<Result<Vec<_>>>()?;
         let m = vb.pp("merger");
+        let ln_q = RmsNorm::load(m.pp("ln_q"), cfg.hidden_size, VISION_EPS)?;
         let merger = PatchMerger {
-            ln_q: RmsNorm::load(m.pp("ln_q"), cfg.hidden_size, VISION_EPS)?,
+            // Its input is four normed patches side by side.
             fc1: Linear::with_epilogue(
                 m.pp("mlp.0"),
                 merged_dim,
                 merged_dim,
                 Epilogue::GeluErf,
-                products,
+                products.reading(&ln_q, merged_dim / cfg.hidden_size)?,
             )?,
             fc2: Linear::load(
                 m.pp("mlp.2"),
@@ -232,6 +241,7 @@ impl VisionTower {
                 true,
                 products,
             )?,
+            ln_q,
             merged_dim,
         };
         Ok(Self {
