@@ -7,7 +7,8 @@
 //!     cargo bench --bench int8_error -- --model DIR --image SCREENSHOT [--steps 16] [--against bf16]
 //!
 //! `--against bf16` compares bf16 products (unquantized) instead of int8: how sensitive the checkpoint itself is
-//! to a perturbation of that size, the yardstick for the int8 figures.
+//! to a perturbation of that size, the yardstick for the int8 figures (on candle where oneDNN has no bf16
+//! products on this CPU).
 //! The two models are loaded one after the other (never both in memory).
 
 use candle_core::{DType, Tensor};
@@ -34,15 +35,23 @@ fn run(
     forced: Option<&[u32]>,
     steps: usize,
 ) -> Run {
-    let compute = Compute::resolve(
-        gta1::backend::device::DeviceChoice::Cpu,
-        BackendKind::Auto,
-        dtype,
-        WeightsChoice::Auto,
-    )
-    .unwrap()
-    .with_quantize(quantize)
-    .unwrap();
+    let resolve = |backend| {
+        Compute::resolve(
+            gta1::backend::device::DeviceChoice::Cpu,
+            backend,
+            dtype,
+            WeightsChoice::Auto,
+        )
+    };
+    // bf16 products where the CPU has none on oneDNN: candle's emulation (slow, but the same rounding).
+    let compute = resolve(BackendKind::Auto)
+        .or_else(|e| {
+            eprintln!("{e}: comparing on candle instead");
+            resolve(BackendKind::Candle)
+        })
+        .unwrap()
+        .with_quantize(quantize)
+        .unwrap();
     let profile = Profile::load("gta1-7b").unwrap();
     let g = Grounder::load(
         dir,
