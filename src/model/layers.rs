@@ -363,6 +363,19 @@ impl GatedMlp {
         rows.div_ceil(blocks).max(256)
     }
 
+    /// `x`'s rows in blocks of `block` (one block when it has no more), joined.
+    fn forward_in_blocks(&self, x: &Tensor, block: usize) -> Result<Tensor> {
+        let rows = x.dim(0)?;
+        if rows <= block || x.rank() != 2 {
+            return self.forward_rows(x);
+        }
+        let parts = (0..rows)
+            .step_by(block)
+            .map(|r| self.forward_rows(&x.narrow(0, r, block.min(rows - r))?))
+            .collect::<Result<Vec<_>>>()?;
+        Tensor::cat(&parts, 0)
+    }
+
     fn forward_rows(&self, x: &Tensor) -> Result<Tensor> {
         let gu = self.gate_up.forward(x)?;
         if let Some(h) = super::fused::silu_mul(&gu, self.intermediate) {
@@ -379,20 +392,6 @@ impl Module for GatedMlp {
     /// end.
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
         self.forward_in_blocks(x, self.block_rows(x.dim(0)?))
-    }
-}
-
-impl GatedMlp {
-    fn forward_in_blocks(&self, x: &Tensor, block: usize) -> Result<Tensor> {
-        let rows = x.dim(0)?;
-        if rows <= block || x.rank() != 2 {
-            return self.forward_rows(x);
-        }
-        let parts = (0..rows)
-            .step_by(block)
-            .map(|r| self.forward_rows(&x.narrow(0, r, block.min(rows - r))?))
-            .collect::<Result<Vec<_>>>()?;
-        Tensor::cat(&parts, 0)
     }
 }
 
