@@ -516,6 +516,9 @@ impl Int8Linear {
             j0 += nb;
         }
         let exact = self.exact_only();
+        if exact.is_empty() && self.bias.is_none() {
+            return Ok(y);
+        }
         let no_bias = vec![0f32; n];
         let bias = self.bias.as_deref().unwrap_or(&no_bias);
         y.par_chunks_mut(n).zip(x.par_chunks(k)).for_each_init(
@@ -613,14 +616,8 @@ impl ExactInputs {
         if gain.len() < 16 {
             return out;
         }
-        let mut mags: Vec<f32> = gain.iter().map(|g| g.abs()).collect();
-        let mid = mags.len() / 2;
-        let median = *mags.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
-        let mut big: Vec<usize> = (0..gain.len())
-            .filter(|&c| gain[c].abs() > 6.0 * median && median > 0.0)
-            .collect();
-        big.sort_by(|&a, &b| gain[b].abs().total_cmp(&gain[a].abs()));
-        for c in big {
+        let mags: Vec<f32> = gain.iter().map(|g| g.abs()).collect();
+        for c in far_over_the_median(&mags) {
             for copy in 0..repeat {
                 if out.len < Self::MAX {
                     out.channels[out.len] = (copy * gain.len() + c) as u32;
@@ -671,15 +668,22 @@ fn outlier_channels(x: &[f32], rows: usize, k: usize, skip: &[usize]) -> Vec<usi
     for &c in skip {
         colmax[c] = 0.0;
     }
-    let mut sorted = colmax.clone();
-    let mid = k / 2;
+    let mut out = far_over_the_median(&colmax);
+    out.truncate(k / 16);
+    out
+}
+
+/// The channels whose magnitude (`mags`, one per channel) is over 6x the median's, the largest first: the rule
+/// for outlier channels, whether read off the activations or off a norm's gain.
+fn far_over_the_median(mags: &[f32]) -> Vec<usize> {
+    let mut sorted = mags.to_vec();
+    let mid = sorted.len() / 2;
     let (_, median, _) = sorted.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
     let limit = 6.0 * *median;
-    let mut out: Vec<usize> = (0..k)
-        .filter(|&c| colmax[c] > limit && limit > 0.0)
+    let mut out: Vec<usize> = (0..mags.len())
+        .filter(|&c| mags[c] > limit && limit > 0.0)
         .collect();
-    out.sort_by(|&a, &b| colmax[b].total_cmp(&colmax[a]));
-    out.truncate(k / 16);
+    out.sort_by(|&a, &b| mags[b].total_cmp(&mags[a]));
     out
 }
 
