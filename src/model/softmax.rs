@@ -8,27 +8,65 @@
 use super::fused::{pick_kernel, Elem};
 use candle_core::{CpuStorage, DType, Result, Tensor};
 use rayon::prelude::*;
+use std::mem::MaybeUninit;
 
-/// `exp(x)`, for the `x ≤ 0` softmax feeds it (any finite x below 88 works); 0 below −87.3 and for −∞.
+/// How `a·b + c` is computed inside the exponential: with two roundings on baseline x86-64 (where
+/// `f32::mul_add` is a library call per element), as one fused instruction in a kernel compiled with FMA.
+pub(crate) trait MulAdd {
+    fn mul_add(a: f32, b: f32, c: f32) -> f32;
+}
+
+/// `a·b + c` rounded twice: vectorises on any target.
+pub(crate) struct Separate;
+
+/// `a·b + c` rounded once: for kernels compiled with the `fma` target feature, where it is `vfmadd`.
+pub(crate) struct Fused;
+
+impl MulAdd for Separate {
+    #[inline(always)]
+    fn mul_add(a: f32, b: f32, c: f32) -> f32 {
+        a * b + c
+    }
+}
+
+impl MulAdd for Fused {
+    #[inline(always)]
+    fn mul_add(a: f32, b: f32, c: f32) -> f32 {
+        a.mul_add(b, c)
+    }
+}
+
+/// The exponential's constants, shared by the scalar and the vector kernels: the argument is clamped at
+/// `LOWEST`, `n = round(x·log2 e)` (adding `ROUND`, 1.5·2²³, leaves the integer in the low mantissa bits), then
+/// `r = x − n·ln 2` in two parts (Cody–Waite) and the Cephes polynomial `P` in `r`.
+const LOWEST: f32 = -87.0;
+const LOG2E: f32 = std::f32::consts::LOG2_E;
+const LN2_HI: f32 = 0.693_359_4;
+const LN2_LO: f32 = -2.121_944_4e-4;
+const ROUND: f32 = 12_582_912.0;
+const P: [f32; 6] = [
+    1.987_569_1e-4,
+    1.398_199_9e-3,
+    8.333_452e-3,
+    4.166_579_6e-2,
+    0.166_666_65,
+    0.5,
+];
+
+/// `exp(x)`, for the `x ≤ 0` softmax feeds it (any finite x below 88 works); 0 below −87 and for −∞.
 #[inline(always)]
-fn exp_f32(x: f32) -> f32 {
-    const LOG2E: f32 = std::f32::consts::LOG2_E;
-    const LN2_HI: f32 = 0.693_359_4;
-    const LN2_LO: f32 = -2.121_944_4e-4;
-    const ROUND: f32 = 12_582_912.0; // 1.5 · 2^23: adding it rounds to an integer held in the low mantissa bits
-    let xc = x.max(-87.0);
-    let t = xc * LOG2E + ROUND;
+fn exp_f32<M: MulAdd>(x: f32) -> f32 {
+    let xc = x.max(LOWEST);
+    let t = M::mul_add(xc, LOG2E, ROUND);
     let n = t - ROUND;
-    let r = xc - n * LN2_HI - n * LN2_LO;
-    let mut p = 1.987_569_1e-4_f32;
-    p = p * r + 1.398_199_9e-3;
-    p = p * r + 8.333_452e-3;
-    p = p * r + 4.166_579_6e-2;
-    p = p * r + 0.166_666_65;
-    p = p * r + 0.5;
-    let y = p * r * r + r + 1.0;
+    let r = M::mul_add(-n, LN2_LO, M::mul_add(-n, LN2_HI, xc));
+    let mut p = M::mul_add(P[0], r, P[1]);
+    for c in &P[2..] {
+        p = M::mul_add(p, r, *c);
+    }
+    let y = M::mul_add(p, r * r, r) + 1.0;
     let pow2 = f32::from_bits(((t.to_bits() as i32 - 0x4B40_0000 + 127) << 23) as u32);
-    if x < -87.0 {
+    if x < LOWEST {
         0.0
     } else {
         y * pow2
@@ -38,7 +76,7 @@ fn exp_f32(x: f32) -> f32 {
 /// `exp(x)` for `x ≤ 0` (0 below −87.3), vectorisable: for kernels elsewhere (SiLU's sigmoid).
 #[inline(always)]
 pub(crate) fn exp_nonpositive(x: f32) -> f32 {
-    exp_f32(x)
+    exp_f32::<Separate>(x)
 }
 
 /// The row's maximum (−∞ for an empty or all −∞ row).
@@ -60,12 +98,15 @@ fn row_max(row: &[f32]) -> f32 {
         .fold(f32::NEG_INFINITY, |m, &v| if v > m { v } else { m })
 }
 
-/// `exp(scale · (x − max))` written to `out` (as `T`) while summing; returns the row sum. Portable version.
+/// `exp(scale · (x − max))` written to `out` (as `T`) while summing; returns the row sum. Portable version,
+/// compiled again with FMA for AVX2 ([`exp_row_avx2`]). Every element of `out` is written.
 #[inline(always)]
-fn exp_row_impl<T: Elem>(row: &[f32], out: &mut [T], scale: f32) -> f32 {
+fn exp_row_impl<T: Elem, M: MulAdd>(row: &[f32], out: &mut [MaybeUninit<T>], scale: f32) -> f32 {
     let max = row_max(row);
     if max == f32::NEG_INFINITY {
-        out.iter_mut().for_each(|o| *o = T::from_f(0.0));
+        out.iter_mut().for_each(|o| {
+            o.write(T::from_f(0.0));
+        });
         return 0.0;
     }
     let mut lanes = [0f32; 16];
@@ -74,15 +115,15 @@ fn exp_row_impl<T: Elem>(row: &[f32], out: &mut [T], scale: f32) -> f32 {
     for (r, o) in (&mut rc).zip(&mut oc) {
         for i in 0..16 {
             // The sum is of the values as stored.
-            let e = T::from_f(exp_f32((r[i] - max) * scale));
-            o[i] = e;
+            let e = T::from_f(exp_f32::<M>((r[i] - max) * scale));
+            o[i].write(e);
             lanes[i] += e.f();
         }
     }
     let mut sum: f32 = lanes.iter().sum();
     for (r, o) in rc.remainder().iter().zip(oc.into_remainder()) {
-        let e = T::from_f(exp_f32((*r - max) * scale));
-        *o = e;
+        let e = T::from_f(exp_f32::<M>((*r - max) * scale));
+        o.write(e);
         sum += e.f();
     }
     sum
@@ -94,6 +135,7 @@ fn exp_row_impl<T: Elem>(row: &[f32], out: &mut [T], scale: f32) -> f32 {
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod avx512 {
     use std::arch::x86_64::*;
+    use std::mem::MaybeUninit;
 
     /// 16 lanes of a model dtype as f32: f32 as it is, or bf16 (rounded to nearest even on the way out). The
     /// rounding has no NaN case: these kernels only round values computed from finite inputs or quiet NaNs.
@@ -151,21 +193,21 @@ pub(crate) mod avx512 {
     /// `exp(x)` on 16 lanes, the steps of [`super::exp_f32`] with fused multiply-adds; 0 below −87.
     #[inline(always)]
     pub(crate) unsafe fn exp16(x: __m512) -> __m512 {
+        use super::{LN2_HI, LN2_LO, LOG2E, LOWEST, P, ROUND};
         let c = _mm512_set1_ps;
-        let xc = _mm512_max_ps(x, c(-87.0));
-        let t = _mm512_fmadd_ps(xc, c(std::f32::consts::LOG2_E), c(12_582_912.0));
-        let n = _mm512_sub_ps(t, c(12_582_912.0));
-        let r = _mm512_fnmadd_ps(n, c(0.693_359_4), xc);
-        let r = _mm512_fnmadd_ps(n, c(-2.121_944_4e-4), r);
-        let mut p = _mm512_fmadd_ps(c(1.987_569_1e-4), r, c(1.398_199_9e-3));
-        p = _mm512_fmadd_ps(p, r, c(8.333_452e-3));
-        p = _mm512_fmadd_ps(p, r, c(4.166_579_6e-2));
-        p = _mm512_fmadd_ps(p, r, c(0.166_666_65));
-        p = _mm512_fmadd_ps(p, r, c(0.5));
+        let xc = _mm512_max_ps(x, c(LOWEST));
+        let t = _mm512_fmadd_ps(xc, c(LOG2E), c(ROUND));
+        let n = _mm512_sub_ps(t, c(ROUND));
+        let r = _mm512_fnmadd_ps(n, c(LN2_HI), xc);
+        let r = _mm512_fnmadd_ps(n, c(LN2_LO), r);
+        let mut p = _mm512_fmadd_ps(c(P[0]), r, c(P[1]));
+        for k in &P[2..] {
+            p = _mm512_fmadd_ps(p, r, c(*k));
+        }
         let y = _mm512_add_ps(_mm512_fmadd_ps(p, _mm512_mul_ps(r, r), r), c(1.0));
         let bits = _mm512_add_epi32(_mm512_castps_si512(t), _mm512_set1_epi32(127 - 0x4B40_0000));
         let e = _mm512_mul_ps(y, _mm512_castsi512_ps(_mm512_slli_epi32::<23>(bits)));
-        let below = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(x, c(-87.0));
+        let below = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(x, c(LOWEST));
         _mm512_mask_mov_ps(e, below, _mm512_setzero_ps())
     }
 
@@ -174,18 +216,20 @@ pub(crate) mod avx512 {
     #[target_feature(enable = "avx512f")]
     pub(super) unsafe fn exp_row<T: Lanes + super::Elem>(
         row: &[f32],
-        out: &mut [T],
+        out: &mut [MaybeUninit<T>],
         scale: f32,
     ) -> f32 {
         let max = super::row_max(row);
         if max == f32::NEG_INFINITY {
-            out.iter_mut().for_each(|o| *o = T::from_f(0.0));
+            out.iter_mut().for_each(|o| {
+                o.write(T::from_f(0.0));
+            });
             return 0.0;
         }
         let (vmax, vscale) = (_mm512_set1_ps(max), _mm512_set1_ps(scale));
         let mut acc = _mm512_setzero_ps();
         let full = row.len() / 16 * 16;
-        let (src, dst) = (row.as_ptr(), out.as_mut_ptr());
+        let (src, dst) = (row.as_ptr(), out.as_mut_ptr() as *mut T);
         let mut i = 0;
         while i < full {
             let x = _mm512_mul_ps(_mm512_sub_ps(_mm512_loadu_ps(src.add(i)), vmax), vscale);
@@ -194,31 +238,33 @@ pub(crate) mod avx512 {
         }
         let mut sum = _mm512_reduce_add_ps(acc);
         for (r, o) in row[full..].iter().zip(&mut out[full..]) {
-            let e = T::from_f(super::exp_f32((*r - max) * scale));
-            *o = e;
+            let e = T::from_f(super::exp_f32::<super::Fused>((*r - max) * scale));
+            o.write(e);
             sum += e.f();
         }
         sum
     }
 }
 
-/// One row: `exp(scale · (x − rowmax))` into `out`, returning the sum of the values as stored.
-type RowKernel<T> = fn(&[f32], &mut [T], f32) -> f32;
+/// One row: `exp(scale · (x − rowmax))` into every element of `out`, returning the sum of the values as stored.
+type RowKernel<T> = fn(&[f32], &mut [MaybeUninit<T>], f32) -> f32;
 
+/// The portable loop with fused multiply-adds (`mul_add` is `vfmadd` in a function compiled with FMA; the
+/// loop without them ran the full-attention softmax at 60 % of this speed on Zen 3).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn exp_row_avx2<T: Elem>(row: &[f32], out: &mut [T], scale: f32) -> f32 {
-    exp_row_impl(row, out, scale)
+unsafe fn exp_row_avx2<T: Elem>(row: &[f32], out: &mut [MaybeUninit<T>], scale: f32) -> f32 {
+    exp_row_impl::<T, Fused>(row, out, scale)
 }
 
-/// The portable loop, compiled for AVX2 where the CPU has it.
+/// The portable loop, compiled for AVX2 with FMA where the CPU has them.
 fn portable_kernel<T: Elem>() -> RowKernel<T> {
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
         // SAFETY: the CPU supports the features the function was compiled for.
         return |r, o, s| unsafe { exp_row_avx2(r, o, s) };
     }
-    exp_row_impl::<T>
+    exp_row_impl::<T, Separate>
 }
 
 /// The AVX-512 kernel where the CPU has AVX-512F, else the portable loop.
@@ -253,21 +299,28 @@ fn exp_rows_typed<T: Elem>(
     exp_row: RowKernel<T>,
 ) -> Result<(Tensor, Tensor)> {
     let rows = data.len() / n.max(1);
-    let mut out: Vec<T> = vec![T::from_f(0.0); data.len()];
+    // Not zeroed first: every element is written below (a full-attention block's weights are 16 MiB a chunk,
+    // and zeroing them was a pass of its own).
+    let mut out: Vec<T> = Vec::with_capacity(data.len());
     let mut inv = vec![0f32; rows];
     data.par_chunks(n.max(1))
-        .zip(out.par_chunks_mut(n.max(1)))
+        .zip(out.spare_capacity_mut()[..data.len()].par_chunks_mut(n.max(1)))
         .zip(inv.par_iter_mut())
         .enumerate()
         .for_each(|(row, ((r, o), s))| {
-            // Masked keys keep the zeros the output starts with.
             let visible = match causal {
                 Some(c) => (c.first + row % c.queries.max(1) + 1).min(n),
                 None => n,
             };
-            let sum = exp_row(&r[..visible], &mut o[..visible], scale);
+            let (seen, masked) = o.split_at_mut(visible);
+            masked.iter_mut().for_each(|o| {
+                o.write(T::from_f(0.0));
+            });
+            let sum = exp_row(&r[..visible], seen, scale);
             *s = if sum > 0.0 { 1.0 / sum } else { 0.0 };
         });
+    // SAFETY: every row's elements were written above (the visible keys by the kernel, the masked ones as 0).
+    unsafe { out.set_len(data.len()) };
     let mut inv_shape = shape.to_vec();
     *inv_shape.last_mut().expect("rank ≥ 1") = 1;
     Ok((
@@ -331,27 +384,40 @@ mod tests {
     use super::*;
     use candle_core::Device;
 
-    #[test]
-    fn exp_is_within_two_ulp_of_libm() {
+    /// Runs one row kernel into a fresh output.
+    fn run<T: Elem>(kernel: RowKernel<T>, row: &[f32], scale: f32) -> (Vec<T>, f32) {
+        let mut out = Vec::with_capacity(row.len());
+        let sum = kernel(row, &mut out.spare_capacity_mut()[..row.len()], scale);
+        // SAFETY: a row kernel writes every element of its output.
+        unsafe { out.set_len(row.len()) };
+        (out, sum)
+    }
+
+    fn exp_within_two_ulp_of_libm<M: MulAdd>() {
         let mut x = -87.0f32;
         let mut worst = 0u32;
         while x <= 0.0 {
-            let (a, b) = (exp_f32(x), x.exp());
+            let (a, b) = (exp_f32::<M>(x), x.exp());
             worst = worst.max((a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs() as u32);
             x += 0.000_731;
         }
         assert!(worst <= 2, "{worst} ulp");
-        assert_eq!(exp_f32(f32::NEG_INFINITY), 0.0);
-        assert_eq!(exp_f32(-100.0), 0.0);
-        assert_eq!(exp_f32(0.0), 1.0);
+        assert_eq!(exp_f32::<M>(f32::NEG_INFINITY), 0.0);
+        assert_eq!(exp_f32::<M>(-100.0), 0.0);
+        assert_eq!(exp_f32::<M>(0.0), 1.0);
+    }
+
+    #[test]
+    fn exp_is_within_two_ulp_of_libm_with_and_without_fused_multiply_adds() {
+        exp_within_two_ulp_of_libm::<Separate>();
+        exp_within_two_ulp_of_libm::<Fused>();
     }
 
     #[test]
     fn the_kernel_this_cpu_runs_matches_libm_and_rounds_as_half_does() {
         // 0 down to −88.9, not a multiple of 16 long: the vector loop, its tail and the underflow to 0.
         let row: Vec<f32> = (0..4099).map(|i| -(i as f32) * 0.0217).collect();
-        let mut f = vec![0f32; row.len()];
-        let sum = fast_kernel::<f32>()(&row, &mut f, 1.0);
+        let (f, sum) = run(fast_kernel::<f32>(), &row, 1.0);
         for (x, e) in row.iter().zip(&f) {
             if *x < -87.0 {
                 assert_eq!(*e, 0.0, "exp({x})");
@@ -363,16 +429,14 @@ mod tests {
         let want: f64 = f.iter().map(|&e| e as f64).sum();
         assert!((sum as f64 - want).abs() < 1e-5 * want, "{sum} vs {want}");
         // bf16 output: the f32 values rounded to nearest even, and the sum is of the rounded values.
-        let mut b = vec![half::bf16::ZERO; row.len()];
-        let bsum = fast_kernel::<half::bf16>()(&row, &mut b, 1.0);
+        let (b, bsum) = run(fast_kernel::<half::bf16>(), &row, 1.0);
         for (e, b) in f.iter().zip(&b) {
             assert_eq!(*b, half::bf16::from_f32(*e));
         }
         let want: f64 = b.iter().map(|&e| e.to_f64()).sum();
         assert!((bsum as f64 - want).abs() < 1e-5 * want);
-        // The portable loop agrees with the vector kernel (its own exponential has no fused multiply-adds).
-        let mut p = vec![0f32; row.len()];
-        let psum = portable_kernel::<f32>()(&row, &mut p, 1.0);
+        // The baseline loop (no fused multiply-adds) agrees with the kernel this CPU runs.
+        let (p, psum) = run(exp_row_impl::<f32, Separate>, &row, 1.0);
         for (a, b) in f.iter().zip(&p) {
             assert!(
                 (a.to_bits() as i64 - b.to_bits() as i64).abs() <= 2,
@@ -382,8 +446,7 @@ mod tests {
         assert!((psum - sum).abs() <= 1e-5 * sum);
         // The scale multiplies the distance to the row maximum.
         let shifted: Vec<f32> = row.iter().map(|x| x + 3.0).collect();
-        let mut g = vec![0f32; row.len()];
-        fast_kernel::<f32>()(&shifted, &mut g, 0.5);
+        let (g, _) = run(fast_kernel::<f32>(), &shifted, 0.5);
         for (x, e) in row.iter().zip(&g) {
             let want = (x * 0.5).exp();
             assert!(
