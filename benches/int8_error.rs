@@ -43,15 +43,18 @@ fn run(
             WeightsChoice::Auto,
         )
     };
-    // bf16 products where the CPU has none on oneDNN: candle's emulation (slow, but the same rounding).
-    let compute = resolve(BackendKind::Auto)
-        .or_else(|e| {
+    // bf16 products where the CPU has none on oneDNN: candle's emulation (slow, but the same rounding). Any
+    // other failure is the run's own.
+    let compute = match resolve(BackendKind::Auto) {
+        Err(e) if matches!(dtype, DTypeChoice::Bf16) => {
             eprintln!("{e}: comparing on candle instead");
             resolve(BackendKind::Candle)
-        })
-        .unwrap()
-        .with_quantize(quantize)
-        .unwrap();
+        }
+        other => other,
+    }
+    .unwrap()
+    .with_quantize(quantize)
+    .unwrap();
     let profile = Profile::load("gta1-7b").unwrap();
     let g = Grounder::load(
         dir,
