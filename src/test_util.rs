@@ -37,3 +37,19 @@ pub fn max_diff(a: &Tensor, b: &Tensor) -> f32 {
     let b = b.to_dtype(DType::F32).unwrap();
     max_abs(&(a - b).unwrap())
 }
+
+/// Every element of a tensor as f32, in row-major order (tests compare them as plain vectors).
+pub trait Values {
+    fn values(&self) -> Vec<f32>;
+}
+
+impl Values for Tensor {
+    fn values(&self) -> Vec<f32> {
+        self.to_dtype(DType::F32)
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1()
+            .unwrap()
+    }
+}

@@ -698,7 +698,7 @@ pub fn onednn_int8(lib: &'static OneDnn) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_util::rand;
+    use crate::test_util::{rand, Values};
 
     fn cosine(a: &[f32], b: &[f32]) -> f32 {
         let dot: f32 = a.iter().zip(b).map(|(x, y)| x * y).sum();
@@ -723,12 +723,12 @@ mod tests {
                 .unwrap()
                 .gelu_erf()
                 .unwrap();
-            let want = want.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            let want = want.values();
             for be in Backend::available() {
                 let l = Int8Linear::new(&w, Some(b.clone()), true, be).unwrap();
                 let got = l.forward(&x).unwrap();
                 assert_eq!(got.dims(), &[rows, n]);
-                let got = got.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+                let got = got.values();
                 let c = cosine(&want, &got);
                 assert!(c > 0.999, "{be:?} rows {rows}: cosine {c}");
                 // Large activations (|x| up to 300) must not saturate the integer sums.
@@ -740,10 +740,7 @@ mod tests {
                     .unwrap();
                 let l = Int8Linear::new(&w, Some(b.clone()), false, be).unwrap();
                 let got_big = l.forward(&big).unwrap();
-                let c = cosine(
-                    &want_big.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
-                    &got_big.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
-                );
+                let c = cosine(&want_big.values(), &got_big.values());
                 assert!(c > 0.999, "{be:?} rows {rows}, large inputs: cosine {c}");
             }
         }
@@ -762,33 +759,16 @@ mod tests {
         }
         let x = Tensor::new(x, &Device::Cpu).unwrap();
         let w = rand(&[n, k], 12, 1);
-        let want = x
-            .matmul(&w.t().unwrap())
-            .unwrap()
-            .flatten_all()
-            .unwrap()
-            .to_vec1::<f32>()
-            .unwrap();
+        let want = x.matmul(&w.t().unwrap()).unwrap().values();
         for be in Backend::available() {
             let l = Int8Linear::new(&w, None, false, be).unwrap();
-            let got = l
-                .forward(&x)
-                .unwrap()
-                .flatten_all()
-                .unwrap()
-                .to_vec1::<f32>()
-                .unwrap();
+            let got = l.forward(&x).unwrap().values();
             let c = cosine(&want, &got);
             eprintln!("outlier channels, {be:?}: cosine {c}");
             assert!(c > 0.9995, "{be:?}: {c}");
         }
         assert_eq!(
-            outlier_channels(
-                &x.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
-                rows,
-                k,
-                &[]
-            ),
+            outlier_channels(&x.values(), rows, k, &[]),
             vec![901, 1100, 300, 7]
         );
     }
@@ -833,11 +813,7 @@ mod tests {
         let exact = ExactInputs::from_gain(&gain, 1);
         for rows in [1usize, 3, 40] {
             let mut only = vec![0f32; rows * k];
-            let mut mixed = rand(&[rows, k], 33, 1)
-                .flatten_all()
-                .unwrap()
-                .to_vec1::<f32>()
-                .unwrap();
+            let mut mixed = rand(&[rows, k], 33, 1).values();
             for r in 0..rows {
                 only[r * k + 5] = 80.0 + r as f32;
                 only[r * k + 70] = -30.0;
@@ -914,13 +890,7 @@ mod tests {
             let w = Tensor::full(0.5f32, (8, k), &Device::Cpu).unwrap();
             for be in Backend::available() {
                 let l = Int8Linear::new(&w, None, false, be).unwrap();
-                let got = l
-                    .forward(&x)
-                    .unwrap()
-                    .flatten_all()
-                    .unwrap()
-                    .to_vec1::<f32>()
-                    .unwrap();
+                let got = l.forward(&x).unwrap().values();
                 for v in got {
                     assert!((v - sign * k as f32).abs() < 1e-3 * k as f32, "{be:?}: {v}");
                 }

@@ -508,23 +508,22 @@ mod tests {
                     intermediate: inter,
                 };
                 let x = rand(&[38, hidden], 6, 1);
-                // One block unless int8; int8 splits only past the budget.
-                assert_eq!(
-                    mlp.block_rows(100_000),
-                    if products.quantize == Quantize::Int8 {
-                        100_000usize.div_ceil((100_000 * 3 * inter).div_ceil(MLP_BLOCK_ELEMENTS))
-                    } else {
-                        100_000
+                // Blocks at the 7B shapes (only the intermediate size counts): under int8 a 2,800-token
+                // prefill (18,944: 159 M elements) is two blocks of 1,400, a 1080p vision pass (3,420 × 10,764
+                // patches: 110 M) one block, and no block is under 256 rows; the other paths keep one block.
+                let int8 = products.quantize == Quantize::Int8;
+                let at = |intermediate, rows| {
+                    GatedMlp {
+                        gate_up: Linear::new(gu.clone(), None, Epilogue::None, products).unwrap(),
+                        down: Linear::new(down.clone(), None, Epilogue::None, products).unwrap(),
+                        intermediate,
                     }
-                );
-                assert_eq!(
-                    mlp.block_rows(38),
-                    38.max(if products.quantize == Quantize::Int8 {
-                        256
-                    } else {
-                        0
-                    })
-                );
+                    .block_rows(rows)
+                };
+                assert_eq!(at(18_944, 2_800), if int8 { 1_400 } else { 2_800 });
+                assert_eq!(at(3_420, 10_764), 10_764);
+                assert_eq!(at(18_944, 100_000), if int8 { 2_326 } else { 100_000 });
+                assert_eq!(mlp.block_rows(38), if int8 { 256 } else { 38 });
                 let whole = mlp.forward_rows(&x).unwrap();
                 let blocks = mlp.forward_in_blocks(&x, 7).unwrap();
                 assert_eq!(blocks.dims(), whole.dims());
