@@ -2,7 +2,9 @@
 //! at a decoder prefill shape (2,783 × 3,584 → 18,944), through [`Linear`] as the model runs it: the default
 //! weights of this CPU (bf16 widened for f32 products where bf16 is not native), f32 weights, and
 //! `--quantize int8`; and the integer product alone (oneDNN `u8·s8 → s32`), to tell the kernel from the
-//! quantization passes around it. Prints GFLOP/s, best of `GTA1_BENCH_RUNS` (default 3).
+//! quantization passes around it; on candle also candle's own quantized matmul (`QMatMul`, Q8_0: blocks of 32
+//! weights with an f16 scale, activations quantized alike), the portable int8 path gta1 did not take. Prints
+//! GFLOP/s, best of `GTA1_BENCH_RUNS` (default 3).
 //!
 //! Run: `cargo bench --bench int8_speed` (`-- --rows R --in K --out N` for another shape).
 
@@ -84,11 +86,29 @@ fn main() {
             let mut int8 = Products::new(be, compute);
             int8.quantize = Quantize::Int8;
             row("--quantize int8", int8);
-            if let Backend::OneDnn(lib) = be {
-                integer_only(lib, m, k, n, runs, flop);
+            match be {
+                Backend::OneDnn(lib) => integer_only(lib, m, k, n, runs, flop),
+                Backend::Candle => candle_q8_0(&w, &x, runs, flop),
             }
         }
     }
+}
+
+/// candle's quantized matmul with Q8_0 weights, on the f32 activations (it quantizes them itself).
+fn candle_q8_0(w: &Tensor, x: &Tensor, runs: usize, flop: f64) {
+    use candle_core::quantized::{GgmlDType, QMatMul, QTensor};
+    let (m, k) = x.dims2().unwrap();
+    let n = w.dim(0).unwrap();
+    let q = QMatMul::from_qtensor(QTensor::quantize(w, GgmlDType::Q8_0).unwrap()).unwrap();
+    let x = x.to_dtype(DType::F32).unwrap();
+    let s = best(runs, || candle_core::Module::forward(&q, &x).unwrap());
+    println!(
+        "{:<10} {m:>6}×{k}→{n:<6} {:<34} {:>8.1} ms {:>7.1} GFLOP/s",
+        "candle",
+        "candle QMatMul, Q8_0 weights",
+        s * 1e3,
+        flop / s / 1e9,
+    );
 }
 
 /// The integer product alone, on operands already quantized.

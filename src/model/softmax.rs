@@ -17,10 +17,18 @@ pub(crate) trait MulAdd {
 }
 
 /// `a·b + c` rounded twice: vectorises on any target.
+#[cfg_attr(target_arch = "aarch64", allow(dead_code))]
 pub(crate) struct Separate;
 
 /// `a·b + c` rounded once: for kernels compiled with the `fma` target feature, where it is `vfmadd`.
 pub(crate) struct Fused;
+
+/// `a·b + c` as the target's baseline computes it fastest: one instruction on aarch64 (FMA is part of its base
+/// ISA), two on x86-64 (where FMA needs a kernel compiled for it).
+#[cfg(target_arch = "aarch64")]
+type Baseline = Fused;
+#[cfg(not(target_arch = "aarch64"))]
+type Baseline = Separate;
 
 impl MulAdd for Separate {
     #[inline(always)]
@@ -76,7 +84,7 @@ fn exp_f32<M: MulAdd>(x: f32) -> f32 {
 /// `exp(x)` for `x ≤ 0` (0 below −87.3), vectorisable: for kernels elsewhere (SiLU's sigmoid).
 #[inline(always)]
 pub(crate) fn exp_nonpositive(x: f32) -> f32 {
-    exp_f32::<Separate>(x)
+    exp_f32::<Baseline>(x)
 }
 
 /// The row's maximum (−∞ for an empty or all −∞ row).
@@ -264,7 +272,7 @@ fn portable_kernel<T: Elem>() -> RowKernel<T> {
         // SAFETY: the CPU supports the features the function was compiled for.
         return |r, o, s| unsafe { exp_row_avx2(r, o, s) };
     }
-    exp_row_impl::<T, Separate>
+    exp_row_impl::<T, Baseline>
 }
 
 /// The AVX-512 kernel where the CPU has AVX-512F, else the portable loop.
