@@ -53,9 +53,10 @@ pub fn with_random_weights_on<T>(
         })
         .collect();
     let mut products = Products::new(backend, dtype);
-    // `GTA1_QUANTIZE=int8`, as the server reads it: the same modules with int8 weights.
-    if std::env::var("GTA1_QUANTIZE").as_deref() == Ok("int8") {
-        products.quantize = gta1::backend::int8::Quantize::Int8;
+    // `GTA1_QUANTIZE`, parsed as the CLI parses it (`none` or `int8`).
+    if let Ok(v) = std::env::var("GTA1_QUANTIZE") {
+        products.quantize = <gta1::backend::int8::Quantize as clap::ValueEnum>::from_str(&v, false)
+            .unwrap_or_else(|e| panic!("GTA1_QUANTIZE={v}: {e}"));
     }
     load(
         VarBuilder::from_tensors(tensors, dtype, &Device::Cpu),

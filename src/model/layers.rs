@@ -502,24 +502,18 @@ mod tests {
                 ..f32_products
             };
             for (products, tolerance) in [(f32_products, 1e-6), (widened, 1e-6), (int8, 3e-2)] {
-                let mlp = GatedMlp {
+                let mlp_of = |intermediate| GatedMlp {
                     gate_up: Linear::new(gu.clone(), None, Epilogue::None, products).unwrap(),
                     down: Linear::new(down.clone(), None, Epilogue::None, products).unwrap(),
-                    intermediate: inter,
+                    intermediate,
                 };
+                let mlp = mlp_of(inter);
                 let x = rand(&[38, hidden], 6, 1);
                 // Blocks at the 7B shapes (only the intermediate size counts): under int8 a 2,800-token
                 // prefill (18,944: 159 M elements) is two blocks of 1,400, a 1080p vision pass (3,420 × 10,764
                 // patches: 110 M) one block, and no block is under 256 rows; the other paths keep one block.
                 let int8 = products.quantize == Quantize::Int8;
-                let at = |intermediate, rows| {
-                    GatedMlp {
-                        gate_up: Linear::new(gu.clone(), None, Epilogue::None, products).unwrap(),
-                        down: Linear::new(down.clone(), None, Epilogue::None, products).unwrap(),
-                        intermediate,
-                    }
-                    .block_rows(rows)
-                };
+                let at = |intermediate, rows| mlp_of(intermediate).block_rows(rows);
                 assert_eq!(at(18_944, 2_800), if int8 { 1_400 } else { 2_800 });
                 assert_eq!(at(3_420, 10_764), 10_764);
                 assert_eq!(at(18_944, 100_000), if int8 { 2_326 } else { 100_000 });
