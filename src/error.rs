@@ -14,6 +14,10 @@ pub enum Error {
     /// A config file is malformed or misses a required field.
     #[error("invalid config {path}: {message}")]
     Config { path: PathBuf, message: String },
+    /// The checkpoint's own code or numbers misbehaved at run time: a chat template over its budget, NaN or
+    /// infinite logits. Never the request's fault.
+    #[error("checkpoint: {0}")]
+    Checkpoint(String),
     /// A weight is absent or has the wrong shape.
     #[error("weights: {0}")]
     Weights(String),
@@ -60,6 +64,7 @@ impl Error {
             Error::Cancelled => Cause::Cancelled,
             Error::Io { .. }
             | Error::Config { .. }
+            | Error::Checkpoint(_)
             | Error::Weights(_)
             | Error::Memory(_)
             | Error::Internal(_)

@@ -138,6 +138,24 @@ fn penalize_on_device(logits: &Tensor, penalty: f32, seen: &[u32]) -> candle_cor
     logits.scatter(&idx, &penalized, 0)
 }
 
+/// Refuses logits with a NaN or an infinity: sampling from them would answer token 0 again and again
+/// (`"!!!!"`) as if nothing were wrong. One sum over the vocabulary (NaN and ±inf survive it; the logits of a
+/// real model are far below f32's range), and only that scalar leaves a GPU.
+fn check_finite(logits: &Tensor, step: usize) -> Result<()> {
+    let sum = logits
+        .to_dtype(candle_core::DType::F32)?
+        .sum_all()?
+        .to_scalar::<f32>()?;
+    if sum.is_finite() {
+        return Ok(());
+    }
+    Err(crate::Error::Checkpoint(format!(
+        "the model produced NaN or infinite logits at generation step {step}: the checkpoint's weights or \
+         configs hold non-finite or out-of-range values (check them with safetensors), or the compute dtype \
+         overflowed (try --dtype f32)"
+    )))
+}
+
 /// Generates from the logits of the last prompt position. `context` is the prompt's ids (for the repetition
 /// penalty). `on_token` sees each kept token and returns `false` to cancel.
 pub fn generate(
@@ -156,6 +174,7 @@ pub fn generate(
     let mut finish = FinishReason::Length;
     let mut logprobs = Vec::new();
     for step in 0..params.max_new_tokens {
+        check_finite(&logits, step)?;
         let raw = match params.logprobs {
             Some(_) => Some(logits.to_vec1::<f32>()?),
             None => None,

@@ -65,14 +65,14 @@ struct BenchArgs {
     #[arg(long, value_enum, default_value_t = RemoteApiChoice::Chat)]
     remote_api: RemoteApiChoice,
     /// Concurrent requests per endpoint (remote mode).
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, value_parser = within::<1, 1024>)]
     concurrency: usize,
     #[arg(long)]
     limit: Option<usize>,
     /// Keep samples whose label matches, e.g. split=web, ui_type=icon, group=CAD, category=refusal.
     #[arg(long = "filter")]
     filters: Vec<String>,
-    #[arg(long)]
+    #[arg(long, value_parser = pixels)]
     max_pixels: Option<usize>,
     #[command(flatten)]
     compute: ComputeArgs,
@@ -109,19 +109,19 @@ struct ServeArgs {
     #[arg(long, env = "GTA1_API_KEY")]
     api_key: Option<String>,
     /// Requests admitted at once (queued + running); beyond it the server answers 429.
-    #[arg(long, env = "GTA1_MAX_CONCURRENT_REQUESTS", default_value_t = 16)]
+    #[arg(long, env = "GTA1_MAX_CONCURRENT_REQUESTS", default_value_t = 16, value_parser = within::<1, 65_536>)]
     max_concurrent_requests: usize,
     /// Largest request body in bytes (413 beyond).
-    #[arg(long, env = "GTA1_MAX_BODY_BYTES", default_value_t = 32 * 1024 * 1024)]
+    #[arg(long, env = "GTA1_MAX_BODY_BYTES", default_value_t = 32 * 1024 * 1024, value_parser = within::<1024, { 1 << 32 }>)]
     max_body_bytes: usize,
     /// Largest decoded image in pixels, checked from the header before decoding.
-    #[arg(long, env = "GTA1_MAX_IMAGE_PIXELS", default_value_t = 100_000_000)]
+    #[arg(long, env = "GTA1_MAX_IMAGE_PIXELS", default_value_t = 100_000_000, value_parser = within_u64::<1, { 1 << 32 }>)]
     max_image_pixels: u64,
     /// max_tokens of a request that gives none.
-    #[arg(long, env = "GTA1_DEFAULT_MAX_TOKENS", default_value_t = 100)]
+    #[arg(long, env = "GTA1_DEFAULT_MAX_TOKENS", default_value_t = 100, value_parser = within::<1, { 1 << 24 }>)]
     default_max_tokens: usize,
     /// Optional cap on max_tokens; by default any value that fits the context is accepted, as vLLM does.
-    #[arg(long, env = "GTA1_MAX_NEW_TOKENS_LIMIT")]
+    #[arg(long, env = "GTA1_MAX_NEW_TOKENS_LIMIT", value_parser = within::<1, { 1 << 24 }>)]
     max_new_tokens_limit: Option<usize>,
     /// Seconds (decimals allowed) from admission to the answer, image downloads included; then 504 and the
     /// job is cancelled.
@@ -139,17 +139,17 @@ struct ServeArgs {
     #[arg(long, env = "GTA1_WRITE_TIMEOUT", default_value_t = 30.0)]
     write_timeout: f64,
     /// Connections open at once; more wait in the listen backlog.
-    #[arg(long, env = "GTA1_MAX_CONNECTIONS", default_value_t = 1024)]
+    #[arg(long, env = "GTA1_MAX_CONNECTIONS", default_value_t = 1024, value_parser = within::<1, { 1 << 20 }>)]
     max_connections: usize,
     /// Images in one request (400 beyond), checked before any is fetched.
-    #[arg(long, env = "GTA1_MAX_IMAGES_PER_REQUEST", default_value_t = 8)]
+    #[arg(long, env = "GTA1_MAX_IMAGES_PER_REQUEST", default_value_t = 8, value_parser = within::<1, 1024>)]
     max_images_per_request: usize,
     /// Bytes of all images of one request together (400 beyond).
-    #[arg(long, env = "GTA1_MAX_TOTAL_IMAGE_BYTES", default_value_t = 64 * 1024 * 1024)]
+    #[arg(long, env = "GTA1_MAX_TOTAL_IMAGE_BYTES", default_value_t = 64 * 1024 * 1024, value_parser = within::<1, { 1 << 34 }>)]
     max_total_image_bytes: usize,
     /// Largest `max_pixels` a request may ask for (400 beyond); default: the larger of the profile's
     /// max_pixels and Qwen2.5-VL's 12,845,056.
-    #[arg(long, env = "GTA1_MAX_PIXELS_LIMIT")]
+    #[arg(long, env = "GTA1_MAX_PIXELS_LIMIT", value_parser = pixels)]
     max_pixels_limit: Option<usize>,
     /// Allow http(s) image URLs (private addresses are refused unless --allow-private-image-hosts).
     #[arg(long, env = "GTA1_ALLOW_REMOTE_IMAGES")]
@@ -162,11 +162,11 @@ struct ServeArgs {
     #[arg(long, env = "GTA1_ALLOWED_LOCAL_MEDIA_PATH")]
     allowed_local_media_path: Option<PathBuf>,
     /// Vision encodings of recent screenshots kept for reuse (0 disables).
-    #[arg(long, env = "GTA1_IMAGE_CACHE_SIZE", default_value_t = 16)]
+    #[arg(long, env = "GTA1_IMAGE_CACHE_SIZE", default_value_t = 16, value_parser = within::<0, 65_536>)]
     image_cache_size: usize,
     /// Megabytes of prompt-prefix keys/values kept for reuse (0 disables): a repeated system prompt +
     /// screenshot only runs its new tokens.
-    #[arg(long, env = "GTA1_PREFIX_CACHE_MB", default_value_t = 1024)]
+    #[arg(long, env = "GTA1_PREFIX_CACHE_MB", default_value_t = 1024, value_parser = within::<0, { 1 << 22 }>)]
     prefix_cache_mb: usize,
     /// Log as JSON lines.
     #[arg(long, env = "GTA1_LOG_JSON")]
@@ -187,11 +187,11 @@ struct GroundArgs {
     /// Profile name (see `gta1 models`) or path to a profile .toml; detected from the model when omitted.
     #[arg(long, env = "GTA1_PROFILE")]
     profile: Option<String>,
-    #[arg(long)]
+    #[arg(long, value_parser = pixels)]
     max_pixels: Option<usize>,
-    #[arg(long)]
+    #[arg(long, value_parser = pixels)]
     min_pixels: Option<usize>,
-    #[arg(long)]
+    #[arg(long, value_parser = within::<1, { 1 << 24 }>)]
     max_new_tokens: Option<usize>,
     #[command(flatten)]
     compute: ComputeArgs,
@@ -252,7 +252,7 @@ struct ComputeArgs {
     #[arg(long, env = "GTA1_QUANTIZE", value_enum, default_value_t = Quantize::None)]
     quantize: Quantize,
     /// Worker threads for the products and element-wise ops (default: the cores available).
-    #[arg(long, env = "GTA1_THREADS")]
+    #[arg(long, env = "GTA1_THREADS", value_parser = within::<1, 4096>)]
     threads: Option<usize>,
     /// Device: auto (the first CUDA GPU when this build has CUDA and the driver shows one, else the CPU), cpu,
     /// cuda or cuda:N.
@@ -534,16 +534,38 @@ fn serve(args: ServeArgs) -> CliResult<()> {
     Ok(())
 }
 
-/// A positive number of seconds (decimals allowed) from a flag.
+/// A positive number of seconds (decimals allowed) from a flag, at most a week.
 fn seconds(flag: &str, v: f64) -> CliResult<std::time::Duration> {
     std::time::Duration::try_from_secs_f64(v)
         .ok()
-        .filter(|d| !d.is_zero())
+        .filter(|d| !d.is_zero() && d.as_secs() <= 7 * 24 * 3600)
         .ok_or_else(|| {
             usage(format!(
-                "{flag} must be a positive number of seconds, got {v}"
+                "{flag} must be a positive number of seconds, at most 604800 (a week), got {v}"
             ))
         })
+}
+
+/// A whole number in `LO..=HI` for a count or size flag (clap names the flag and exits 2 otherwise): the
+/// bounds keep the allocations and the arithmetic sized from flags far from overflow.
+fn within<const LO: u64, const HI: u64>(s: &str) -> Result<usize, String> {
+    within_u64::<LO, HI>(s).map(|v| v as usize)
+}
+
+fn within_u64<const LO: u64, const HI: u64>(s: &str) -> Result<u64, String> {
+    let v: u64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?} is not a whole number (expected {LO} to {HI})"))?;
+    if !(LO..=HI).contains(&v) {
+        return Err(format!("{v} is out of range: expected {LO} to {HI}"));
+    }
+    Ok(v)
+}
+
+/// A pixel count (`--max-pixels`, `--min-pixels`, `--max-pixels-limit`).
+fn pixels(s: &str) -> Result<usize, String> {
+    within::<1, { gta1::model::config::bounds::PIXELS as u64 }>(s)
 }
 
 fn ground(args: GroundArgs) -> CliResult<u8> {

@@ -251,6 +251,15 @@ fn bad_inputs_get_clear_errors_and_the_server_keeps_working() {
             "max_tokens",
         ),
         (
+            // 2^64-1 once wrapped the context check (prompt + max_tokens) into a pass.
+            "max_tokens at u64::MAX",
+            "/v1/chat/completions",
+            json!({"messages": [{"role": "user", "content": "x"}], "max_tokens": u64::MAX})
+                .to_string(),
+            400,
+            "max_tokens",
+        ),
+        (
             "n = 0",
             "/v1/chat/completions",
             json!({"messages": [{"role": "user", "content": "x"}], "n": 0}).to_string(),

@@ -258,10 +258,18 @@ impl Backend {
 ///
 /// Must run before [`Backend::select`] and before other threads read the environment (call it first in main).
 pub fn configure_threads(threads: Option<usize>) -> usize {
-    let n = threads
-        .filter(|&n| n > 0)
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    // More threads than cores only adds contention (3,000 threads left a 0.1 s call unfinished after 20 s).
+    let n = match threads.filter(|&n| n > 0) {
+        Some(n) if n > cores => {
+            tracing::warn!("--threads {n} is more than the {cores} cores available; using {cores}");
+            cores
+        }
+        Some(n) => n,
+        None => cores,
+    };
     // SAFETY (set_var): called at start-up, before the program starts threads that read the environment.
+    let threads = threads.map(|_| n);
     if threads.is_some() || std::env::var_os("OMP_NUM_THREADS").is_none() {
         std::env::set_var("OMP_NUM_THREADS", n.to_string());
     }

@@ -69,8 +69,14 @@ fn bad(path: &Path, msg: impl std::fmt::Display) -> Error {
     Error::Input(format!("{}: {msg}", path.display()))
 }
 
+/// A dataset's JSON file (the user's own files, not a checkpoint's: read as they are).
+fn read_dataset_json(path: &Path) -> Result<Value> {
+    let text = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    serde_json::from_slice(&text).map_err(|e| bad(path, format!("not valid JSON: {e}")))
+}
+
 fn read_list(path: &Path) -> Result<Vec<Value>> {
-    match crate::model::config::read_json(path)? {
+    match read_dataset_json(path)? {
         Value::Array(a) => Ok(a),
         _ => Err(bad(path, "expected a JSON list of samples")),
     }
@@ -350,7 +356,7 @@ fn load_osworld(path: &Path, images: Option<&Path>) -> Result<Vec<Sample>> {
     let mut cats: BTreeMap<String, Vec<String>> = BTreeMap::new();
     let cpath = dir.join("classification_result.json");
     if cpath.exists() {
-        let v = crate::model::config::read_json(&cpath)?;
+        let v = read_dataset_json(&cpath)?;
         if let Some(obj) = v.get("classified").and_then(Value::as_object) {
             for (cat, entries) in obj {
                 for e in entries.as_array().into_iter().flatten() {

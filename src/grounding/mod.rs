@@ -151,7 +151,10 @@ impl Grounder {
         };
         tracing::info!(
             checkpoint = ?checkpoint,
-            weights = ?plan.storage,
+            weights = %match compute.quantize {
+                crate::backend::int8::Quantize::Int8 => "int8".to_string(),
+                crate::backend::int8::Quantize::None => format!("{:?}", plan.storage),
+            },
             compute = ?compute.dtype,
             quantize = compute.quantize.name(),
             needed = %footprint::human(plan.footprint.total()),

@@ -6,6 +6,7 @@
 //! 4.5x), with rope settings in `rope_scaling` or `rope_parameters` (v5). Absent keys take the transformers class
 //! defaults, which differ from the released checkpoints' values (spec §6.2, last paragraph).
 
+use super::files;
 use crate::error::{Error, Result};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -154,13 +155,26 @@ pub struct GenerationDefaults {
     pub repetition_penalty: Option<f64>,
 }
 
-/// Reads a JSON file into a [`Value`].
+/// Reads a checkpoint's JSON file into a [`Value`] (a regular file inside the checkpoint, at most
+/// [`files::Kind::Json`]'s cap: see [`files::open`]).
 pub(crate) fn read_json(path: &Path) -> Result<Value> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    serde_json::from_str(&text).map_err(|e| Error::Config {
+    let text = files::read(path, files::Kind::Json)?;
+    serde_json::from_slice(&text).map_err(|e| Error::Config {
         path: path.into(),
         message: format!("not valid JSON: {e}"),
     })
+}
+
+/// "an object", "a list", ... for error messages.
+fn json_kind(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "a list",
+        Value::Object(_) => "an object",
+    }
 }
 
 /// Looks a key up in a sequence of JSON objects, first hit wins, with a typed conversion and a clear error.
@@ -189,9 +203,19 @@ impl<'a> Lookup<'a> {
             None => Ok(default),
             Some(v) => v
                 .as_u64()
-                .map(|x| x as usize)
+                .and_then(|x| usize::try_from(x).ok())
                 .ok_or_else(|| self.err(key, "a non-negative integer", v)),
         }
+    }
+
+    /// A size or count in `lo..=hi`: the bounds keep every product and sum the model computes from sizes
+    /// within `usize` (the largest released checkpoint's values are far inside them).
+    fn count_or(&self, key: &str, default: usize, lo: usize, hi: usize) -> Result<usize> {
+        let x = self.usize_or(key, default)?;
+        if !(lo..=hi).contains(&x) {
+            return Err(self.err(key, &format!("an integer from {lo} to {hi}"), &x.into()));
+        }
+        Ok(x)
     }
 
     fn f64_or(&self, key: &str, default: f64) -> Result<f64> {
@@ -199,6 +223,20 @@ impl<'a> Lookup<'a> {
             None => Ok(default),
             Some(v) => v.as_f64().ok_or_else(|| self.err(key, "a number", v)),
         }
+    }
+
+    /// A finite number in the open interval `(lo, hi)`.
+    fn f64_in(&self, key: &str, default: f64, lo: f64, hi: f64) -> Result<f64> {
+        let x = self.f64_or(key, default)?;
+        if !(x.is_finite() && x > lo && x < hi) {
+            let got = self.raw(key).cloned().unwrap_or(Value::Null);
+            return Err(self.err(
+                key,
+                &format!("a finite number greater than {lo:e} and less than {hi:e}"),
+                &got,
+            ));
+        }
+        Ok(x)
     }
 
     fn bool_or(&self, key: &str, default: bool) -> Result<bool> {
@@ -229,16 +267,35 @@ impl<'a> Lookup<'a> {
 fn usize_list(v: &Value) -> Option<Vec<usize>> {
     v.as_array()?
         .iter()
-        .map(|x| x.as_u64().map(|x| x as usize))
+        .map(|x| x.as_u64().and_then(|x| usize::try_from(x).ok()))
         .collect()
 }
 
+/// Token ids: integers that fit `u32` (a larger one is an error, never truncated).
 fn token_ids(v: &Value) -> Option<Vec<u32>> {
+    let id = |x: &Value| x.as_u64().and_then(|x| u32::try_from(x).ok());
     match v {
-        Value::Number(n) => Some(vec![n.as_u64()? as u32]),
-        Value::Array(a) => a.iter().map(|x| x.as_u64().map(|x| x as u32)).collect(),
+        Value::Number(_) => Some(vec![id(v)?]),
+        Value::Array(a) => a.iter().map(id).collect(),
         _ => None,
     }
+}
+
+/// Bounds on sizes read from configs (see [`Lookup::count_or`]). A dimension times a dimension times a
+/// layer count stays below 2^56, so no size arithmetic downstream can overflow `usize`.
+pub mod bounds {
+    /// Hidden sizes and head dimensions.
+    pub const DIM: usize = 1 << 16;
+    /// MLP widths.
+    pub const WIDE: usize = 1 << 18;
+    /// Layers, heads, blocks.
+    pub const COUNT: usize = 1 << 10;
+    /// Vocabulary and context lengths.
+    pub const VOCAB: usize = 1 << 24;
+    /// Patch sizes, merge sizes, temporal patches.
+    pub const PATCH: usize = 1 << 8;
+    /// `min_pixels`/`max_pixels`: 134 megapixels, ten times Qwen2.5-VL's 12,845,056.
+    pub const PIXELS: usize = 1 << 27;
 }
 
 impl ModelConfig {
@@ -249,6 +306,29 @@ impl ModelConfig {
 
     /// Parses any of the three dialects of spec §6.2.
     pub fn from_value(root: &Value, path: &Path) -> Result<Self> {
+        let fail = |message: String| Error::Config {
+            path: path.into(),
+            message,
+        };
+        if !root.is_object() {
+            return Err(fail(format!(
+                "must be a JSON object of model settings, got {}",
+                json_kind(root)
+            )));
+        }
+        for key in ["text_config", "vision_config", "rope_scaling", "rope_parameters"] {
+            for scope in [Some(root), root.get("text_config")].into_iter().flatten() {
+                match scope.get(key) {
+                    None | Some(Value::Null) | Some(Value::Object(_)) => {}
+                    Some(v) => {
+                        return Err(fail(format!(
+                            "`{key}` must be an object, got {}",
+                            json_kind(v)
+                        )))
+                    }
+                }
+            }
+        }
         let empty = Value::Object(Default::default());
         let text_scope = root.get("text_config").unwrap_or(&empty);
         let vision_scope = root.get("vision_config").unwrap_or(&empty);
@@ -271,11 +351,15 @@ impl ModelConfig {
                 .chain([text_scope, root])
                 .collect(),
         };
-        let model_type = root
-            .get("model_type")
-            .and_then(|m| m.as_str())
-            .unwrap_or_default()
-            .to_string();
+        let model_type = match root.get("model_type") {
+            None | Some(Value::Null) => String::new(),
+            Some(Value::String(s)) => s.clone(),
+            Some(v) => {
+                return Err(fail(format!(
+                    "`model_type` must be a string such as \"qwen2_5_vl\", got {v}"
+                )))
+            }
+        };
         let family = match model_type.as_str() {
             "qwen2_5_vl" | "" => Family::Qwen25VL,
             "opencua" => Family::OpenCua,
@@ -289,62 +373,96 @@ impl ModelConfig {
                 })
             }
         };
-        let head_dim = {
-            let hidden = text.usize_or("hidden_size", 8192)?;
-            let heads = text.usize_or("num_attention_heads", 64)?.max(1);
-            hidden / heads
-        };
+        use bounds::*;
+        let hidden_size = text.count_or("hidden_size", 8192, 1, DIM)?;
+        let num_attention_heads = text.count_or("num_attention_heads", 64, 1, COUNT)?;
+        let head_dim = hidden_size / num_attention_heads;
         // vLLM's rule: M-RoPE exactly when the rope settings name its sections.
         let (positions, mrope_section) = match rope.raw("mrope_section") {
             Some(v) => (
                 Positions::MRope,
-                usize_list(v).ok_or_else(|| rope.err("mrope_section", "a list of integers", v))?,
+                usize_list(v)
+                    .filter(|s| s.len() == 3 && s.iter().all(|&x| x <= DIM))
+                    .ok_or_else(|| {
+                        rope.err(
+                            "mrope_section",
+                            &format!("a list of 3 integers (T, H, W) each at most {DIM}"),
+                            v,
+                        )
+                    })?,
             ),
             None => (Positions::Linear, vec![head_dim / 2, 0, 0]),
         };
         let text_cfg = TextConfig {
-            vocab_size: text.usize_or("vocab_size", 152_064)?,
-            hidden_size: text.usize_or("hidden_size", 8192)?,
-            intermediate_size: text.usize_or("intermediate_size", 29_568)?,
-            num_hidden_layers: text.usize_or("num_hidden_layers", 80)?,
-            num_attention_heads: text.usize_or("num_attention_heads", 64)?,
-            num_key_value_heads: text.usize_or("num_key_value_heads", 8)?,
-            rms_norm_eps: text.f64_or("rms_norm_eps", 1e-5)?,
-            rope_theta: rope.f64_or("rope_theta", 1_000_000.0)?,
+            vocab_size: text.count_or("vocab_size", 152_064, 1, VOCAB)?,
+            hidden_size,
+            intermediate_size: text.count_or("intermediate_size", 29_568, 1, WIDE)?,
+            num_hidden_layers: text.count_or("num_hidden_layers", 80, 1, COUNT)?,
+            num_attention_heads,
+            num_key_value_heads: text.count_or("num_key_value_heads", 8, 1, COUNT)?,
+            rms_norm_eps: text.f64_in("rms_norm_eps", 1e-5, 0.0, 1.0)?,
+            rope_theta: rope.f64_in("rope_theta", 1_000_000.0, 1.0, 1e15)?,
             positions,
             mrope_section,
-            max_position_embeddings: text.usize_or("max_position_embeddings", 32_768)?,
+            max_position_embeddings: text.count_or("max_position_embeddings", 32_768, 1, VOCAB)?,
         };
         let vision = Lookup {
             path,
             scopes: vec![vision_scope],
         };
+        // Screenshots are RGB: the patch rows are built from 3 channels.
         let in_channels = match vision.raw("in_channels") {
-            Some(_) => vision.usize_or("in_channels", 3)?,
-            None => vision.usize_or("in_chans", 3)?,
+            Some(_) => vision.count_or("in_channels", 3, 3, 3)?,
+            None => vision.count_or("in_chans", 3, 3, 3)?,
         };
+        let depth = vision.count_or("depth", 32, 1, COUNT)?;
         let vision_cfg = VisionConfig {
-            depth: vision.usize_or("depth", 32)?,
-            hidden_size: vision.usize_or("hidden_size", 3584)?,
-            intermediate_size: vision.usize_or("intermediate_size", 3420)?,
-            num_heads: vision.usize_or("num_heads", 16)?,
+            depth,
+            hidden_size: vision.count_or("hidden_size", 3584, 1, DIM)?,
+            intermediate_size: vision.count_or("intermediate_size", 3420, 1, WIDE)?,
+            num_heads: vision.count_or("num_heads", 16, 1, COUNT)?,
             in_channels,
-            out_hidden_size: vision.usize_or("out_hidden_size", 3584)?,
-            patch_size: vision.usize_or("patch_size", 14)?,
-            spatial_merge_size: vision.usize_or("spatial_merge_size", 2)?,
-            temporal_patch_size: vision.usize_or("temporal_patch_size", 2)?,
-            window_size: vision.usize_or("window_size", 112)?,
+            out_hidden_size: vision.count_or("out_hidden_size", 3584, 1, DIM)?,
+            patch_size: vision.count_or("patch_size", 14, 1, PATCH)?,
+            spatial_merge_size: vision.count_or("spatial_merge_size", 2, 1, PATCH)?,
+            temporal_patch_size: vision.count_or("temporal_patch_size", 2, 1, PATCH)?,
+            window_size: vision.count_or("window_size", 112, 1, DIM)?,
             fullatt_block_indexes: vision
                 .usize_list_or("fullatt_block_indexes", &[7, 15, 23, 31])?,
-            tokens_per_second: vision.usize_or("tokens_per_second", 4)?,
+            tokens_per_second: vision.count_or("tokens_per_second", 4, 0, DIM)?,
         };
+        if let Some(&b) = vision_cfg.fullatt_block_indexes.iter().find(|&&b| b >= depth) {
+            return Err(Error::Config {
+                path: path.into(),
+                message: format!(
+                    "`fullatt_block_indexes` names block {b}, but the vision tower has depth {depth} \
+                     (blocks 0 to {})",
+                    depth - 1
+                ),
+            });
+        }
         // Special ids live at the top level; some tools also copy them into text_config.
         let top = Lookup {
             path,
             scopes: vec![root, text_scope],
         };
+        // An id the file gives must be a token of the vocabulary; a class default is kept as it is (tiny
+        // checkpoints leave the video ids out, and nothing matches them then).
+        let vocab = text_cfg.vocab_size;
         let id = |key: &str, default: u32| -> Result<u32> {
-            Ok(top.usize_or(key, default as usize)? as u32)
+            match top.raw(key) {
+                None => Ok(default),
+                Some(v) => token_ids(v)
+                    .filter(|ids| ids.len() == 1 && v.is_number() && (ids[0] as usize) < vocab)
+                    .map(|ids| ids[0])
+                    .ok_or_else(|| {
+                        top.err(
+                            key,
+                            &format!("a token id of the vocabulary (0 to {}, vocab_size {vocab})", vocab - 1),
+                            v,
+                        )
+                    }),
+            }
         };
         let image_token_id = match family {
             Family::Qwen25VL => id("image_token_id", 151_655)?,
@@ -358,15 +476,13 @@ impl ModelConfig {
             eos_token_ids: top.ids("eos_token_id")?,
             // v5 honours only the top-level flag; 4.57 delegates to text_config (spec §4.6).
             tie_word_embeddings: top.bool_or("tie_word_embeddings", false)?,
-            architectures: root
-                .get("architectures")
-                .and_then(|a| a.as_array())
-                .map(|a| {
-                    a.iter()
-                        .filter_map(|x| x.as_str().map(String::from))
-                        .collect()
-                })
-                .unwrap_or_default(),
+            architectures: match root.get("architectures") {
+                None | Some(Value::Null) => vec![],
+                Some(v) => v
+                    .as_array()
+                    .and_then(|a| a.iter().map(|x| x.as_str().map(String::from)).collect())
+                    .ok_or_else(|| top.err("architectures", "a list of class names", v))?,
+            },
             model_type,
             family,
             text: text_cfg,
@@ -400,6 +516,7 @@ impl ModelConfig {
                 t.num_attention_heads, t.num_key_value_heads
             ));
         }
+        // Entries are at most bounds::DIM each, so the sum cannot overflow.
         if t.mrope_section.iter().sum::<usize>() * 2 != t.head_dim() {
             return fail(format!(
                 "sum(mrope_section {:?}) must equal head_dim/2 = {}",
@@ -427,6 +544,16 @@ impl ModelConfig {
                 "vision out_hidden_size {} must equal the text hidden_size {}",
                 v.out_hidden_size, t.hidden_size
             ));
+        }
+        let vocab = t.vocab_size;
+        // Ids given in the file were checked as they were read; eos ids are always given.
+        for (key, id) in self.eos_token_ids.iter().map(|&i| ("eos_token_id", i)) {
+            if id as usize >= vocab {
+                return fail(format!(
+                    "`{key}` {id} is not a token of the vocabulary (vocab_size {vocab}: ids 0 to {})",
+                    vocab - 1
+                ));
+            }
         }
         if v.spatial_merge_size == 0 || v.patch_size == 0 || v.window_merged() == 0 {
             return fail(format!(
@@ -459,15 +586,22 @@ impl PreprocessorConfig {
             path,
             scopes: vec![size],
         };
+        use bounds::{PATCH, PIXELS};
         let min_pixels = match direct.raw("min_pixels") {
-            Some(_) => direct.usize_or("min_pixels", d.min_pixels)?,
-            None => sized.usize_or("shortest_edge", d.min_pixels)?,
+            Some(_) => direct.count_or("min_pixels", d.min_pixels, 1, PIXELS)?,
+            None => sized.count_or("shortest_edge", d.min_pixels, 1, PIXELS)?,
         };
         let max_pixels = match direct.raw("max_pixels") {
-            Some(_) => direct.usize_or("max_pixels", d.max_pixels)?,
-            None => sized.usize_or("longest_edge", d.max_pixels)?,
+            Some(_) => direct.count_or("max_pixels", d.max_pixels, 1, PIXELS)?,
+            None => sized.count_or("longest_edge", d.max_pixels, 1, PIXELS)?,
         };
-        let triple = |key: &str, default: [f32; 3]| -> Result<[f32; 3]> {
+        // Normalisation divides by the std: it must be finite and positive, the mean finite.
+        let triple = |key: &str, default: [f32; 3], positive: bool| -> Result<[f32; 3]> {
+            let want = if positive {
+                "a list of 3 finite positive numbers"
+            } else {
+                "a list of 3 finite numbers"
+            };
             match direct.raw(key) {
                 None => Ok(default),
                 Some(v) => v
@@ -478,17 +612,23 @@ impl PreprocessorConfig {
                             a.iter().map(|x| x.as_f64().map(|x| x as f32)).collect();
                         x.map(|x| [x[0], x[1], x[2]])
                     })
-                    .ok_or_else(|| direct.err(key, "a list of 3 numbers", v)),
+                    .filter(|x| x.iter().all(|c| c.is_finite() && (!positive || *c > 0.0)))
+                    .ok_or_else(|| direct.err(key, want, v)),
             }
         };
         let cfg = Self {
             min_pixels,
             max_pixels,
-            patch_size: direct.usize_or("patch_size", d.patch_size)?,
-            temporal_patch_size: direct.usize_or("temporal_patch_size", d.temporal_patch_size)?,
-            merge_size: direct.usize_or("merge_size", d.merge_size)?,
-            image_mean: triple("image_mean", d.image_mean)?,
-            image_std: triple("image_std", d.image_std)?,
+            patch_size: direct.count_or("patch_size", d.patch_size, 1, PATCH)?,
+            temporal_patch_size: direct.count_or(
+                "temporal_patch_size",
+                d.temporal_patch_size,
+                1,
+                PATCH,
+            )?,
+            merge_size: direct.count_or("merge_size", d.merge_size, 1, PATCH)?,
+            image_mean: triple("image_mean", d.image_mean, false)?,
+            image_std: triple("image_std", d.image_std, true)?,
         };
         if cfg.min_pixels > cfg.max_pixels {
             return Err(Error::Config {
@@ -501,6 +641,38 @@ impl PreprocessorConfig {
         }
         Ok(cfg)
     }
+
+    /// The preprocessor must cut the patches the vision tower's weights were trained on: its patch size,
+    /// temporal patch and merge size are the model's (a `patch_size` of 7 for weights of 14 would only fail
+    /// at the first image, deep in the model).
+    pub fn check_against(&self, vision: &VisionConfig, path: &Path) -> Result<()> {
+        for (key, ours, model_key, theirs) in [
+            ("patch_size", self.patch_size, "patch_size", vision.patch_size),
+            (
+                "temporal_patch_size",
+                self.temporal_patch_size,
+                "temporal_patch_size",
+                vision.temporal_patch_size,
+            ),
+            (
+                "merge_size",
+                self.merge_size,
+                "spatial_merge_size",
+                vision.spatial_merge_size,
+            ),
+        ] {
+            if ours != theirs {
+                return Err(Error::Config {
+                    path: path.into(),
+                    message: format!(
+                        "`{key}` is {ours}, but config.json's vision_config has {model_key} {theirs}: the \
+                         preprocessor must cut the patches the vision weights expect (set {key} to {theirs})"
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
 }
 
 impl GenerationDefaults {
@@ -511,16 +683,25 @@ impl GenerationDefaults {
             path,
             scopes: vec![&root],
         };
-        let opt_f =
-            |k: &str| -> Result<Option<f64>> { l.raw(k).map(|_| l.f64_or(k, 0.0)).transpose() };
+        // Sampling settings within what the sampler can use: finite, in range.
+        let opt_f = |k: &str, lo: f64, hi: f64| -> Result<Option<f64>> {
+            l.raw(k).map(|_| l.f64_in(k, 1.0, lo, hi)).transpose()
+        };
         Ok(Self {
             eos_token_ids: l.ids("eos_token_id")?,
             pad_token_id: l.ids("pad_token_id")?.first().copied(),
             do_sample: l.bool_or("do_sample", false)?,
-            temperature: opt_f("temperature")?,
-            top_p: opt_f("top_p")?,
-            top_k: l.raw("top_k").map(|_| l.usize_or("top_k", 0)).transpose()?,
-            repetition_penalty: opt_f("repetition_penalty")?,
+            temperature: match l.raw("temperature") {
+                // 0 means greedy.
+                Some(v) if v.as_f64() == Some(0.0) => Some(0.0),
+                _ => opt_f("temperature", 0.0, 1e6)?,
+            },
+            top_p: opt_f("top_p", 0.0, 1.0 + 1e-9)?,
+            top_k: l
+                .raw("top_k")
+                .map(|_| l.count_or("top_k", 0, 0, bounds::VOCAB))
+                .transpose()?,
+            repetition_penalty: opt_f("repetition_penalty", 0.0, 1e6)?,
         })
     }
 }
@@ -540,17 +721,32 @@ impl CheckpointFiles {
         let dir = dir.as_ref().to_path_buf();
         let config = ModelConfig::from_file(dir.join("config.json"))?;
         let pre = dir.join("preprocessor_config.json");
-        let preprocessor = if pre.exists() {
+        let preprocessor = if files::present(&pre) {
             PreprocessorConfig::from_file(&pre)?
         } else {
             PreprocessorConfig::default()
         };
+        preprocessor.check_against(&config.vision, &pre)?;
         let gen = dir.join("generation_config.json");
-        let mut generation = if gen.exists() {
+        let mut generation = if files::present(&gen) {
             GenerationDefaults::from_file(&gen)?
         } else {
             GenerationDefaults::default()
         };
+        let vocab = config.text.vocab_size;
+        if let Some(id) = generation
+            .eos_token_ids
+            .iter()
+            .chain(&generation.pad_token_id)
+            .find(|&&id| id as usize >= vocab)
+        {
+            return Err(Error::Config {
+                path: gen,
+                message: format!(
+                    "token id {id} (eos_token_id or pad_token_id) is not in the vocabulary (vocab_size {vocab})"
+                ),
+            });
+        }
         if generation.eos_token_ids.is_empty() {
             generation.eos_token_ids = config.eos_token_ids.clone();
         }
@@ -682,13 +878,13 @@ mod tests {
         assert_eq!(cfg.family, Family::Qwen25VL);
         let cfg = parse(json!({"model_type": "opencua", "text_config": t,
                                "vision_config": tiny_vision("in_chans"),
-                               "media_placeholder_token_id": 4242}))
+                               "media_placeholder_token_id": 1000}))
         .unwrap();
         assert_eq!(
             (cfg.family, cfg.text.positions),
             (Family::OpenCua, Positions::Linear)
         );
-        assert_eq!(cfg.image_token_id, 4242);
+        assert_eq!(cfg.image_token_id, 1000);
     }
 
     #[test]
@@ -720,5 +916,125 @@ mod tests {
         assert_eq!((p.min_pixels, p.max_pixels), (100, 5000));
         let p = PreprocessorConfig::from_value(&json!({}), Path::new("p.json")).unwrap();
         assert_eq!(p, PreprocessorConfig::default());
+    }
+
+    #[test]
+    fn out_of_range_values_name_the_field_and_what_is_valid() {
+        let base = || {
+            let mut t = tiny_text();
+            t["rope_scaling"] = json!({"mrope_section": [2, 3, 3]});
+            json!({"text_config": t, "vision_config": tiny_vision("in_chans")})
+        };
+        for (edit, needle) in [
+            (json!({"text_config": {"hidden_size": 0}}), "`hidden_size` must be an integer from 1"),
+            (json!({"text_config": {"vocab_size": 1u64 << 40}}), "`vocab_size`"),
+            (json!({"text_config": {"rope_scaling": {"mrope_section": [1u64 << 63, 1u64 << 63, 8]}}}), "mrope_section"),
+            (json!({"text_config": {"rms_norm_eps": -1.0}}), "rms_norm_eps"),
+            (json!({"vision_config": {"patch_size": 1u64 << 40}}), "`patch_size`"),
+            (json!({"vision_config": {"in_chans": 4}}), "`in_chans`"),
+            (json!({"image_token_id": (1u64 << 32) + 497}), "`image_token_id`"),
+            (json!({"image_token_id": 5000}), "`image_token_id`"),
+            (json!({"eos_token_id": 1u64 << 40}), "`eos_token_id`"),
+            (json!({"model_type": 5}), "`model_type` must be a string"),
+            (json!({"architectures": "x"}), "`architectures`"),
+        ] {
+            let mut v = base();
+            merge(&mut v, &edit);
+            let e = parse(v).unwrap_err().to_string();
+            assert!(e.contains(needle), "{edit}: {e}");
+        }
+        for bad in [json!([1, 2, 3]), Value::Null, json!("x")] {
+            let e = parse(bad).unwrap_err().to_string();
+            assert!(e.contains("must be a JSON object"), "{e}");
+        }
+        let e = parse(json!({"text_config": "x"})).unwrap_err().to_string();
+        assert!(e.contains("`text_config` must be an object"), "{e}");
+    }
+
+    fn merge(into: &mut Value, edit: &Value) {
+        match (into, edit) {
+            (Value::Object(a), Value::Object(b)) => {
+                for (k, v) in b {
+                    match a.get_mut(k) {
+                        Some(slot) if slot.is_object() && v.is_object() => merge(slot, v),
+                        _ => {
+                            a.insert(k.clone(), v.clone());
+                        }
+                    }
+                }
+            }
+            (slot, v) => *slot = v.clone(),
+        }
+    }
+
+    #[test]
+    fn the_preprocessor_must_match_the_vision_tower() {
+        let cfg = parse({
+            let mut t = tiny_text();
+            t["rope_scaling"] = json!({"mrope_section": [2, 3, 3]});
+            json!({"text_config": t, "vision_config": tiny_vision("in_chans")})
+        })
+        .unwrap();
+        for (edit, needle) in [
+            (json!({"patch_size": 7}), "`patch_size` is 7"),
+            (json!({"temporal_patch_size": 1}), "`temporal_patch_size` is 1"),
+            (json!({"merge_size": 1}), "`merge_size` is 1"),
+        ] {
+            let p = PreprocessorConfig::from_value(&edit, Path::new("p.json")).unwrap();
+            let e = p
+                .check_against(&cfg.vision, Path::new("p.json"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(needle), "{e}");
+        }
+        for (edit, needle) in [
+            (json!({"patch_size": 0}), "patch_size"),
+            (json!({"image_std": [0, 1, 1]}), "image_std"),
+            (json!({"image_mean": [1e300, 1, 1]}), "image_mean"),
+            (json!({"min_pixels": 1_000_000_000_000u64}), "min_pixels"),
+        ] {
+            let e = PreprocessorConfig::from_value(&edit, Path::new("p.json"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(needle), "{e}");
+        }
+    }
+
+    proptest::proptest! {
+        /// Any value in any size field: an error, or a config whose size arithmetic cannot overflow.
+        #[test]
+        fn size_arithmetic_from_any_config_cannot_overflow(
+            picks in proptest::collection::vec((0usize..14, 0usize..12), 1..6)
+        ) {
+            const KEYS: [&str; 14] = ["hidden_size", "intermediate_size", "num_hidden_layers",
+                "num_attention_heads", "num_key_value_heads", "vocab_size", "max_position_embeddings",
+                "v:hidden_size", "v:num_heads", "v:depth", "v:patch_size", "v:temporal_patch_size",
+                "v:spatial_merge_size", "v:window_size"];
+            let values = [json!(0), json!(1), json!(2), json!(3), json!(64), json!(1u64 << 16),
+                json!(1u64 << 20), json!(1u64 << 32), json!(u64::MAX), json!(-1), json!(1.5), json!("7")];
+            let mut t = tiny_text();
+            t["rope_scaling"] = json!({"mrope_section": [2, 3, 3]});
+            let mut v = json!({"text_config": t, "vision_config": tiny_vision("in_chans")});
+            for (k, x) in picks {
+                let key = KEYS[k];
+                match key.strip_prefix("v:") {
+                    Some(vk) => v["vision_config"][vk] = values[x].clone(),
+                    None => v["text_config"][key] = values[x].clone(),
+                }
+            }
+            if let Ok(c) = parse(v) {
+                let t = &c.text;
+                let vis = &c.vision;
+                let weights = [t.hidden_size, t.intermediate_size, t.num_hidden_layers]
+                    .iter().try_fold(1usize, |a, &b| a.checked_mul(b));
+                proptest::prop_assert!(weights.is_some());
+                proptest::prop_assert!(t.vocab_size.checked_mul(t.hidden_size).is_some());
+                proptest::prop_assert!(t.head_dim() > 0 && vis.head_dim() > 0);
+                let patch = [vis.in_channels, vis.temporal_patch_size, vis.patch_size, vis.patch_size]
+                    .iter().try_fold(1usize, |a, &b| a.checked_mul(b));
+                proptest::prop_assert!(patch.is_some_and(|p| p.checked_mul(vis.hidden_size).is_some()));
+                proptest::prop_assert!(vis.window_merged() > 0);
+            }
+        }
     }
 }

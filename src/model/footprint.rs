@@ -273,7 +273,11 @@ pub fn plan(
             );
         }
     }
-    let storage = format!("{storage:?}").to_lowercase();
+    // With --quantize int8 the product weights are int8 (only norms and biases stay in `storage`).
+    let storage = match quantize {
+        Quantize::Int8 => "int8".to_string(),
+        Quantize::None => format!("{storage:?}").to_lowercase(),
+    };
     Err(Error::Memory(format!(
         "the model needs about {} ({} of {storage} weights + {} working set for images up to {} pixels), but {} \
          is available ({}); try {hint}a smaller model (e.g. Qwen/Qwen2.5-VL-3B-Instruct), or a machine with \

@@ -5,6 +5,7 @@
 
 pub mod attention;
 pub mod config;
+pub mod files;
 pub mod footprint;
 pub mod fused;
 pub mod layers;

@@ -1,6 +1,7 @@
 //! Finding and opening checkpoint weights (spec §5): single or sharded safetensors, read tensor by tensor, in either
 //! tensor-name scheme, exposed to the model under the legacy hub names (`visual.*`, `model.*`, `lm_head.*`).
 
+use super::files;
 use crate::error::{Error, Result};
 use candle_core::{DType, Device, Shape, Tensor};
 use candle_nn::var_builder::SimpleBackend;
@@ -9,26 +10,22 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 /// The `.safetensors` files of a checkpoint directory: `model.safetensors.index.json`'s shards if present, else
-/// `model.safetensors`, else every `*.safetensors` file.
+/// `model.safetensors`, else every `*.safetensors` file. Shard names from the index must be plain names in
+/// the folder (see [`files::check_plain_name`]); the files themselves are checked when opened.
 pub fn weight_files(dir: &Path) -> Result<Vec<PathBuf>> {
     let index = dir.join("model.safetensors.index.json");
-    if index.exists() {
+    if files::present(&index) {
         let v = super::config::read_json(&index)?;
-        let map = v
-            .get("weight_map")
-            .and_then(|m| m.as_object())
-            .ok_or_else(|| Error::Config {
-                path: index.clone(),
-                message: "no `weight_map` object".into(),
-            })?;
-        let mut files: Vec<String> = map
-            .values()
-            .filter_map(|f| f.as_str().map(String::from))
-            .collect();
-        files.sort();
-        files.dedup();
-        let paths: Vec<PathBuf> = files.iter().map(|f| dir.join(f)).collect();
-        if let Some(missing) = paths.iter().find(|p| !p.exists()) {
+        let files = shard_names(&v, &index)?;
+        let mut paths = Vec::with_capacity(files.len());
+        for f in &files {
+            paths.push(files::join_plain(
+                dir,
+                f,
+                &format!("{}'s weight_map", index.display()),
+            )?);
+        }
+        if let Some(missing) = paths.iter().find(|p| !files::present(p)) {
             return Err(Error::Weights(format!(
                 "shard {} listed in {} is missing",
                 missing.display(),
@@ -38,7 +35,7 @@ pub fn weight_files(dir: &Path) -> Result<Vec<PathBuf>> {
         return Ok(paths);
     }
     let single = dir.join("model.safetensors");
-    if single.exists() {
+    if files::present(&single) {
         return Ok(vec![single]);
     }
     let mut all: Vec<PathBuf> = std::fs::read_dir(dir)
@@ -54,6 +51,34 @@ pub fn weight_files(dir: &Path) -> Result<Vec<PathBuf>> {
         )));
     }
     Ok(all)
+}
+
+/// The distinct shard names of an index's `weight_map` (sorted), every entry a string.
+pub fn shard_names(index: &serde_json::Value, path: &Path) -> Result<Vec<String>> {
+    let map = index
+        .get("weight_map")
+        .and_then(|m| m.as_object())
+        .ok_or_else(|| Error::Config {
+            path: path.to_path_buf(),
+            message: "no `weight_map` object (it maps each tensor name to its shard file)".into(),
+        })?;
+    let mut files = Vec::new();
+    for (tensor, f) in map {
+        let f = f.as_str().ok_or_else(|| Error::Config {
+            path: path.to_path_buf(),
+            message: format!("`weight_map` entry {tensor:?} must be a shard file name, got {f}"),
+        })?;
+        files.push(f.to_string());
+    }
+    files.sort();
+    files.dedup();
+    if files.is_empty() {
+        return Err(Error::Config {
+            path: path.to_path_buf(),
+            message: "`weight_map` is empty".into(),
+        });
+    }
+    Ok(files)
 }
 
 /// Maps a stored tensor name to the legacy name the model asks for (spec §5.2, loader rule).
@@ -125,77 +150,21 @@ struct ShardReader {
 
 impl ShardReader {
     fn open(paths: &[PathBuf]) -> Result<Self> {
-        use std::io::Read;
         let mut files = Vec::new();
         let mut tensors = HashMap::new();
         for (i, path) in paths.iter().enumerate() {
-            let bad = |m: String| Error::Weights(format!("{}: {m}", path.display()));
-            let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-            let mut n = [0u8; 8];
-            f.read_exact(&mut n)
-                .map_err(|e| bad(format!("not a safetensors file ({e})")))?;
-            let n = u64::from_le_bytes(n);
-            let size = f.metadata().map_err(|e| Error::io(path, e))?.len();
-            if n > 100 << 20 || 8 + n > size {
-                return Err(bad(format!(
-                    "not a safetensors file (header of {n} bytes in a file of {size})"
-                )));
-            }
-            let mut header = vec![0u8; n as usize];
-            f.read_exact(&mut header).map_err(|e| Error::io(path, e))?;
-            let header: serde_json::Map<String, serde_json::Value> =
-                serde_json::from_slice(&header)
-                    .map_err(|e| bad(format!("unreadable safetensors header: {e}")))?;
-            for (name, info) in header {
-                if name == "__metadata__" {
-                    continue;
-                }
-                let stored_dtype = info.get("dtype").and_then(|d| d.as_str()).unwrap_or("?");
-                let dtype = match stored_dtype {
-                    "BF16" => DType::BF16,
-                    "F16" => DType::F16,
-                    "F32" => DType::F32,
-                    "F64" => DType::F64,
-                    other => {
+            let (f, size) = files::open(path, files::Kind::Shard)?;
+            for (name, t) in read_header(&f, size, path)? {
+                let t = StoredTensor { file: i, ..t };
+                if let Some(old) = tensors.insert(canonical_name(&name), t) {
+                    if old.file != i {
                         return Err(Error::Weights(format!(
-                            "tensor {name} is stored as {other}; supported: bf16, f16, f32"
-                        )))
+                            "tensor {name} is stored twice: in {} and in {}",
+                            paths[old.file].display(),
+                            path.display()
+                        )));
                     }
-                };
-                let shape: Vec<usize> = info
-                    .get("shape")
-                    .and_then(|s| s.as_array())
-                    .map(|a| {
-                        a.iter()
-                            .filter_map(|d| d.as_u64().map(|d| d as usize))
-                            .collect()
-                    })
-                    .ok_or_else(|| bad(format!("tensor {name} has no shape")))?;
-                let offsets: Vec<u64> = info
-                    .get("data_offsets")
-                    .and_then(|s| s.as_array())
-                    .map(|a| a.iter().filter_map(|d| d.as_u64()).collect())
-                    .unwrap_or_default();
-                let [a, b] = offsets[..] else {
-                    return Err(bad(format!("tensor {name} has no data_offsets")));
-                };
-                let len = (b.saturating_sub(a)) as usize;
-                let want = shape.iter().product::<usize>() * dtype.size_in_bytes();
-                if b < a || len != want || 8 + n + b > size {
-                    return Err(bad(format!(
-                        "tensor {name}: data_offsets [{a}, {b}] do not fit its shape {shape:?} or the file"
-                    )));
                 }
-                tensors.insert(
-                    canonical_name(&name),
-                    StoredTensor {
-                        file: i,
-                        dtype,
-                        shape,
-                        start: 8 + n + a,
-                        len,
-                    },
-                );
             }
             files.push(f);
         }
@@ -240,6 +209,71 @@ impl ShardReader {
         })??;
         x.to_dtype(dtype)
     }
+}
+
+/// Reads and checks one shard's header (safetensors format): the header length fits the file, the JSON parses
+/// under the `safetensors` crate's own rules (integer shapes, offsets contiguous from 0 without overlap, each
+/// tensor's byte length its shape's product times its dtype's size, no overflow), and the data ends exactly at
+/// the end of the file. The file's bytes are never echoed: a foreign file gets "not a safetensors file".
+fn read_header(
+    f: &std::fs::File,
+    size: u64,
+    path: &Path,
+) -> Result<Vec<(String, StoredTensor)>> {
+    use std::os::unix::fs::FileExt;
+    let bad = |m: String| Error::Weights(format!("{}: {m}", path.display()));
+    let mut n = [0u8; 8];
+    f.read_exact_at(&mut n, 0)
+        .map_err(|_| bad(format!("not a safetensors file (only {size} bytes long)")))?;
+    let n = u64::from_le_bytes(n);
+    // The safetensors crate's own bound on a header (100 MB).
+    const MAX_HEADER: u64 = 100_000_000;
+    if n > MAX_HEADER || n.checked_add(8).is_none_or(|end| end > size) {
+        return Err(bad(format!(
+            "not a safetensors file (its first 8 bytes do not give a header length that fits a file of \
+             {size} bytes)"
+        )));
+    }
+    let mut header = vec![0u8; n as usize];
+    f.read_exact_at(&mut header, 8)
+        .map_err(|e| Error::io(path, e))?;
+    let meta: safetensors::tensor::Metadata = serde_json::from_slice(&header)
+        .map_err(|e| bad(format!("not a valid safetensors header: {e}")))?;
+    let data_len = meta.data_len() as u64;
+    if 8 + n + data_len != size {
+        return Err(bad(format!(
+            "the header describes {data_len} bytes of tensor data, but the file holds {} after its \
+             header (truncated or padded)",
+            size - 8 - n
+        )));
+    }
+    let mut out = Vec::new();
+    for (name, info) in meta.tensors() {
+        use safetensors::Dtype as D;
+        let dtype = match info.dtype {
+            D::BF16 => DType::BF16,
+            D::F16 => DType::F16,
+            D::F32 => DType::F32,
+            D::F64 => DType::F64,
+            other => {
+                return Err(bad(format!(
+                    "tensor {name} is stored as {other:?}; supported: bf16, f16, f32, f64"
+                )))
+            }
+        };
+        let (a, b) = info.data_offsets;
+        out.push((
+            name,
+            StoredTensor {
+                file: 0,
+                dtype,
+                shape: info.shape.clone(),
+                start: 8 + n + a as u64,
+                len: b - a,
+            },
+        ));
+    }
+    Ok(out)
 }
 
 impl SimpleBackend for ShardReader {

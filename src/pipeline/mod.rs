@@ -124,8 +124,9 @@ impl Pipeline {
         compute: &Compute,
         caches: CacheConfig,
     ) -> Result<Self> {
-        let model = Qwen25VL::load(dir, &files.config, compute)?;
+        // The tokenizer and template first: they are checked in seconds, the weights take minutes.
         let prompts = PromptBuilder::from_dir(dir, files.config.image_token_id)?;
+        let model = Qwen25VL::load(dir, &files.config, compute)?;
         Ok(Self {
             stop_ids: files.stop_ids(),
             processor: ImageProcessor::new(files.preprocessor.clone()),
@@ -182,7 +183,8 @@ impl Pipeline {
     /// Refuses a prompt that cannot fit the context with `max_new_tokens` more: a 400 before any vision pass.
     pub fn check_context(&self, prompt_tokens: usize, max_new_tokens: usize) -> Result<()> {
         let ctx = self.context_length();
-        if prompt_tokens + max_new_tokens > ctx {
+        // Saturating: max_tokens comes from the request (2^64-1 must not wrap into a pass).
+        if prompt_tokens.saturating_add(max_new_tokens) > ctx {
             return Err(Error::Input(format!(
                 "the prompt has {prompt_tokens} tokens (images included) and {max_new_tokens} new tokens are \
                  asked for (max_tokens), above the context length of {ctx}: at most {} new tokens fit; lower \

@@ -22,6 +22,13 @@ pub fn smart_resize(
             "image has no pixels ({width}x{height})"
         )));
     }
+    let most = crate::model::config::bounds::PIXELS;
+    if min_pixels > max_pixels || max_pixels > most || min_pixels == 0 {
+        return Err(Error::Input(format!(
+            "min_pixels {min_pixels} and max_pixels {max_pixels}: both must be from 1 to {most}, min_pixels \
+             at most max_pixels"
+        )));
+    }
     let (h, w, f) = (height as f64, width as f64, factor as f64);
     let ratio = h.max(w) / h.min(w);
     if ratio > MAX_ASPECT_RATIO {

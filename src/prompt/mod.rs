@@ -5,7 +5,10 @@
 
 pub mod tokenizer;
 
+pub mod bounded;
+
 use crate::error::{Error, Result};
+use crate::model::files;
 use serde::Serialize;
 use std::path::Path;
 use tokenizers::Tokenizer;
@@ -67,12 +70,12 @@ pub struct EncodedPrompt {
 /// `chat_template` field of `tokenizer_config.json` (the precedence of transformers 5).
 pub fn find_chat_template(dir: &Path) -> Result<String> {
     let jinja = dir.join("chat_template.jinja");
-    if jinja.exists() {
-        return std::fs::read_to_string(&jinja).map_err(|e| Error::io(&jinja, e));
+    if files::present(&jinja) {
+        return files::read_text(&jinja, files::Kind::Source);
     }
     for file in ["chat_template.json", "tokenizer_config.json"] {
         let p = dir.join(file);
-        if !p.exists() {
+        if !files::present(&p) {
             continue;
         }
         let v = crate::model::config::read_json(&p)?;
@@ -120,14 +123,19 @@ impl PromptBuilder {
         env.set_lstrip_blocks(true);
         minijinja_contrib::add_to_environment(&mut env);
         env.set_unknown_method_callback(minijinja_contrib::pycompat::unknown_method_callback);
+        // A bounded number of template instructions per render: a loop that never ends, or runs 10^10 times,
+        // stops with an error instead of holding the worker (see [`bounded`]).
+        env.set_fuel(Some(bounded::TEMPLATE_FUEL));
         env.add_template_owned("chat", template)
             .map_err(|e| Error::Prompt(format!("chat template does not compile: {e}")))?;
-        Ok(Self {
+        let builder = Self {
             env,
             tokenizer,
             image_token_id,
             image_token,
-        })
+        };
+        bounded::vet(&builder)?;
+        Ok(builder)
     }
 
     /// Loads the tokenizer ([`tokenizer::load`]) and the chat template from a checkpoint directory.
@@ -140,18 +148,38 @@ impl PromptBuilder {
         &self.tokenizer
     }
 
-    /// Renders the chat template with `add_generation_prompt`.
+    /// Renders the chat template with `add_generation_prompt`, within the fuel budget and an output cap
+    /// proportional to the messages ([`bounded::output_cap`]).
     pub fn render(&self, messages: &[Message]) -> Result<String> {
         let tmpl = self
             .env
             .get_template("chat")
             .map_err(|e| Error::Prompt(e.to_string()))?;
-        tmpl.render(minijinja::context! {
-            messages => messages,
-            add_generation_prompt => true,
-            add_vision_id => false,
-        })
-        .map_err(|e| Error::Prompt(format!("chat template failed: {e}")))
+        let cap = bounded::output_cap(messages);
+        let mut out = bounded::CappedOutput::new(cap);
+        let rendered = tmpl.render_captured_to(
+            minijinja::context! {
+                messages => messages,
+                add_generation_prompt => true,
+                add_vision_id => false,
+            },
+            &mut out,
+        );
+        match rendered {
+            Ok(_) => out.into_string().map_err(|_| {
+                Error::Internal("the chat template wrote text that is not UTF-8".into())
+            }),
+            Err(_) if out.overflowed() => Err(Error::Checkpoint(format!(
+                "the checkpoint's chat template wrote more than {cap} bytes for this conversation: it is \
+                 refused (a chat template's output is the messages plus a few hundred bytes of markup)"
+            ))),
+            Err(e) if e.kind() == minijinja::ErrorKind::OutOfFuel => Err(Error::Checkpoint(format!(
+                "the checkpoint's chat template ran more than {} instructions for this conversation and was \
+                 stopped: fix its loops (a chat template needs a few thousand)",
+                bounded::TEMPLATE_FUEL
+            ))),
+            Err(e) => Err(Error::Prompt(format!("chat template failed: {e}"))),
+        }
     }
 
     /// Renders, tokenises and expands: the k-th image placeholder becomes `image_tokens[k]` image tokens.

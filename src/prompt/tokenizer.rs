@@ -10,6 +10,7 @@
 //! tiktoken's first step), the pattern as a `Split` before the byte-level mapping.
 
 use crate::error::{Error, Result};
+use crate::model::files::{self, Kind};
 use std::collections::HashMap;
 use std::path::Path;
 use tokenizers::models::bpe::{Vocab, BPE};
@@ -18,19 +19,31 @@ use tokenizers::pre_tokenizers::sequence::Sequence;
 use tokenizers::pre_tokenizers::split::{Split, SplitPattern};
 use tokenizers::{AddedToken, SplitDelimiterBehavior, Tokenizer};
 
-/// Loads the tokenizer of checkpoint directory `dir`.
+/// Loads the tokenizer of checkpoint directory `dir`. Its truncation and padding are turned off: a chat
+/// prompt is never cut or padded (transformers' `apply_chat_template` passes neither), whatever
+/// `tokenizer.json` says.
 pub fn load(dir: &Path) -> Result<Tokenizer> {
+    let mut tokenizer = load_files(dir)?;
+    tokenizer
+        .with_truncation(None)
+        .map_err(|e| Error::Prompt(format!("cannot turn truncation off: {e}")))?;
+    tokenizer.with_padding(None);
+    Ok(tokenizer)
+}
+
+fn load_files(dir: &Path) -> Result<Tokenizer> {
     let json = dir.join("tokenizer.json");
-    if json.exists() {
-        return Tokenizer::from_file(&json)
+    if files::present(&json) {
+        let bytes = files::read(&json, Kind::Tokenizer)?;
+        return Tokenizer::from_bytes(&bytes)
             .map_err(|e| Error::Prompt(format!("cannot load {}: {e}", json.display())));
     }
     let (vocab, merges) = (dir.join("vocab.json"), dir.join("merges.txt"));
-    if vocab.exists() && merges.exists() {
+    if files::present(&vocab) && files::present(&merges) {
         return from_vocab_and_merges(dir, &vocab, &merges);
     }
     let ranks = dir.join("tiktoken.model");
-    if ranks.exists() {
+    if files::present(&ranks) {
         return from_tiktoken(dir, &ranks);
     }
     Err(Error::Prompt(format!(
@@ -40,23 +53,82 @@ pub fn load(dir: &Path) -> Result<Tokenizer> {
 }
 
 /// GPT-2-style files: byte-level BPE with the Qwen2 split pattern and NFC normalisation (what
-/// `Qwen2Tokenizer` applies to them), special tokens from `tokenizer_config.json`.
-fn from_vocab_and_merges(dir: &Path, vocab: &Path, merges: &Path) -> Result<Tokenizer> {
-    let bpe = BPE::from_file(&vocab.to_string_lossy(), &merges.to_string_lossy())
+/// `Qwen2Tokenizer` applies to them), special tokens from `tokenizer_config.json` at the ids it gives them
+/// (transformers keeps those ids; appended, they would shift).
+fn from_vocab_and_merges(dir: &Path, vocab_path: &Path, merges_path: &Path) -> Result<Tokenizer> {
+    let bad = |path: &Path, why: String| Error::Prompt(format!("{}: {why}", path.display()));
+    let vocab: HashMap<String, u32> =
+        serde_json::from_slice(&files::read(vocab_path, Kind::Json)?).map_err(|e| {
+            bad(
+                vocab_path,
+                format!("expected a JSON object of token → id (below 2^32): {e}"),
+            )
+        })?;
+    let text = files::read_text(merges_path, Kind::Tokenizer)?;
+    let mut merges = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        if line.starts_with("#version") || line.is_empty() {
+            continue;
+        }
+        let mut parts = line.split(' ');
+        let (Some(a), Some(b), None) = (parts.next(), parts.next(), parts.next()) else {
+            return Err(bad(
+                merges_path,
+                format!("line {}: expected two tokens separated by one space", i + 1),
+            ));
+        };
+        merges.push((a.to_string(), b.to_string()));
+    }
+    let specials = added_tokens(dir)?;
+    let vocab = with_specials(vocab, &specials, vocab_path)?;
+    let bpe = BPE::builder()
+        .vocab_and_merges(vocab.into_iter().collect::<Vocab>(), merges)
         .build()
         .map_err(|e| {
             Error::Prompt(format!(
                 "cannot load {} with {}: {e}",
-                vocab.display(),
-                merges.display()
+                vocab_path.display(),
+                merges_path.display()
             ))
         })?;
-    let mut tokenizer = byte_level(bpe, QWEN2_PATTERN, &vocab.display().to_string())?;
+    let mut tokenizer = byte_level(bpe, QWEN2_PATTERN, &vocab_path.display().to_string())?;
     tokenizer
         .with_normalizer(Some(tokenizers::normalizers::unicode::NFC))
         .map_err(|e| Error::Prompt(format!("cannot set NFC normalisation: {e}")))?;
-    add_specials(&mut tokenizer, &added_tokens(dir)?)?;
+    add_specials(&mut tokenizer, &specials)?;
     Ok(tokenizer)
+}
+
+/// The vocabulary with each special token at its own id; an id or a text the vocabulary already gives to
+/// something else is an error (the ids would otherwise depend on insertion order).
+fn with_specials(
+    mut vocab: HashMap<String, u32>,
+    specials: &[(u32, String, bool)],
+    origin: &Path,
+) -> Result<HashMap<String, u32>> {
+    let by_id: HashMap<u32, &str> = vocab.iter().map(|(t, &i)| (i, t.as_str())).collect();
+    let clash = |content: &str, id: u32, what: String| {
+        Error::Prompt(format!(
+            "tokenizer_config.json gives the special token {content:?} id {id}, but {} already uses {what}",
+            origin.display()
+        ))
+    };
+    for (id, content, _) in specials {
+        match (vocab.get(content), by_id.get(id)) {
+            (Some(&have), _) if have != *id => {
+                return Err(clash(content, *id, format!("id {have} for it")))
+            }
+            (None, Some(other)) => {
+                return Err(clash(content, *id, format!("id {id} for {other:?}")))
+            }
+            _ => {}
+        }
+    }
+    drop(by_id);
+    for (id, content, _) in specials {
+        vocab.insert(content.clone(), *id);
+    }
+    Ok(vocab)
 }
 
 /// The split pattern of `Qwen2Tokenizer` (transformers' `tokenization_qwen2.py`, `PRETOKENIZE_REGEX`).
@@ -129,7 +201,7 @@ fn add_specials(tokenizer: &mut Tokenizer, specials: &[(u32, String, bool)]) -> 
 /// `tiktoken.model`: one `base64(token bytes) rank` per line.
 fn read_ranks(path: &Path) -> Result<Vec<(Vec<u8>, u32)>> {
     use base64::Engine;
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = files::read_text(path, Kind::Tokenizer)?;
     let bad = |n: usize, why: &str| {
         Error::Prompt(format!(
             "{} line {n}: {why} (a tiktoken BPE file has one `base64-token rank` per line)",
@@ -180,26 +252,88 @@ type Merges = Vec<(String, String)>;
 
 /// The byte-level vocabulary and the merges tiktoken ranks imply: for each token in rank order, its splits
 /// into two tokens that both have ranks, ordered by those ranks.
+///
+/// Linear in the file: the ranked prefixes of a token are found by walking a trie of the tokens, its ranked
+/// suffixes by walking a trie of the reversed tokens (looking each split up in a hash map would hash every
+/// prefix: quadratic in a token's length, 51 s for one 600 KB token).
 pub(crate) fn vocab_and_merges(ranks: &[(Vec<u8>, u32)]) -> (HashMap<String, u32>, Merges) {
     let chars = byte_to_char();
     let text = |b: &[u8]| -> String { b.iter().map(|&x| chars[x as usize]).collect() };
-    let rank_of: HashMap<&[u8], u32> = ranks.iter().map(|(t, r)| (t.as_slice(), *r)).collect();
+    let mut forward = Trie::default();
+    let mut backward = Trie::default();
+    for (token, rank) in ranks {
+        forward.insert(token.iter().copied(), *rank);
+        backward.insert(token.iter().rev().copied(), *rank);
+    }
     let mut ordered: Vec<&(Vec<u8>, u32)> = ranks.iter().collect();
     ordered.sort_by_key(|(_, r)| *r);
     let mut vocab = HashMap::with_capacity(ranks.len());
     let mut merges = Vec::new();
     for (token, rank) in ordered {
         vocab.insert(text(token), *rank);
-        let mut local: Vec<(u32, u32, &[u8], &[u8])> = (1..token.len())
-            .filter_map(|i| {
-                let (l, r) = token.split_at(i);
-                Some((*rank_of.get(l)?, *rank_of.get(r)?, l, r))
-            })
+        let n = token.len();
+        // prefix[i] = rank of token[..i]; suffix[i] = rank of token[i..].
+        let mut prefix = vec![None; n + 1];
+        for (len, r) in forward.walk(token.iter().copied()) {
+            prefix[len] = Some(r);
+        }
+        let mut suffix = vec![None; n + 1];
+        for (len, r) in backward.walk(token.iter().rev().copied()) {
+            suffix[n - len] = Some(r);
+        }
+        let mut local: Vec<(u32, u32, usize)> = (1..n)
+            .filter_map(|i| Some((prefix[i]?, suffix[i]?, i)))
             .collect();
-        local.sort_by_key(|&(a, b, _, _)| (a, b));
-        merges.extend(local.into_iter().map(|(_, _, l, r)| (text(l), text(r))));
+        local.sort_by_key(|&(a, b, _)| (a, b));
+        merges.extend(
+            local
+                .into_iter()
+                .map(|(_, _, i)| (text(&token[..i]), text(&token[i..]))),
+        );
     }
     (vocab, merges)
+}
+
+/// A byte trie with the rank of each node that ends a token.
+#[derive(Default)]
+struct Trie {
+    /// (node, byte) → child node; node 0 is the root.
+    next: HashMap<(u32, u8), u32>,
+    rank: Vec<Option<u32>>,
+}
+
+impl Trie {
+    fn insert(&mut self, bytes: impl Iterator<Item = u8>, rank: u32) {
+        if self.rank.is_empty() {
+            self.rank.push(None);
+        }
+        let mut node = 0u32;
+        for b in bytes {
+            let fresh = self.rank.len() as u32;
+            node = *self.next.entry((node, b)).or_insert(fresh);
+            if node == fresh {
+                self.rank.push(None);
+            }
+        }
+        // The first rank wins, as the hash map of ranks kept it.
+        self.rank[node as usize].get_or_insert(rank);
+    }
+
+    /// `(length, rank)` of each ranked prefix of `bytes`, shortest first.
+    fn walk(&self, bytes: impl Iterator<Item = u8>) -> Vec<(usize, u32)> {
+        let mut out = Vec::new();
+        let mut node = 0u32;
+        for (i, b) in bytes.enumerate() {
+            let Some(&child) = self.next.get(&(node, b)) else {
+                break;
+            };
+            node = child;
+            if let Some(r) = self.rank[node as usize] {
+                out.push((i + 1, r));
+            }
+        }
+        out
+    }
 }
 
 /// The split pattern from the checkpoint's `tokenization_*.py`: the `pat_str` assignment, a string literal or
@@ -221,7 +355,7 @@ fn split_pattern(dir: &Path) -> Result<(std::path::PathBuf, String)> {
             dir.display()
         )));
     };
-    let source = std::fs::read_to_string(&py).map_err(|e| Error::io(&py, e))?;
+    let source = files::read_text(&py, Kind::Source)?;
     let pattern = python_pat_str(&source).ok_or_else(|| {
         Error::Prompt(format!(
             "{}: no readable `pat_str`: expected `pat_str = r\"...\"` or `pat_str = \"|\".join([r\"...\", ...])`",
@@ -263,6 +397,8 @@ pub(crate) fn python_pat_str(source: &str) -> Option<String> {
 /// One Python string literal at the start of `s` (prefix `r`/`R` or none; `"`, `'`, `"""`, `'''`), and what
 /// follows it. Non-raw literals have their backslash escapes of quotes and backslashes undone.
 fn python_string(s: &str) -> Option<(String, &str)> {
+    // Byte offsets only ever stop at ASCII bytes (quotes, backslashes, `r`), which are char boundaries in
+    // UTF-8, so the slices below are safe for any text in the literal.
     let (raw, s) = match s.as_bytes().first()? {
         b'r' | b'R' => (true, &s[1..]),
         _ => (false, s),
@@ -278,7 +414,7 @@ fn python_string(s: &str) -> Option<(String, &str)> {
             i += 2;
             continue;
         }
-        if body[i..].starts_with(quote) {
+        if bytes[i..].starts_with(quote.as_bytes()) {
             let text = &body[..i];
             let value = if raw {
                 text.to_string()
@@ -299,7 +435,7 @@ fn python_string(s: &str) -> Option<(String, &str)> {
 /// file or the field is absent), by id.
 fn added_tokens(dir: &Path) -> Result<Vec<(u32, String, bool)>> {
     let path = dir.join("tokenizer_config.json");
-    if !path.exists() {
+    if !files::present(&path) {
         return Ok(vec![]);
     }
     let v = crate::model::config::read_json(&path)?;
@@ -444,5 +580,84 @@ class TikTokenV3:
         );
         assert_eq!(byte_to_char()[0], 'Ā');
         assert_eq!(byte_to_char()[b'!' as usize], '!');
+    }
+
+    /// A 600 KB token once took 51 s to load (every prefix hashed); the tries make it linear.
+    #[test]
+    fn tiktoken_loading_is_linear_in_a_tokens_length() {
+        let mut ranks: Vec<(Vec<u8>, u32)> = (0..=255u8).map(|b| (vec![b], b as u32)).collect();
+        ranks.push((b"aa".to_vec(), 256));
+        ranks.push((vec![b'a'; 600_000], 257));
+        let t = std::time::Instant::now();
+        let (vocab, merges) = vocab_and_merges(&ranks);
+        assert!(t.elapsed().as_secs_f64() < 5.0, "{:?}", t.elapsed());
+        assert_eq!(vocab.len(), 258);
+        // "aa" = a + a; the long token has no split into two tokens, so no merge.
+        assert!(merges.contains(&("a".to_string(), "a".to_string())));
+    }
+
+    #[test]
+    fn non_ascii_text_in_pat_str_never_cuts_a_character() {
+        for src in [
+            "pat_str = \"\\é|ü\"",
+            "pat_str = r\"日本|\\p{L}\"",
+            "pat_str = \"\\\u{e9}",
+            "pat_str = \"é",
+        ] {
+            // Parses or declines; never panics.
+            let _ = python_pat_str(src);
+        }
+        assert_eq!(python_pat_str("pat_str = r\"日本|x\"").unwrap(), "日本|x");
+    }
+
+    fn scratch(tag: &str) -> std::path::PathBuf {
+        let d = std::env::temp_dir().join(format!("gta1-tok-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    /// transformers' apply_chat_template neither truncates nor pads: whatever tokenizer.json says.
+    #[test]
+    fn truncation_and_padding_of_tokenizer_json_are_ignored() {
+        let real = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/tiny-tokenizer");
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(real.join("tokenizer.json")).unwrap()).unwrap();
+        v["truncation"] = serde_json::json!({"direction": "Left", "max_length": 20, "strategy": "LongestFirst", "stride": 0});
+        v["padding"] = serde_json::json!({"strategy": {"Fixed": 3000}, "direction": "Right", "pad_to_multiple_of": null,
+                                          "pad_id": 0, "pad_type_id": 0, "pad_token": "!"});
+        let dir = scratch("trunc");
+        std::fs::write(dir.join("tokenizer.json"), v.to_string()).unwrap();
+        let text = "<|im_start|>system\nYou are a helpful assistant.<|im_end|>\n<|im_start|>user\nclick the blue Save button and then the next one<|im_end|>";
+        let want = load(&real).unwrap().encode(text, false).unwrap();
+        let got = load(&dir).unwrap().encode(text, false).unwrap();
+        assert!(want.get_ids().len() > 20);
+        assert_eq!(got.get_ids(), want.get_ids());
+    }
+
+    /// vocab.json + merges.txt: the special tokens keep tokenizer_config.json's ids (appended, they shift),
+    /// and an id the vocabulary gives to another token is an error.
+    #[test]
+    fn special_tokens_of_vocab_and_merges_keep_their_ids() {
+        let dir = scratch("specials");
+        std::fs::write(dir.join("vocab.json"), r#"{"a": 0, "b": 1, "ab": 2}"#).unwrap();
+        std::fs::write(dir.join("merges.txt"), "#version: 0.2\na b\n").unwrap();
+        std::fs::write(
+            dir.join("tokenizer_config.json"),
+            r#"{"added_tokens_decoder": {"10": {"content": "<|im_end|>", "special": true},
+                                          "7": {"content": "<|im_start|>", "special": true}}}"#,
+        )
+        .unwrap();
+        let t = load(&dir).unwrap();
+        assert_eq!(t.token_to_id("<|im_start|>"), Some(7));
+        assert_eq!(t.token_to_id("<|im_end|>"), Some(10));
+        assert_eq!(t.encode("<|im_start|>ab<|im_end|>", false).unwrap().get_ids(), [7, 2, 10]);
+        std::fs::write(
+            dir.join("tokenizer_config.json"),
+            r#"{"added_tokens_decoder": {"1": {"content": "<|im_end|>", "special": true}}}"#,
+        )
+        .unwrap();
+        let e = load(&dir).unwrap_err().to_string();
+        assert!(e.contains("id 1 for \"b\""), "{e}");
     }
 }

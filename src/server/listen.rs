@@ -75,26 +75,53 @@ impl Listening {
     }
 
     /// Serves the router of `state` until SIGINT or SIGTERM, warming the model up meanwhile (`/health` is
-    /// 503 until a first forward pass has run). Prints `gta1 listening on http://ADDR` once accepting.
+    /// 503 until a first forward pass has run). Prints `gta1 listening on http://ADDR` once accepting. A
+    /// warm-up that fails stops the server with that error (after in-flight requests finish), so that
+    /// systemd or Kubernetes see the exit and report or restart it instead of a server that only answers 500.
     pub fn serve(self, state: super::AppState, limits: ConnectionLimits) -> std::io::Result<()> {
         let local = self.listener.local_addr()?;
         let engine = state.engine.clone();
         let app = super::router(state);
         let listener = self.listener;
+        let failure: std::sync::Arc<std::sync::Mutex<Option<String>>> = Default::default();
+        let slot = failure.clone();
         self.runtime.block_on(async move {
             let warm = engine.clone();
+            let (failed_tx, failed_rx) = tokio::sync::oneshot::channel::<String>();
             tokio::spawn(async move {
                 match warm.warm_up().await {
                     Ok(()) => tracing::info!("model warmed up; ready"),
-                    Err(e) => tracing::error!("warm-up failed: {e}"),
+                    Err(e) => {
+                        tracing::error!("warm-up failed: {e}; stopping");
+                        let _ = failed_tx.send(e.to_string());
+                    }
                 }
             });
+            let warm_up_failed = async move {
+                match failed_rx.await {
+                    Ok(why) => why,
+                    // Warmed up: only a signal stops the server.
+                    Err(_) => std::future::pending().await,
+                }
+            };
+            let stop = async move {
+                tokio::select! {
+                    _ = shutdown_signal() => {},
+                    why = warm_up_failed => *slot.lock().unwrap() = Some(why),
+                }
+            };
             eprintln!("gta1 listening on http://{local}");
             tracing::info!(%local, "listening");
             let open = engine.metrics.open_connections.clone();
-            serve(listener, app, limits, open, shutdown_signal()).await;
+            serve(listener, app, limits, open, stop).await;
         });
-        Ok(())
+        let why = failure.lock().unwrap().take();
+        match why {
+            Some(why) => Err(std::io::Error::other(format!(
+                "the model's warm-up failed, so the server stopped: {why}"
+            ))),
+            None => Ok(()),
+        }
     }
 }
 
