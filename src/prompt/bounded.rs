@@ -123,12 +123,25 @@ fn vet_in_child(builder: &PromptBuilder) -> Result<()> {
     let Some(mapped) = mapped else {
         return Ok(());
     };
+    // The child writes one byte here once the template has rendered, so a child killed afterwards points at
+    // the tokenizer rather than the template.
+    let mut pipe = [0i32; 2];
+    // SAFETY: a fresh pipe for our child.
+    if unsafe { libc::pipe(pipe.as_mut_ptr()) } != 0 {
+        return Ok(());
+    }
+    let [read_end, write_end] = pipe;
     // SAFETY: the child only allocates (glibc's malloc is reset for the child by fork), renders and
     // tokenises with objects this thread owns, and leaves with `_exit`, running no destructors or atexit
     // handlers of the parent's state; it never logs or touches locks other threads may hold.
     let pid = unsafe { libc::fork() };
     if pid < 0 {
         // No process to spare: the fuel and output caps still apply.
+        // SAFETY: our own descriptors.
+        unsafe {
+            libc::close(read_end);
+            libc::close(write_end);
+        }
         return Ok(());
     }
     if pid == 0 {
@@ -141,22 +154,48 @@ fn vet_in_child(builder: &PromptBuilder) -> Result<()> {
             rlim_cur: secs,
             rlim_max: secs + 1,
         };
-        // SAFETY: plain system calls on this process.
+        // SAFETY: plain system calls on this process. stderr goes to /dev/null: the child's own report of
+        // a failed allocation is not the user's business (the parent says what happened).
         unsafe {
             libc::setrlimit(libc::RLIMIT_AS, &limit);
             libc::setrlimit(libc::RLIMIT_CPU, &cpu);
+            let null = libc::open(c"/dev/null".as_ptr(), libc::O_WRONLY);
+            if null >= 0 {
+                libc::dup2(null, 2);
+            }
         }
         let code = match builder.render(&messages) {
-            Ok(text) => match builder.tokenizer.encode(text.as_str(), false) {
-                Ok(_) => 0,
-                Err(_) => 1,
-            },
+            Ok(text) => {
+                // SAFETY: one byte to our own pipe.
+                unsafe { libc::write(write_end, b"r".as_ptr().cast(), 1) };
+                match builder.tokenizer.encode(text.as_str(), false) {
+                    Ok(_) => 0,
+                    Err(_) => 1,
+                }
+            }
             Err(Error::Checkpoint(_)) => 2,
             Err(_) => 1,
         };
         // SAFETY: ends the child at once.
         unsafe { libc::_exit(code) }
     }
+    // SAFETY: the parent's copy of the write end is not needed.
+    unsafe { libc::close(write_end) };
+    let rendered = || {
+        let mut b = 0u8;
+        // SAFETY: reads at most one byte from our pipe; the child has exited or been killed, so this does not
+        // block (a closed write end gives 0).
+        let n = unsafe { libc::read(read_end, (&mut b as *mut u8).cast(), 1) };
+        unsafe { libc::close(read_end) };
+        n == 1
+    };
+    let which = |rendered: bool| {
+        if rendered {
+            "its tokenizer (tokenizer.json: normalizer, pre-tokenizer or model), tokenising the rendered prompt"
+        } else {
+            "its chat template, rendering"
+        }
+    };
     let start = std::time::Instant::now();
     let mut status = 0;
     loop {
@@ -175,18 +214,20 @@ fn vet_in_child(builder: &PromptBuilder) -> Result<()> {
                 libc::waitpid(pid, &mut status, 0);
             }
             return Err(Error::Checkpoint(format!(
-                "the chat template and tokenizer did not render and tokenise a short conversation in {} s \
-                 (a real one takes milliseconds): the checkpoint's template or tokenizer.json is refused",
+                "the checkpoint is refused: {} a short conversation, did not finish in {} s (a real one \
+                 takes milliseconds)",
+                which(rendered()),
                 PROBE_DEADLINE.as_secs()
             )));
         }
         std::thread::sleep(std::time::Duration::from_millis(2));
     }
+    let rendered = rendered();
     if libc::WIFSIGNALED(status) {
         return Err(Error::Checkpoint(format!(
-            "rendering and tokenising a short conversation with the checkpoint's chat template and tokenizer \
-             needed more than {} MiB of memory or {} s (signal {}): the template or tokenizer.json is refused \
-             (a real one needs a few MiB)",
+            "the checkpoint is refused: {} a short conversation, needed more than {} MiB of memory or {} s \
+             (stopped by signal {}; a real one needs a few MiB and milliseconds)",
+            which(rendered),
             PROBE_MEMORY >> 20,
             PROBE_DEADLINE.as_secs(),
             libc::WTERMSIG(status)

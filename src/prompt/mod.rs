@@ -141,7 +141,10 @@ impl PromptBuilder {
     /// Loads the tokenizer ([`tokenizer::load`]) and the chat template from a checkpoint directory.
     pub fn from_dir(dir: &Path, image_token_id: u32) -> Result<Self> {
         let tokenizer = tokenizer::load(dir)?;
-        Self::new(find_chat_template(dir)?, tokenizer, image_token_id)
+        Self::new(find_chat_template(dir)?, tokenizer, image_token_id).map_err(|e| match e {
+            Error::Checkpoint(m) => Error::Checkpoint(format!("{}: {m}", dir.display())),
+            e => e,
+        })
     }
 
     pub fn tokenizer(&self) -> &Tokenizer {
