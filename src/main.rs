@@ -171,6 +171,9 @@ struct ServeArgs {
     /// Log as JSON lines.
     #[arg(long, env = "GTA1_LOG_JSON")]
     log_json: bool,
+    /// Do not serve the playground page at `/` (also GTA1_UI=0).
+    #[arg(long)]
+    no_ui: bool,
 }
 
 #[derive(Args)]
@@ -510,6 +513,7 @@ fn serve(args: ServeArgs) -> CliResult<()> {
         max_images_per_request: args.max_images_per_request,
         max_total_image_bytes: args.max_total_image_bytes,
         max_pixels_limit,
+        ui: !args.no_ui && ui_from_env()?,
         media: MediaPolicy {
             allow_remote: args.allow_remote_images,
             allow_private_hosts: args.allow_private_image_hosts,
@@ -532,6 +536,17 @@ fn serve(args: ServeArgs) -> CliResult<()> {
         .map_err(|e| (EXIT_FAILURE, e.to_string()))?;
     tracing::info!("shut down cleanly");
     Ok(())
+}
+
+/// `GTA1_UI`: on unless 0/false/off/no.
+fn ui_from_env() -> CliResult<bool> {
+    match std::env::var("GTA1_UI").ok().as_deref().map(str::to_ascii_lowercase).as_deref() {
+        None | Some("1" | "true" | "on" | "yes" | "") => Ok(true),
+        Some("0" | "false" | "off" | "no") => Ok(false),
+        Some(other) => Err(usage(format!(
+            "GTA1_UI={other:?}: expected 1/true/on or 0/false/off"
+        ))),
+    }
 }
 
 /// A positive number of seconds (decimals allowed) from a flag, at most a week.

@@ -251,6 +251,18 @@ fn bad_inputs_get_clear_errors_and_the_server_keeps_working() {
             "max_tokens",
         ),
         (
+            // Special tokens in user text parse as special tokens (as in transformers and vLLM); an image
+            // placeholder would desynchronise the image tokens, so it is refused.
+            "image placeholder in the text",
+            "/v1/chat/completions",
+            json!({"messages": [{"role": "user", "content": [
+                {"type": "image_url", "image_url": {"url": image_a()}},
+                {"type": "text", "text": "click <|image_pad|> here"}]}]})
+            .to_string(),
+            400,
+            "image placeholders",
+        ),
+        (
             // 2^64-1 once wrapped the context check (prompt + max_tokens) into a pass.
             "max_tokens at u64::MAX",
             "/v1/chat/completions",

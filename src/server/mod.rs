@@ -5,6 +5,7 @@ pub mod error;
 pub mod listen;
 pub mod media;
 pub mod openai;
+pub mod ui;
 
 use crate::engine::{Admission, ChatHandle, ChatJob, ChatOutput, Engine, EngineError, GroundJob};
 use crate::generate::SamplingParams;
@@ -45,6 +46,8 @@ pub struct ServerConfig {
     /// time and memory.
     pub max_pixels_limit: usize,
     pub media: MediaPolicy,
+    /// Serve the playground page at `/` (`--no-ui` turns it off).
+    pub ui: bool,
 }
 
 /// The smallest pixel budget that still gives one visual token (a 28×28 tile, spec §1).
@@ -68,8 +71,14 @@ pub fn router(state: AppState) -> Router {
         // Layers run outside in: the key is checked before a byte of the body is read.
         .route_layer(middleware::from_fn_with_state(state.clone(), read_body))
         .route_layer(middleware::from_fn_with_state(state.clone(), auth));
+    let pages = if state.cfg.ui {
+        ui::routes()
+    } else {
+        Router::new()
+    };
     Router::new()
         .merge(api)
+        .merge(pages)
         .route("/health", get(health))
         .route("/metrics", get(metrics))
         .route(
