@@ -81,9 +81,12 @@ struct BenchArgs {
     /// Skip samples already in OUT/results.jsonl.
     #[arg(long)]
     resume: bool,
-    /// Draw the misses into OUT/gallery.
+    /// Draw the misses into OUT/gallery (shown in report.html).
     #[arg(long)]
     gallery: bool,
+    /// Draw every sample into OUT/gallery, and show them all in report.html.
+    #[arg(long)]
+    gallery_all: bool,
 }
 
 #[derive(Args)]
@@ -408,6 +411,7 @@ fn bench(a: BenchArgs) -> CliResult<()> {
         max_pixels: a.max_pixels,
         resume: a.resume,
         gallery: a.gallery,
+        gallery_all: a.gallery_all,
         out: a.out.clone(),
         progress_every: std::time::Duration::from_secs(10),
     };
@@ -540,7 +544,12 @@ fn serve(args: ServeArgs) -> CliResult<()> {
 
 /// `GTA1_UI`: on unless 0/false/off/no.
 fn ui_from_env() -> CliResult<bool> {
-    match std::env::var("GTA1_UI").ok().as_deref().map(str::to_ascii_lowercase).as_deref() {
+    match std::env::var("GTA1_UI")
+        .ok()
+        .as_deref()
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
         None | Some("1" | "true" | "on" | "yes" | "") => Ok(true),
         Some("0" | "false" | "off" | "no") => Ok(false),
         Some(other) => Err(usage(format!(

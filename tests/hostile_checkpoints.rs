@@ -101,7 +101,13 @@ fn ground(dir: &Path, extra: &[&str]) -> Outcome {
 /// Exit 2 within seconds, every `needles` in the message, no panic and no foreign bytes.
 #[track_caller]
 fn assert_refused(what: &str, o: &Outcome, needles: &[&str]) {
-    assert_eq!(o.code, Some(2), "{what}: exit {:?}, stderr:\n{}", o.code, o.stderr);
+    assert_eq!(
+        o.code,
+        Some(2),
+        "{what}: exit {:?}, stderr:\n{}",
+        o.code,
+        o.stderr
+    );
     assert!(
         o.elapsed < Duration::from_secs(30),
         "{what}: took {:?}",
@@ -117,30 +123,146 @@ fn assert_refused(what: &str, o: &Outcome, needles: &[&str]) {
 
 #[test]
 fn config_values_out_of_range_are_refused_naming_the_field() {
-    let cases: Vec<(&str, &str, Box<dyn Fn(&mut Value)>, &str)> = vec![
-        ("mrope-wrap", "config.json", Box::new(|v| v["rope_scaling"]["mrope_section"] = json!([1u64 << 63, 1u64 << 63, 8])), "mrope_section"),
-        ("list", "config.json", Box::new(|v| *v = json!([1, 2, 3])), "must be a JSON object"),
-        ("null", "config.json", Box::new(|v| *v = Value::Null), "must be a JSON object"),
-        ("text-config-string", "config.json", Box::new(|v| v["text_config"] = json!("x")), "`text_config` must be an object"),
-        ("model-type-number", "config.json", Box::new(|v| v["model_type"] = json!(5)), "model_type"),
-        ("layers-1e9", "config.json", Box::new(|v| v["num_hidden_layers"] = json!(1_000_000_000u64)), "num_hidden_layers"),
-        ("image-token-u32-wrap", "config.json", Box::new(|v| v["image_token_id"] = json!((1u64 << 32) + 497)), "image_token_id"),
-        ("eos-2^40", "config.json", Box::new(|v| v["eos_token_id"] = json!(1u64 << 40)), "eos_token_id"),
-        ("eps-negative", "config.json", Box::new(|v| v["rms_norm_eps"] = json!(-1.0)), "rms_norm_eps"),
-        ("heads-zero", "config.json", Box::new(|v| v["vision_config"]["num_heads"] = json!(0)), "num_heads"),
-        ("fullatt-beyond-depth", "config.json", Box::new(|v| v["vision_config"]["fullatt_block_indexes"] = json!([1, 99])), "fullatt_block_indexes"),
-        ("patch-zero", "preprocessor_config.json", Box::new(|v| v["patch_size"] = json!(0)), "patch_size"),
-        ("temporal-zero", "preprocessor_config.json", Box::new(|v| v["temporal_patch_size"] = json!(0)), "temporal_patch_size"),
-        ("temporal-1e6", "preprocessor_config.json", Box::new(|v| v["temporal_patch_size"] = json!(1_000_000)), "temporal_patch_size"),
-        ("patch-2^40", "preprocessor_config.json", Box::new(|v| v["patch_size"] = json!(1u64 << 40)), "patch_size"),
-        ("patch-7-for-14", "preprocessor_config.json", Box::new(|v| v["patch_size"] = json!(7)), "patch_size"),
-        ("temporal-1", "preprocessor_config.json", Box::new(|v| v["temporal_patch_size"] = json!(1)), "temporal_patch_size"),
-        ("merge-1", "preprocessor_config.json", Box::new(|v| v["merge_size"] = json!(1)), "merge_size"),
-        ("merge-0", "preprocessor_config.json", Box::new(|v| v["merge_size"] = json!(0)), "merge_size"),
-        ("std-zero", "preprocessor_config.json", Box::new(|v| v["image_std"] = json!([0.0, 0.0, 0.0])), "image_std"),
-        ("min-pixels-1e12", "preprocessor_config.json", Box::new(|v| v["min_pixels"] = json!(1_000_000_000_000u64)), "min_pixels"),
-        ("gen-eos-2^40", "generation_config.json", Box::new(|v| v["eos_token_id"] = json!([1u64 << 40])), "eos_token_id"),
-        ("gen-top-p", "generation_config.json", Box::new(|v| v["top_p"] = json!(7.0)), "top_p"),
+    type Edit = Box<dyn Fn(&mut Value)>;
+    let cases: Vec<(&str, &str, Edit, &str)> = vec![
+        (
+            "mrope-wrap",
+            "config.json",
+            Box::new(|v| v["rope_scaling"]["mrope_section"] = json!([1u64 << 63, 1u64 << 63, 8])),
+            "mrope_section",
+        ),
+        (
+            "list",
+            "config.json",
+            Box::new(|v| *v = json!([1, 2, 3])),
+            "must be a JSON object",
+        ),
+        (
+            "null",
+            "config.json",
+            Box::new(|v| *v = Value::Null),
+            "must be a JSON object",
+        ),
+        (
+            "text-config-string",
+            "config.json",
+            Box::new(|v| v["text_config"] = json!("x")),
+            "`text_config` must be an object",
+        ),
+        (
+            "model-type-number",
+            "config.json",
+            Box::new(|v| v["model_type"] = json!(5)),
+            "model_type",
+        ),
+        (
+            "layers-1e9",
+            "config.json",
+            Box::new(|v| v["num_hidden_layers"] = json!(1_000_000_000u64)),
+            "num_hidden_layers",
+        ),
+        (
+            "image-token-u32-wrap",
+            "config.json",
+            Box::new(|v| v["image_token_id"] = json!((1u64 << 32) + 497)),
+            "image_token_id",
+        ),
+        (
+            "eos-2^40",
+            "config.json",
+            Box::new(|v| v["eos_token_id"] = json!(1u64 << 40)),
+            "eos_token_id",
+        ),
+        (
+            "eps-negative",
+            "config.json",
+            Box::new(|v| v["rms_norm_eps"] = json!(-1.0)),
+            "rms_norm_eps",
+        ),
+        (
+            "heads-zero",
+            "config.json",
+            Box::new(|v| v["vision_config"]["num_heads"] = json!(0)),
+            "num_heads",
+        ),
+        (
+            "fullatt-beyond-depth",
+            "config.json",
+            Box::new(|v| v["vision_config"]["fullatt_block_indexes"] = json!([1, 99])),
+            "fullatt_block_indexes",
+        ),
+        (
+            "patch-zero",
+            "preprocessor_config.json",
+            Box::new(|v| v["patch_size"] = json!(0)),
+            "patch_size",
+        ),
+        (
+            "temporal-zero",
+            "preprocessor_config.json",
+            Box::new(|v| v["temporal_patch_size"] = json!(0)),
+            "temporal_patch_size",
+        ),
+        (
+            "temporal-1e6",
+            "preprocessor_config.json",
+            Box::new(|v| v["temporal_patch_size"] = json!(1_000_000)),
+            "temporal_patch_size",
+        ),
+        (
+            "patch-2^40",
+            "preprocessor_config.json",
+            Box::new(|v| v["patch_size"] = json!(1u64 << 40)),
+            "patch_size",
+        ),
+        (
+            "patch-7-for-14",
+            "preprocessor_config.json",
+            Box::new(|v| v["patch_size"] = json!(7)),
+            "patch_size",
+        ),
+        (
+            "temporal-1",
+            "preprocessor_config.json",
+            Box::new(|v| v["temporal_patch_size"] = json!(1)),
+            "temporal_patch_size",
+        ),
+        (
+            "merge-1",
+            "preprocessor_config.json",
+            Box::new(|v| v["merge_size"] = json!(1)),
+            "merge_size",
+        ),
+        (
+            "merge-0",
+            "preprocessor_config.json",
+            Box::new(|v| v["merge_size"] = json!(0)),
+            "merge_size",
+        ),
+        (
+            "std-zero",
+            "preprocessor_config.json",
+            Box::new(|v| v["image_std"] = json!([0.0, 0.0, 0.0])),
+            "image_std",
+        ),
+        (
+            "min-pixels-1e12",
+            "preprocessor_config.json",
+            Box::new(|v| v["min_pixels"] = json!(1_000_000_000_000u64)),
+            "min_pixels",
+        ),
+        (
+            "gen-eos-2^40",
+            "generation_config.json",
+            Box::new(|v| v["eos_token_id"] = json!([1u64 << 40])),
+            "eos_token_id",
+        ),
+        (
+            "gen-top-p",
+            "generation_config.json",
+            Box::new(|v| v["top_p"] = json!(7.0)),
+            "top_p",
+        ),
     ];
     for (tag, file, edit, field) in cases {
         let dir = copy_fixture("tiny-scripted", tag);
@@ -179,20 +301,32 @@ fn special_files_and_files_outside_the_checkpoint_are_refused_at_once() {
         let _ = std::fs::remove_dir_all(&dir);
     }
     // An index naming a file outside, and a shard symlinked outside.
-    for (tag, shard) in [("passwd", "/etc/passwd"), ("environ", "/proc/self/environ"), ("dotdot", "../x.safetensors")] {
+    for (tag, shard) in [
+        ("passwd", "/etc/passwd"),
+        ("environ", "/proc/self/environ"),
+        ("dotdot", "../x.safetensors"),
+    ] {
         let dir = copy_fixture("tiny-scripted", &format!("index-{tag}"));
         std::fs::write(
             dir.join("model.safetensors.index.json"),
             json!({"weight_map": {"lm_head.weight": shard}}).to_string(),
         )
         .unwrap();
-        assert_refused(tag, &ground(&dir, &[]), &["model.safetensors.index.json", "plain names"]);
+        assert_refused(
+            tag,
+            &ground(&dir, &[]),
+            &["model.safetensors.index.json", "plain names"],
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
     let dir = copy_fixture("tiny-scripted", "shard-link");
     std::fs::remove_file(dir.join("model.safetensors")).unwrap();
     std::os::unix::fs::symlink("/etc/passwd", dir.join("model.safetensors")).unwrap();
-    assert_refused("shard symlink", &ground(&dir, &[]), &["model.safetensors", "outside"]);
+    assert_refused(
+        "shard symlink",
+        &ground(&dir, &[]),
+        &["model.safetensors", "outside"],
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -210,7 +344,10 @@ fn safetensors_headers_are_checked_strictly() {
     let cases: Vec<(&str, Vec<u8>)> = vec![
         (
             "offsets-wrap",
-            safetensors(&json!({"w": {"dtype": "F32", "shape": [2], "data_offsets": [u64::MAX - 3, 4]}}), 8),
+            safetensors(
+                &json!({"w": {"dtype": "F32", "shape": [2], "data_offsets": [u64::MAX - 3, 4]}}),
+                8,
+            ),
         ),
         (
             "overlap",
@@ -222,7 +359,10 @@ fn safetensors_headers_are_checked_strictly() {
         ),
         (
             "negative-shape",
-            safetensors(&json!({"w": {"dtype": "F32", "shape": [-1024, 64], "data_offsets": [0, 256]}}), 256),
+            safetensors(
+                &json!({"w": {"dtype": "F32", "shape": [-1024, 64], "data_offsets": [0, 256]}}),
+                256,
+            ),
         ),
         (
             "unused-overflowing-shape",
@@ -233,7 +373,10 @@ fn safetensors_headers_are_checked_strictly() {
         ),
         (
             "truncated",
-            safetensors(&json!({"w": {"dtype": "F32", "shape": [64], "data_offsets": [0, 256]}}), 100),
+            safetensors(
+                &json!({"w": {"dtype": "F32", "shape": [64], "data_offsets": [0, 256]}}),
+                100,
+            ),
         ),
         ("header-too-long", {
             let mut v = (1u64 << 40).to_le_bytes().to_vec();
@@ -280,8 +423,10 @@ fn hostile_chat_templates_are_stopped_in_bounded_time_and_memory() {
 fn a_tokenizer_normalizer_that_multiplies_text_is_refused_at_load() {
     let dir = copy_fixture("tiny-scripted", "normalizer");
     edit_json(&dir.join("tokenizer.json"), |v| {
-        let grow = json!({"type": "Replace", "pattern": {"String": "e"}, "content": "e".repeat(1000)});
-        v["normalizer"] = json!({"type": "Sequence", "normalizers": [grow.clone(), grow.clone(), grow]});
+        let grow =
+            json!({"type": "Replace", "pattern": {"String": "e"}, "content": "e".repeat(1000)});
+        v["normalizer"] =
+            json!({"type": "Sequence", "normalizers": [grow.clone(), grow.clone(), grow]});
     });
     assert_refused("normalizer", &ground(&dir, &[]), &["tokenizer", "memory"]);
     let _ = std::fs::remove_dir_all(&dir);
@@ -293,7 +438,11 @@ fn non_ascii_in_a_tiktoken_split_pattern_does_not_crash() {
     let py = dir.join("tokenization_opencua.py");
     let src = std::fs::read_to_string(&py).unwrap();
     // A non-ASCII character right after an escape: where a byte-indexed scan would cut a character.
-    let src = src.replacen("pat_str = \"|\".join(", "pat_str = \"|\".join([r\"\\é|ü\"] + ", 1);
+    let src = src.replacen(
+        "pat_str = \"|\".join(",
+        "pat_str = \"|\".join([r\"\\é|ü\"] + ",
+        1,
+    );
     std::fs::write(&py, src).unwrap();
     let image = fixtures().join("image_a.png");
     let o = run_limited(&[
@@ -309,7 +458,12 @@ fn non_ascii_in_a_tiktoken_split_pattern_does_not_crash() {
         "click",
     ]);
     assert!(!o.stderr.contains("panicked"), "{}", o.stderr);
-    assert!(matches!(o.code, Some(0..=3)), "exit {:?}: {}", o.code, o.stderr);
+    assert!(
+        matches!(o.code, Some(0..=3)),
+        "exit {:?}: {}",
+        o.code,
+        o.stderr
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -345,7 +499,11 @@ fn non_finite_logits_are_an_error_not_an_answer() {
         let o = ground(&dir, &["--backend", "candle"]);
         assert_ne!(o.code, Some(0), "{tag}: {}", o.stderr);
         assert_ne!(o.code, Some(3), "{tag}: {}", o.stderr);
-        assert!(o.stderr.contains("NaN or infinite logits"), "{tag}: {}", o.stderr);
+        assert!(
+            o.stderr.contains("NaN or infinite logits"),
+            "{tag}: {}",
+            o.stderr
+        );
         assert!(!o.stderr.contains("panicked"), "{tag}: {}", o.stderr);
         let _ = std::fs::remove_dir_all(&dir);
     }
@@ -379,17 +537,65 @@ fn numeric_flags_out_of_range_are_usage_errors() {
     let model = fixtures().join("tiny-scripted");
     let model = model.to_str().unwrap();
     for (args, needle) in [
-        (vec!["serve", "--model", model, "--max-concurrent-requests", "2305843009213693952"], "--max-concurrent-requests"),
-        (vec!["serve", "--model", model, "--image-cache-size", "18446744073709551615"], "--image-cache-size"),
-        (vec!["serve", "--model", model, "--request-timeout", "inf"], "--request-timeout"),
-        (vec!["ground", "--model", model, "--image", "x.png", "--min-pixels", "1000000000000", "x"], "--min-pixels"),
-        (vec!["ground", "--model", model, "--image", "x.png", "--threads", "0", "x"], "--threads"),
+        (
+            vec![
+                "serve",
+                "--model",
+                model,
+                "--max-concurrent-requests",
+                "2305843009213693952",
+            ],
+            "--max-concurrent-requests",
+        ),
+        (
+            vec![
+                "serve",
+                "--model",
+                model,
+                "--image-cache-size",
+                "18446744073709551615",
+            ],
+            "--image-cache-size",
+        ),
+        (
+            vec!["serve", "--model", model, "--request-timeout", "inf"],
+            "--request-timeout",
+        ),
+        (
+            vec![
+                "ground",
+                "--model",
+                model,
+                "--image",
+                "x.png",
+                "--min-pixels",
+                "1000000000000",
+                "x",
+            ],
+            "--min-pixels",
+        ),
+        (
+            vec![
+                "ground",
+                "--model",
+                model,
+                "--image",
+                "x.png",
+                "--threads",
+                "0",
+                "x",
+            ],
+            "--threads",
+        ),
     ] {
         let o = run_limited(&args);
         assert_refused(needle, &o, &[needle]);
     }
     // min_pixels above max_pixels is refused, not silently swapped.
-    let o = ground(Path::new(model), &["--min-pixels", "500000", "--max-pixels", "100000"]);
+    let o = ground(
+        Path::new(model),
+        &["--min-pixels", "500000", "--max-pixels", "100000"],
+    );
     assert_refused("min > max", &o, &["min_pixels 500000", "max_pixels 100000"]);
     // --threads above the cores is clamped with a warning and the call goes on.
     let o = ground(Path::new(model), &["--threads", "3000"]);

@@ -18,7 +18,7 @@ use base64::Engine as _;
 use dataset::{Dataset, Sample};
 use report::SampleResult;
 use score::{judge, Target, Verdict};
-use std::collections::{BTreeMap, HashSet};
+use std::collections::{BTreeMap, HashMap, HashSet};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -69,6 +69,8 @@ pub struct BenchOptions {
     pub max_pixels: Option<usize>,
     pub resume: bool,
     pub gallery: bool,
+    /// Draw every sample, not only the misses (implies `gallery`).
+    pub gallery_all: bool,
     pub out: PathBuf,
     /// Print progress lines (when stderr is not a terminal) at most this often.
     pub progress_every: Duration,
@@ -422,9 +424,21 @@ pub fn run(ds: &Dataset, backend: Predictor, opts: &BenchOptions) -> Result<repo
         .map_err(|e| Error::io(opts.out.join("report.json"), e))?;
     std::fs::write(opts.out.join("report.md"), report::markdown(&rep))
         .map_err(|e| Error::io(opts.out.join("report.md"), e))?;
-    if opts.gallery {
-        write_gallery(&selected, &order, &opts.out.join("gallery"))?;
+    let gallery_dir = opts.out.join("gallery");
+    if opts.gallery || opts.gallery_all {
+        write_gallery(&selected, &order, &gallery_dir, opts.gallery_all)?;
     }
+    let drawn: std::collections::BTreeSet<String> = std::fs::read_dir(&gallery_dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| e.file_name().into_string().ok())
+        .collect();
+    std::fs::write(
+        opts.out.join("report.html"),
+        report::html(&rep, &order, &drawn, opts.gallery_all),
+    )
+    .map_err(|e| Error::io(opts.out.join("report.html"), e))?;
     Ok(rep)
 }
 
@@ -725,11 +739,21 @@ fn run_remote(
     }
 }
 
-/// Images of the misses with the ground-truth target (green) and the predicted point (red).
-fn write_gallery(samples: &[Sample], results: &[SampleResult], dir: &Path) -> Result<()> {
+/// Images of the misses (or, with `all`, of every sample) with the ground-truth target (green) and the
+/// predicted point (red), named by [`report::gallery_name`].
+fn write_gallery(
+    samples: &[Sample],
+    results: &[SampleResult],
+    dir: &Path,
+    all: bool,
+) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    for (s, r) in samples.iter().zip(results) {
-        if r.correct || s.id != r.id {
+    let by_id: HashMap<&str, &SampleResult> = results.iter().map(|r| (r.id.as_str(), r)).collect();
+    for s in samples {
+        let Some(r) = by_id.get(s.id.as_str()) else {
+            continue;
+        };
+        if r.correct && !all {
             continue;
         }
         let Ok(rgb) = std::fs::read(&s.image)
@@ -791,17 +815,7 @@ fn write_gallery(samples: &[Sample], results: &[SampleResult], dir: &Path) -> Re
                 }
             }
         }
-        let name: String =
-            s.id.chars()
-                .map(|c| {
-                    if c.is_ascii_alphanumeric() || c == '-' {
-                        c
-                    } else {
-                        '_'
-                    }
-                })
-                .collect();
-        let p = dir.join(format!("{name}.png"));
+        let p = dir.join(report::gallery_name(&s.id));
         img.save(&p)
             .map_err(|e| Error::Image(format!("cannot write {}: {e}", p.display())))?;
     }

@@ -165,10 +165,39 @@ pub fn markdown(r: &Report) -> String {
     md
 }
 
-fn markdown_tables(r: &Report) -> String {
-    let mut md = String::new();
+/// One table of the paper's layout: what `report.md` and `report.html` both print, so their numbers are the
+/// same by construction.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table {
+    pub title: String,
+    pub header: Vec<String>,
+    pub rows: Vec<Row>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    pub cells: Vec<String>,
+    /// The overall row (bold).
+    pub total: bool,
+}
+
+fn row(cells: Vec<String>) -> Row {
+    Row {
+        cells,
+        total: false,
+    }
+}
+
+/// The paper's table for the dataset's family.
+pub fn tables(r: &Report) -> Vec<Table> {
     let o = &r.overall;
     let get = |dim: &str, key: &str| r.slices.get(dim).and_then(|m| m.get(key));
+    let present = |dim: &str| -> Vec<String> {
+        r.slices
+            .get(dim)
+            .map(|m| m.keys().cloned().collect())
+            .unwrap_or_default()
+    };
     match r.format {
         Format::Screenspot | Format::ScreenspotV2 => {
             let title = if r.format == Format::ScreenspotV2 {
@@ -176,68 +205,68 @@ fn markdown_tables(r: &Report) -> String {
             } else {
                 "ScreenSpot"
             };
-            let splits = ordered(
-                r.slices
-                    .get("split")
-                    .map(|m| m.keys().cloned().collect())
-                    .unwrap_or_default(),
-                &["mobile", "desktop", "web"],
-            );
-            md += &format!("## {title}\n\n|");
-            for s in &splits {
-                md += &format!(" {} Text | {} Icon |", cap(s), cap(s));
-            }
-            md += " Avg (sample-weighted) | Avg (cell mean) |\n|";
-            md += &"---|".repeat(splits.len() * 2 + 2);
-            md += "\n|";
+            let splits = ordered(present("split"), &["mobile", "desktop", "web"]);
+            let mut header = Vec::new();
             let mut cells = Vec::new();
+            let mut filled = Vec::new();
             for s in &splits {
                 for t in ["text", "icon"] {
+                    header.push(format!("{} {}", cap(s), cap(t)));
                     let st = get("split/ui_type", &format!("{s}/{t}"));
                     if let Some(st) = st.filter(|s| s.total > 0) {
-                        cells.push(st.accuracy);
+                        filled.push(st.accuracy);
                     }
-                    md += &format!(" {} |", pct(st));
+                    cells.push(pct(st));
                 }
             }
-            let mean = if cells.is_empty() {
+            header.push("Avg (sample-weighted)".into());
+            header.push("Avg (cell mean)".into());
+            cells.push(pct(Some(o)));
+            cells.push(if filled.is_empty() {
                 "–".to_string()
             } else {
-                format!("{:.1}", cells.iter().sum::<f64>() / cells.len() as f64)
-            };
-            md += &format!(" {} | {mean} |\n", pct(Some(o)));
+                format!("{:.1}", filled.iter().sum::<f64>() / filled.len() as f64)
+            });
+            vec![Table {
+                title: title.into(),
+                header,
+                rows: vec![row(cells)],
+            }]
         }
         Format::ScreenspotPro => {
-            md += "## ScreenSpot-Pro\n\n| Group | Text | Icon | Avg |\n|---|---|---|---|\n";
             let groups = ordered(
-                r.slices
-                    .get("group")
-                    .map(|m| m.keys().cloned().collect())
-                    .unwrap_or_default(),
+                present("group"),
                 &["Dev", "Creative", "CAD", "Scientific", "Office", "OS"],
             );
-            for g in &groups {
-                md += &format!(
-                    "| {g} | {} | {} | {} |\n",
-                    pct(get("group/ui_type", &format!("{g}/text"))),
-                    pct(get("group/ui_type", &format!("{g}/icon"))),
-                    pct(get("group", g))
-                );
-            }
-            md += &format!(
-                "| **Overall** | {} | {} | {} |\n",
-                pct(get("ui_type", "text")),
-                pct(get("ui_type", "icon")),
-                pct(Some(o))
-            );
+            let mut rows: Vec<Row> = groups
+                .iter()
+                .map(|g| {
+                    row(vec![
+                        g.clone(),
+                        pct(get("group/ui_type", &format!("{g}/text"))),
+                        pct(get("group/ui_type", &format!("{g}/icon"))),
+                        pct(get("group", g)),
+                    ])
+                })
+                .collect();
+            rows.push(Row {
+                cells: vec![
+                    "Overall".into(),
+                    pct(get("ui_type", "text")),
+                    pct(get("ui_type", "icon")),
+                    pct(Some(o)),
+                ],
+                total: true,
+            });
+            vec![Table {
+                title: "ScreenSpot-Pro".into(),
+                header: ["Group", "Text", "Icon", "Avg"].map(String::from).to_vec(),
+                rows,
+            }]
         }
         Format::OsworldG => {
-            md += "## OSWorld-G\n\n| Category | Total | Correct | Accuracy |\n|---|---|---|---|\n";
             let cats = ordered(
-                r.slices
-                    .get("category")
-                    .map(|m| m.keys().cloned().collect())
-                    .unwrap_or_default(),
+                present("category"),
                 &[
                     "text_matching",
                     "element_recognition",
@@ -246,36 +275,293 @@ fn markdown_tables(r: &Report) -> String {
                     "refusal",
                 ],
             );
-            for c in &cats {
-                let s = get("category", c).copied().unwrap_or_default();
-                md += &format!(
-                    "| {c} | {} | {} | {} |\n",
-                    s.total,
-                    s.correct,
-                    pct(Some(&s))
-                );
+            let line = |name: &str, s: &Stats| {
+                vec![
+                    name.to_string(),
+                    s.total.to_string(),
+                    s.correct.to_string(),
+                    pct(Some(s)),
+                ]
+            };
+            let mut rows: Vec<Row> = cats
+                .iter()
+                .map(|c| row(line(c, &get("category", c).copied().unwrap_or_default())))
+                .collect();
+            rows.push(Row {
+                cells: line("Overall", o),
+                total: true,
+            });
+            if let Some(w) = &r.overall_without_refusal {
+                rows.push(row(line("Overall without refusal items", w)));
+            }
+            vec![Table {
+                title: "OSWorld-G".into(),
+                header: ["Category", "Total", "Correct", "Accuracy"]
+                    .map(String::from)
+                    .to_vec(),
+                rows,
+            }]
+        }
+    }
+}
+
+/// "N samples, C correct (A%), W wrong format, E errors."
+fn summary(o: &Stats) -> String {
+    format!(
+        "{} samples, {} correct ({:.1}%), {} wrong format, {} errors.",
+        o.total, o.correct, o.accuracy, o.wrong_format, o.errors
+    )
+}
+
+fn markdown_tables(r: &Report) -> String {
+    let mut md = String::new();
+    for t in tables(r) {
+        md += &format!(
+            "## {}
+
+| {} |
+|",
+            t.title,
+            t.header.join(" | ")
+        );
+        md += &"---|".repeat(t.header.len());
+        md += "
+";
+        for row in &t.rows {
+            let mut cells = row.cells.clone();
+            if row.total {
+                cells[0] = format!("**{}**", cells[0]);
             }
             md += &format!(
-                "| **Overall** | {} | {} | {} |\n",
-                o.total,
-                o.correct,
-                pct(Some(o))
+                "| {} |
+",
+                cells.join(" | ")
             );
-            if let Some(w) = &r.overall_without_refusal {
-                md += &format!(
-                    "| Overall without refusal items | {} | {} | {} |\n",
-                    w.total,
-                    w.correct,
-                    pct(Some(w))
-                );
-            }
         }
     }
     md += &format!(
-        "\n{} samples, {} correct ({:.1}%), {} wrong format, {} errors.\n",
-        o.total, o.correct, o.accuracy, o.wrong_format, o.errors
+        "
+{}
+",
+        summary(&r.overall)
     );
     md
+}
+
+/// The file name `gta1 bench --gallery` gives a sample's drawing (inside `gallery/`).
+pub fn gallery_name(id: &str) -> String {
+    let name: String = id
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    format!("{name}.png")
+}
+
+fn esc(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&#39;"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// `report.html`: one self-contained file (inline styles and SVG, no script) with the paper's tables (from
+/// [`tables`], as `report.md`), accuracy per slice as bars, the latency distribution, and the misses (or,
+/// when `all`, every sample) as thumbnails of their `gallery/` drawings, linked full-size. `gallery` holds the
+/// file names present in `gallery/`.
+pub fn html(
+    r: &Report,
+    results: &[SampleResult],
+    gallery: &std::collections::BTreeSet<String>,
+    all: bool,
+) -> String {
+    let mut h = String::new();
+    h += "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n";
+    h += "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; script-src 'none'; \
+          style-src 'unsafe-inline'; img-src 'self' file: data:\">\n";
+    h += "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n";
+    h += "<title>gta1 bench report</title>\n<style>\n";
+    h += "body{font:14px/1.45 system-ui,sans-serif;color:#1d2330;margin:24px auto;max-width:1100px;padding:0 16px}\n\
+          h1{font-size:22px}h2{font-size:17px;margin-top:28px}table{border-collapse:collapse;margin:8px 0}\n\
+          th,td{border:1px solid #d9dde5;padding:4px 10px;text-align:right;font-variant-numeric:tabular-nums}\n\
+          th:first-child,td:first-child{text-align:left}tr.total td{font-weight:700}.muted{color:#6a7385}\n\
+          .bar{display:flex;align-items:center;gap:8px;margin:2px 0}.bar .label{width:240px;overflow:hidden;\
+          text-overflow:ellipsis;white-space:nowrap}.bar .track{flex:1;background:#eef0f4;height:14px;border-radius:3px}\n\
+          .bar .fill{background:#2f81f7;height:14px;border-radius:3px}.bar .value{width:150px;font-variant-numeric:tabular-nums}\n\
+          .thumbs{display:grid;grid-template-columns:repeat(auto-fill,minmax(240px,1fr));gap:12px}\n\
+          figure{margin:0;border:1px solid #d9dde5;border-radius:6px;padding:6px;background:#fff}\n\
+          figure img{width:100%;height:auto;display:block}figcaption{font-size:12px;word-break:break-word}\n\
+          .ok{color:#1a7f37}.miss{color:#b42318}\n</style></head><body>\n";
+    h += &format!(
+        "<h1>gta1 bench report</h1>\n<p class=\"muted\">format {}; from results.jsonl; the numbers are those of \
+         report.md and report.json.</p>\n",
+        esc(&format!("{:?}", r.format))
+    );
+    for (i, t) in tables(r).iter().enumerate() {
+        h += &format!(
+            "<h2>{}</h2>\n<table data-table=\"{i}\"><thead><tr>",
+            esc(&t.title)
+        );
+        for c in &t.header {
+            h += &format!("<th>{}</th>", esc(c));
+        }
+        h += "</tr></thead><tbody>\n";
+        for row in &t.rows {
+            h += if row.total {
+                "<tr class=\"total\">"
+            } else {
+                "<tr>"
+            };
+            for c in &row.cells {
+                h += &format!("<td>{}</td>", esc(c));
+            }
+            h += "</tr>\n";
+        }
+        h += "</tbody></table>\n";
+    }
+    h += &format!("<p id=\"summary\">{}</p>\n", esc(&summary(&r.overall)));
+    if let Some(p) = &r.paper {
+        h += &format!(
+            "<p id=\"paper\">Published for {}: {:.1} ({}); measured here: {:.1} ({:+.1}).</p>\n",
+            esc(&p.profile),
+            p.published,
+            esc(&p.source),
+            p.measured,
+            p.difference
+        );
+    }
+    // Accuracy per slice, as bars.
+    h += "<h2>Accuracy by slice</h2>\n";
+    for (dim, values) in &r.slices {
+        h += &format!(
+            "<h3 class=\"muted\">{}</h3>\n<div class=\"bars\" data-dimension=\"{}\">\n",
+            esc(dim),
+            esc(dim)
+        );
+        for (value, st) in values {
+            h += &format!(
+                "<div class=\"bar\"><span class=\"label\" title=\"{v}\">{v}</span><span class=\"track\">\
+                 <span class=\"fill\" style=\"display:block;width:{w:.1}%\"></span></span><span class=\"value\">\
+                 {a:.1}% ({c}/{t})</span></div>\n",
+                v = esc(value),
+                w = st.accuracy.clamp(0.0, 100.0),
+                a = st.accuracy,
+                c = st.correct,
+                t = st.total
+            );
+        }
+        h += "</div>\n";
+    }
+    h += &latency_svg(results);
+    // The misses (or every sample) as thumbnails.
+    let shown: Vec<&SampleResult> = results.iter().filter(|s| all || !s.correct).collect();
+    h += &format!(
+        "<h2>{} ({})</h2>\n",
+        if all { "Every sample" } else { "Misses" },
+        shown.len()
+    );
+    if !shown.is_empty() && gallery.is_empty() {
+        h += "<p class=\"muted\">Run with --gallery (misses) or --gallery-all (every sample) for pictures with \
+              the target (green) and the predicted point (red).</p>\n";
+    }
+    h += "<div class=\"thumbs\">\n";
+    for s in shown {
+        let name = gallery_name(&s.id);
+        h += "<figure>";
+        if gallery.contains(&name) {
+            h += &format!(
+                "<a href=\"gallery/{n}\"><img src=\"gallery/{n}\" loading=\"lazy\" alt=\"{id}\"></a>",
+                n = esc(&name),
+                id = esc(&s.id)
+            );
+        }
+        let what = match (&s.error, s.prediction) {
+            (Some(e), _) => format!("error: {e}"),
+            (None, Some([x, y])) => format!("predicted ({x:.1}, {y:.1})"),
+            (None, None) => format!("no point: {}", s.raw),
+        };
+        h += &format!(
+            "<figcaption><b class=\"{cls}\">{verdict}</b> {id}<br>{inst}<br><span class=\"muted\">{what}</span>\
+             </figcaption></figure>\n",
+            cls = if s.correct { "ok" } else { "miss" },
+            verdict = if s.correct { "hit" } else { "miss" },
+            id = esc(&s.id),
+            inst = esc(&s.instruction),
+            what = esc(&what)
+        );
+    }
+    h += "</div>\n</body></html>\n";
+    h
+}
+
+/// The distribution of per-sample latencies as an inline SVG histogram, with its percentiles.
+fn latency_svg(results: &[SampleResult]) -> String {
+    let mut ms: Vec<f64> = results
+        .iter()
+        .filter(|r| r.error.is_none() && r.latency_ms.is_finite())
+        .map(|r| r.latency_ms)
+        .collect();
+    if ms.is_empty() {
+        return String::new();
+    }
+    ms.sort_by(f64::total_cmp);
+    let q = |p: f64| ms[((ms.len() - 1) as f64 * p).round() as usize];
+    let (lo, hi) = (ms[0], ms[ms.len() - 1]);
+    const BINS: usize = 20;
+    let width = ((hi - lo) / BINS as f64).max(1e-9);
+    let mut counts = [0usize; BINS];
+    for &m in &ms {
+        counts[(((m - lo) / width) as usize).min(BINS - 1)] += 1;
+    }
+    let top = *counts.iter().max().unwrap_or(&1) as f64;
+    let (w, h) = (600.0, 140.0);
+    let mut svg = format!(
+        "<h2>Latency</h2>\n<p id=\"latency\">{} samples: median {:.0} ms, p90 {:.0} ms, p99 {:.0} ms, \
+         min {:.0} ms, max {:.0} ms</p>\n<svg width=\"{w}\" height=\"{}\" viewBox=\"0 0 {w} {}\" role=\"img\" \
+         aria-label=\"latency histogram\">\n",
+        ms.len(),
+        q(0.5),
+        q(0.9),
+        q(0.99),
+        lo,
+        hi,
+        h + 20.0,
+        h + 20.0
+    );
+    let bw = w / BINS as f64;
+    for (i, &c) in counts.iter().enumerate() {
+        let bh = if top > 0.0 { h * c as f64 / top } else { 0.0 };
+        svg += &format!(
+            "<rect x=\"{:.1}\" y=\"{:.1}\" width=\"{:.1}\" height=\"{:.1}\" fill=\"#2f81f7\"><title>{:.0}–{:.0} ms: \
+             {c}</title></rect>\n",
+            i as f64 * bw + 1.0,
+            h - bh,
+            bw - 2.0,
+            bh,
+            lo + i as f64 * width,
+            lo + (i + 1) as f64 * width
+        );
+    }
+    svg += &format!(
+        "<text x=\"0\" y=\"{:.0}\" font-size=\"11\" fill=\"#6a7385\">{lo:.0} ms</text><text x=\"{w}\" y=\"{:.0}\" \
+         font-size=\"11\" fill=\"#6a7385\" text-anchor=\"end\">{hi:.0} ms</text>\n</svg>\n",
+        h + 15.0,
+        h + 15.0
+    );
+    svg
 }
 
 fn cap(s: &str) -> String {

@@ -161,11 +161,15 @@ impl Hub {
         }
         let mut limits = HubLimits::default();
         if let Ok(v) = std::env::var("GTA1_HUB_TIMEOUT") {
-            let secs: f64 = v.parse().ok().filter(|s: &f64| s.is_finite() && *s >= 1.0 && *s <= 3600.0).ok_or_else(|| {
-                Error::Input(format!(
-                    "GTA1_HUB_TIMEOUT {v:?} must be a number of seconds from 1 to 3600"
-                ))
-            })?;
+            let secs: f64 = v
+                .parse()
+                .ok()
+                .filter(|s: &f64| s.is_finite() && *s >= 1.0 && *s <= 3600.0)
+                .ok_or_else(|| {
+                    Error::Input(format!(
+                        "GTA1_HUB_TIMEOUT {v:?} must be a number of seconds from 1 to 3600"
+                    ))
+                })?;
             limits.read = Duration::from_secs_f64(secs);
             limits.grace = Duration::from_secs_f64(secs);
         }
@@ -213,10 +217,11 @@ impl Hub {
         };
         let snap = repo.join("snapshots").join(&info.commit);
         let fetch = |name: &str, kind: Kind| -> Result<()> {
-            self.fetch(id, &info.commit, &repo, name, kind).map_err(|e| match e {
-                Fetch::Unreachable(m) => offline(id, revision, &format!("{name}: {m}")),
-                Fetch::Refused(e) => e,
-            })
+            self.fetch(id, &info.commit, &repo, name, kind)
+                .map_err(|e| match e {
+                    Fetch::Unreachable(m) => offline(id, revision, &format!("{name}: {m}")),
+                    Fetch::Refused(e) => e,
+                })
         };
         for f in REQUIRED {
             fetch(f, Kind::Json)?;
@@ -282,8 +287,7 @@ impl Hub {
         if body.len() as u64 > Kind::Json.cap() {
             return Err(bad("larger than 64 MiB"));
         }
-        let v: serde_json::Value =
-            serde_json::from_slice(&body).map_err(|_| bad("not JSON"))?;
+        let v: serde_json::Value = serde_json::from_slice(&body).map_err(|_| bad("not JSON"))?;
         let commit = v
             .get("sha")
             .and_then(|s| s.as_str())
@@ -378,9 +382,9 @@ impl Hub {
         let size = linked_size
             .or_else(|| header(&resp, "content-length"))
             .map(|s| {
-                s.trim()
-                    .parse::<u64>()
-                    .map_err(|_| refused(format!("the hub gave {name} a size that is not a number")))
+                s.trim().parse::<u64>().map_err(|_| {
+                    refused(format!("the hub gave {name} a size that is not a number"))
+                })
             })
             .transpose()?;
         if let Some(size) = size.filter(|&s| s > kind.cap()) {
@@ -410,7 +414,9 @@ impl Hub {
         let digest = self.copy(resp, &part, name, size, kind)?;
         let blob_name = match etag {
             Some(e) => {
-                if e.len() == 64 && e.bytes().all(|b| b.is_ascii_hexdigit()) && !e.eq_ignore_ascii_case(&digest)
+                if e.len() == 64
+                    && e.bytes().all(|b| b.is_ascii_hexdigit())
+                    && !e.eq_ignore_ascii_case(&digest)
                 {
                     return Err(refused(format!(
                         "{name} of {id} does not match its sha256 (the hub's etag): the download is corrupt \
@@ -474,7 +480,9 @@ impl Hub {
                 .map_err(|e| Fetch::Refused(Error::io(&part.path, e)))?;
             bar.inc(n as u64);
             let t = start.elapsed();
-            if t > self.limits.grace && (total as f64) < self.limits.min_rate as f64 * t.as_secs_f64() {
+            if t > self.limits.grace
+                && (total as f64) < self.limits.min_rate as f64 * t.as_secs_f64()
+            {
                 return Err(Fetch::Unreachable(format!(
                     "{name} arrives too slowly ({total} bytes in {:.0} s, under {} KiB/s): the hub or the \
                      network is stalled",

@@ -316,7 +316,12 @@ impl ModelConfig {
                 json_kind(root)
             )));
         }
-        for key in ["text_config", "vision_config", "rope_scaling", "rope_parameters"] {
+        for key in [
+            "text_config",
+            "vision_config",
+            "rope_scaling",
+            "rope_parameters",
+        ] {
             for scope in [Some(root), root.get("text_config")].into_iter().flatten() {
                 match scope.get(key) {
                     None | Some(Value::Null) | Some(Value::Object(_)) => {}
@@ -431,7 +436,11 @@ impl ModelConfig {
                 .usize_list_or("fullatt_block_indexes", &[7, 15, 23, 31])?,
             tokens_per_second: vision.count_or("tokens_per_second", 4, 0, DIM)?,
         };
-        if let Some(&b) = vision_cfg.fullatt_block_indexes.iter().find(|&&b| b >= depth) {
+        if let Some(&b) = vision_cfg
+            .fullatt_block_indexes
+            .iter()
+            .find(|&&b| b >= depth)
+        {
             return Err(Error::Config {
                 path: path.into(),
                 message: format!(
@@ -458,7 +467,10 @@ impl ModelConfig {
                     .ok_or_else(|| {
                         top.err(
                             key,
-                            &format!("a token id of the vocabulary (0 to {}, vocab_size {vocab})", vocab - 1),
+                            &format!(
+                                "a token id of the vocabulary (0 to {}, vocab_size {vocab})",
+                                vocab - 1
+                            ),
                             v,
                         )
                     }),
@@ -647,7 +659,12 @@ impl PreprocessorConfig {
     /// at the first image, deep in the model).
     pub fn check_against(&self, vision: &VisionConfig, path: &Path) -> Result<()> {
         for (key, ours, model_key, theirs) in [
-            ("patch_size", self.patch_size, "patch_size", vision.patch_size),
+            (
+                "patch_size",
+                self.patch_size,
+                "patch_size",
+                vision.patch_size,
+            ),
             (
                 "temporal_patch_size",
                 self.temporal_patch_size,
@@ -926,13 +943,31 @@ mod tests {
             json!({"text_config": t, "vision_config": tiny_vision("in_chans")})
         };
         for (edit, needle) in [
-            (json!({"text_config": {"hidden_size": 0}}), "`hidden_size` must be an integer from 1"),
-            (json!({"text_config": {"vocab_size": 1u64 << 40}}), "`vocab_size`"),
-            (json!({"text_config": {"rope_scaling": {"mrope_section": [1u64 << 63, 1u64 << 63, 8]}}}), "mrope_section"),
-            (json!({"text_config": {"rms_norm_eps": -1.0}}), "rms_norm_eps"),
-            (json!({"vision_config": {"patch_size": 1u64 << 40}}), "`patch_size`"),
+            (
+                json!({"text_config": {"hidden_size": 0}}),
+                "`hidden_size` must be an integer from 1",
+            ),
+            (
+                json!({"text_config": {"vocab_size": 1u64 << 40}}),
+                "`vocab_size`",
+            ),
+            (
+                json!({"text_config": {"rope_scaling": {"mrope_section": [1u64 << 63, 1u64 << 63, 8]}}}),
+                "mrope_section",
+            ),
+            (
+                json!({"text_config": {"rms_norm_eps": -1.0}}),
+                "rms_norm_eps",
+            ),
+            (
+                json!({"vision_config": {"patch_size": 1u64 << 40}}),
+                "`patch_size`",
+            ),
             (json!({"vision_config": {"in_chans": 4}}), "`in_chans`"),
-            (json!({"image_token_id": (1u64 << 32) + 497}), "`image_token_id`"),
+            (
+                json!({"image_token_id": (1u64 << 32) + 497}),
+                "`image_token_id`",
+            ),
             (json!({"image_token_id": 5000}), "`image_token_id`"),
             (json!({"eos_token_id": 1u64 << 40}), "`eos_token_id`"),
             (json!({"model_type": 5}), "`model_type` must be a string"),
@@ -977,7 +1012,10 @@ mod tests {
         .unwrap();
         for (edit, needle) in [
             (json!({"patch_size": 7}), "`patch_size` is 7"),
-            (json!({"temporal_patch_size": 1}), "`temporal_patch_size` is 1"),
+            (
+                json!({"temporal_patch_size": 1}),
+                "`temporal_patch_size` is 1",
+            ),
             (json!({"merge_size": 1}), "`merge_size` is 1"),
         ] {
             let p = PreprocessorConfig::from_value(&edit, Path::new("p.json")).unwrap();

@@ -176,7 +176,10 @@ pub fn read(path: &Path, kind: Kind) -> Result<Vec<u8>> {
 pub fn read_text(path: &Path, kind: Kind) -> Result<String> {
     String::from_utf8(read(path, kind)?).map_err(|e| Error::Config {
         path: path.to_path_buf(),
-        message: format!("is not UTF-8 text (invalid byte at offset {})", e.utf8_error().valid_up_to()),
+        message: format!(
+            "is not UTF-8 text (invalid byte at offset {})",
+            e.utf8_error().valid_up_to()
+        ),
     })
 }
 
@@ -230,7 +233,9 @@ mod tests {
             assert!(!e.contains("root:"), "{e}");
         }
         std::fs::create_dir(d.join("sub.json")).unwrap();
-        let e = read(&d.join("sub.json"), Kind::Json).unwrap_err().to_string();
+        let e = read(&d.join("sub.json"), Kind::Json)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("directory"), "{e}");
     }
 

@@ -215,11 +215,7 @@ impl ShardReader {
 /// under the `safetensors` crate's own rules (integer shapes, offsets contiguous from 0 without overlap, each
 /// tensor's byte length its shape's product times its dtype's size, no overflow), and the data ends exactly at
 /// the end of the file. The file's bytes are never echoed: a foreign file gets "not a safetensors file".
-fn read_header(
-    f: &std::fs::File,
-    size: u64,
-    path: &Path,
-) -> Result<Vec<(String, StoredTensor)>> {
+fn read_header(f: &std::fs::File, size: u64, path: &Path) -> Result<Vec<(String, StoredTensor)>> {
     use std::os::unix::fs::FileExt;
     let bad = |m: String| Error::Weights(format!("{}: {m}", path.display()));
     let mut n = [0u8; 8];

@@ -89,10 +89,7 @@ fn probe_messages() -> Vec<Message> {
         Message::text("system", "You are a GUI grounding assistant."),
         Message::parts(
             "user",
-            vec![
-                ContentPart::Image,
-                ContentPart::Text { text: instruction },
-            ],
+            vec![ContentPart::Image, ContentPart::Text { text: instruction }],
         ),
     ]
 }

@@ -57,8 +57,8 @@ fn load_files(dir: &Path) -> Result<Tokenizer> {
 /// (transformers keeps those ids; appended, they would shift).
 fn from_vocab_and_merges(dir: &Path, vocab_path: &Path, merges_path: &Path) -> Result<Tokenizer> {
     let bad = |path: &Path, why: String| Error::Prompt(format!("{}: {why}", path.display()));
-    let vocab: HashMap<String, u32> =
-        serde_json::from_slice(&files::read(vocab_path, Kind::Json)?).map_err(|e| {
+    let vocab: HashMap<String, u32> = serde_json::from_slice(&files::read(vocab_path, Kind::Json)?)
+        .map_err(|e| {
             bad(
                 vocab_path,
                 format!("expected a JSON object of token → id (below 2^32): {e}"),
@@ -620,9 +620,11 @@ class TikTokenV3:
     /// transformers' apply_chat_template neither truncates nor pads: whatever tokenizer.json says.
     #[test]
     fn truncation_and_padding_of_tokenizer_json_are_ignored() {
-        let real = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/tiny-tokenizer");
+        let real =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/tiny-tokenizer");
         let mut v: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(real.join("tokenizer.json")).unwrap()).unwrap();
+            serde_json::from_str(&std::fs::read_to_string(real.join("tokenizer.json")).unwrap())
+                .unwrap();
         v["truncation"] = serde_json::json!({"direction": "Left", "max_length": 20, "strategy": "LongestFirst", "stride": 0});
         v["padding"] = serde_json::json!({"strategy": {"Fixed": 3000}, "direction": "Right", "pad_to_multiple_of": null,
                                           "pad_id": 0, "pad_type_id": 0, "pad_token": "!"});
@@ -651,7 +653,12 @@ class TikTokenV3:
         let t = load(&dir).unwrap();
         assert_eq!(t.token_to_id("<|im_start|>"), Some(7));
         assert_eq!(t.token_to_id("<|im_end|>"), Some(10));
-        assert_eq!(t.encode("<|im_start|>ab<|im_end|>", false).unwrap().get_ids(), [7, 2, 10]);
+        assert_eq!(
+            t.encode("<|im_start|>ab<|im_end|>", false)
+                .unwrap()
+                .get_ids(),
+            [7, 2, 10]
+        );
         std::fs::write(
             dir.join("tokenizer_config.json"),
             r#"{"added_tokens_decoder": {"1": {"content": "<|im_end|>", "special": true}}}"#,

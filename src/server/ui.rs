@@ -33,7 +33,10 @@ fn asset(content_type: &'static str, body: &'static str) -> impl IntoResponse {
 /// `/`, `/ui/app.js`, `/ui/app.css`.
 pub fn routes<S: Clone + Send + Sync + 'static>() -> Router<S> {
     Router::new()
-        .route("/", get(|| async { asset("text/html; charset=utf-8", INDEX) }))
+        .route(
+            "/",
+            get(|| async { asset("text/html; charset=utf-8", INDEX) }),
+        )
         .route(
             "/ui/app.js",
             get(|| async { asset("text/javascript; charset=utf-8", SCRIPT) }),
@@ -53,8 +56,20 @@ mod tests {
         let size = INDEX.len() + SCRIPT.len() + STYLES.len();
         assert!(size < 150 << 10, "{size} bytes");
         // Nothing from another host: no absolute URLs in the page, its script or its styles.
-        for (name, text) in [("index.html", INDEX), ("app.js", SCRIPT), ("app.css", STYLES)] {
-            for bad in ["http://", "https://", "//cdn", "<script>", "innerHTML", "outerHTML", "insertAdjacentHTML"] {
+        for (name, text) in [
+            ("index.html", INDEX),
+            ("app.js", SCRIPT),
+            ("app.css", STYLES),
+        ] {
+            for bad in [
+                "http://",
+                "https://",
+                "//cdn",
+                "<script>",
+                "innerHTML",
+                "outerHTML",
+                "insertAdjacentHTML",
+            ] {
                 assert!(!text.contains(bad), "{name} contains {bad}");
             }
         }

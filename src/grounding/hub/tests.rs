@@ -33,7 +33,9 @@ fn json_info(siblings: &[&str], sha: &str) -> Reply {
         .collect();
     ok(
         "content-type: application/json\r\n",
-        serde_json::json!({"sha": sha, "siblings": s}).to_string().as_bytes(),
+        serde_json::json!({"sha": sha, "siblings": s})
+            .to_string()
+            .as_bytes(),
     )
 }
 
@@ -59,11 +61,13 @@ fn fake_hub(handler: impl Fn(&str) -> Reply + Send + Sync + 'static) -> String {
                 let path = line.split(' ').nth(1).unwrap_or("/").to_string();
                 match handler(&path) {
                     Reply::Full(head, body) => {
-                        let _ = conn.write_all(format!("{head}connection: close\r\n\r\n").as_bytes());
+                        let _ =
+                            conn.write_all(format!("{head}connection: close\r\n\r\n").as_bytes());
                         let _ = conn.write_all(&body);
                     }
                     Reply::Drip(head, body) => {
-                        let _ = conn.write_all(format!("{head}connection: close\r\n\r\n").as_bytes());
+                        let _ =
+                            conn.write_all(format!("{head}connection: close\r\n\r\n").as_bytes());
                         for byte in body {
                             if conn.write_all(&[byte]).is_err() {
                                 return;
@@ -164,7 +168,10 @@ fn an_honest_hub_fills_the_standard_layout_and_the_cache_serves_offline() {
         } else if path == "/storage/blob" {
             ok("", &shard())
         } else {
-            Reply::Full("HTTP/1.1 404 Not Found\r\ncontent-length: 0\r\n".into(), vec![])
+            Reply::Full(
+                "HTTP/1.1 404 Not Found\r\ncontent-length: 0\r\n".into(),
+                vec![],
+            )
         }
     });
     let h = hub(endpoint, &root);
@@ -242,7 +249,9 @@ fn names_and_headers_from_a_hostile_hub_never_leave_the_cache() {
         );
         assert_eq!(outside_cache(&root), Vec::<String>::new(), "{tag}");
         assert!(
-            tree(&root).iter().all(|p| !p.contains("pwned") && !p.contains("escape")),
+            tree(&root)
+                .iter()
+                .all(|p| !p.contains("pwned") && !p.contains("escape")),
             "{tag}: {:?}",
             tree(&root)
         );
@@ -251,11 +260,15 @@ fn names_and_headers_from_a_hostile_hub_never_leave_the_cache() {
 
 #[test]
 fn bad_ids_and_revisions_are_refused_before_any_request() {
-    for id in ["a/b\nc", "a/../b", "a/b/c", "a", "-a/b", "a/b.", "a/b--c", "a b/c"] {
+    for id in [
+        "a/b\nc", "a/../b", "a/b/c", "a", "-a/b", "a/b.", "a/b--c", "a b/c",
+    ] {
         let e = resolve_model(id, None).unwrap_err().to_string();
         assert!(e.contains("owner/name"), "{id:?}: {e}");
     }
-    for rev in ["", "/tmp/x", "../../x", "a/../b", "main\n", "a//b", ".hidden"] {
+    for rev in [
+        "", "/tmp/x", "../../x", "a/../b", "main\n", "a//b", ".hidden",
+    ] {
         let e = check_revision(rev).unwrap_err().to_string();
         assert!(e.contains("not a branch, tag or commit"), "{rev:?}: {e}");
     }
@@ -334,7 +347,10 @@ fn a_silent_or_dripping_hub_times_out() {
         .snapshot("o/n", "main")
         .unwrap_err()
         .to_string();
-    assert!(e.contains("too slowly") || e.contains("timed out") || e.contains("cannot download"), "{e}");
+    assert!(
+        e.contains("too slowly") || e.contains("timed out") || e.contains("cannot download"),
+        "{e}"
+    );
     assert!(t.elapsed() < Duration::from_secs(10), "{:?}", t.elapsed());
     assert!(tree(&root).iter().all(|p| !p.ends_with(".part")));
 }

@@ -242,6 +242,7 @@ window.addEventListener("resize", () => { if (state.fit) fitView(); });
 
 // ---- grounding ---------------------------------------------------------------------------------------
 
+function round2(v) { return String(Math.round(v * 100) / 100); }
 function fmt(ms) { return ms === undefined || ms === null ? "–" : (ms < 10 ? ms.toFixed(1) : Math.round(ms)) + " ms"; }
 
 function select(answer) {
@@ -282,8 +283,8 @@ function renderAnswer(answer) {
   const r = answer.result;
   const point = r.x === null || r.x === undefined
     ? "no point: " + (r.error || "the answer contains no point")
-    : "(" + r.x + ", " + r.y + ") native px" +
-      (r.point_resized ? " · (" + r.point_resized.x + ", " + r.point_resized.y + ") resized" : "");
+    : "(" + round2(r.x) + ", " + round2(r.y) + ") native px" +
+      (r.point_resized ? " · (" + round2(r.point_resized.x) + ", " + round2(r.point_resized.y) + ") resized" : "");
   li.appendChild(el("div", "point", point));
   if (r.confidence !== null && r.confidence !== undefined) {
     li.appendChild(el("div", "meta", "confidence " + (100 * r.confidence).toFixed(1) + "%"));
@@ -365,14 +366,14 @@ function snippet(kind) {
       (auth ? " -H \"Authorization: Bearer $GTA1_API_KEY\"" : "") + " -d @- <<EOF\n" +
       "{\"image\": \"data:image/png;base64,$(base64 -w0 " + file + ")\", \"instruction\": " + json + "}\nEOF\n";
   }
-  return "import base64, httpx, os\nfrom openai import OpenAI\n\n" +
+  return "import base64, os\nfrom openai import OpenAI\n\n" +
     "client = OpenAI(base_url=" + pyString(location.origin + "/v1") + ", api_key=" +
     (auth ? "os.environ[\"GTA1_API_KEY\"]" : "\"none\"") + ")\n" +
     "image = base64.b64encode(open(" + pyString(file) + ", \"rb\").read()).decode()\n" +
     "# gta1's /v1/ground: the point in the screenshot's own pixels\n" +
-    "r = client.post(\"/ground\", cast_to=httpx.Response,\n" +
+    "r = client.post(\"/ground\", cast_to=dict,\n" +
     "                body={\"image\": \"data:image/png;base64,\" + image, \"instruction\": " + pyString(l.instruction) + "})\n" +
-    "print(r.json()[\"results\"][0])\n";
+    "print(r[\"results\"][0])\n";
 }
 
 async function copy(kind) {
