@@ -193,6 +193,24 @@ def playground(args, d):
     d.save_screenshot(args.screenshot)
     print("ok: screenshot", args.screenshot)
 
+    # Screen capture: headless Chromium has no screen or picker, so the browser's answer is stood in for:
+    # a refusal must be said plainly, and a granted stream's frame becomes the screenshot.
+    d.execute_script("""navigator.mediaDevices.getDisplayMedia =
+        () => Promise.reject(new DOMException('Permission denied', 'NotAllowedError'));""")
+    d.find_element(By.ID, "capture").click()
+    wait(d, lambda: "Screen capture was refused" in d.find_element(By.ID, "error").text, "the refusal", timeout=30)
+    check("Paste or drop a screenshot instead" in d.find_element(By.ID, "error").text, "screen capture refusal said")
+    d.execute_script("""navigator.mediaDevices.getDisplayMedia = async () => {
+        const c = document.createElement('canvas'); c.width = 320; c.height = 200;
+        const g = c.getContext('2d'); g.fillStyle = '#3a6'; g.fillRect(0, 0, 320, 200);
+        const s = c.captureStream(30);
+        setInterval(() => { g.fillRect(0, 0, 1, 1); }, 20);
+        return s; };""")
+    d.find_element(By.ID, "capture").click()
+    wait(d, lambda: d.find_element(By.ID, "sizes").text == "native 320×200", "the captured frame", timeout=30)
+    check(d.execute_script("return document.getElementById('shot').naturalWidth") == 320,
+          "the captured frame is the screenshot")
+
     # A bad image: the API's own message is shown.
     status, bad = api_ground(args.base, open(args.not_image, "rb").read(), "click")
     check(status == 400, "the API refuses the bad image with 400")
