@@ -10,6 +10,7 @@ pub mod engine;
 pub mod error;
 pub mod generate;
 pub mod grounding;
+pub mod kernels;
 pub mod memory;
 pub mod model;
 pub mod pipeline;

@@ -18,7 +18,7 @@
 use super::onednn::{Int8Products, OneDnn};
 use super::widening::{rows_from_channels, DOT_MAX_ROWS, TILE_ELEMENTS};
 use super::Backend;
-use crate::model::fused::Elem;
+use crate::kernels::Elem;
 use candle_core::{DType, Device, Result, Storage, Tensor, WithDType};
 use rayon::prelude::*;
 

@@ -12,8 +12,8 @@
 
 use super::onednn::TileProducts;
 use super::Backend;
-use crate::model::fused::Elem;
-use candle_core::{DType, Device, Result, Storage, Tensor};
+use crate::kernels::{widen, with_cpu_slice, Elem};
+use candle_core::{DType, Device, Result, Tensor};
 use rayon::prelude::*;
 
 /// f32 elements of one widened tile (64 MiB): large enough that every product of the 7B vision tower and
@@ -219,48 +219,6 @@ impl WideningLinear {
     }
 }
 
-/// Runs `f` on the contiguous CPU data of `t` as `T` (the storage stays locked for reading meanwhile).
-fn with_cpu_slice<T: candle_core::WithDType, R>(
-    t: &Tensor,
-    f: impl FnOnce(&[T]) -> Result<R>,
-) -> Result<R> {
-    let (storage, layout) = t.storage_and_layout();
-    let Some((a, b)) = layout.contiguous_offsets() else {
-        candle_core::bail!("widening needs contiguous tensors");
-    };
-    let Storage::Cpu(cpu) = &*storage else {
-        candle_core::bail!("widening runs on the CPU");
-    };
-    f(&T::cpu_storage_as_slice(cpu)?[a..b])
-}
-
-/// A bf16 or f16 tensor widened to a contiguous f32 one, in parallel (exact: every half value is an f32).
-pub fn widen(t: &Tensor) -> Result<Tensor> {
-    let t = t.contiguous()?;
-    fn run<T: Elem>(src: &[T], dims: &[usize]) -> Result<Tensor> {
-        // Written once, not zeroed first.
-        let mut out: Vec<f32> = Vec::with_capacity(src.len());
-        const CHUNK: usize = 1 << 16;
-        out.spare_capacity_mut()[..src.len()]
-            .par_chunks_mut(CHUNK)
-            .zip(src.par_chunks(CHUNK))
-            .for_each(|(o, s)| {
-                for (o, s) in o.iter_mut().zip(s) {
-                    o.write(s.f());
-                }
-            });
-        // SAFETY: every element up to src.len() was written above.
-        unsafe { out.set_len(src.len()) };
-        Tensor::from_vec(out, dims, &Device::Cpu)
-    }
-    match t.dtype() {
-        DType::BF16 => with_cpu_slice::<half::bf16, _>(&t, |s| run(s, t.dims())),
-        DType::F16 => with_cpu_slice::<half::f16, _>(&t, |s| run(s, t.dims())),
-        DType::F32 => Ok(t),
-        other => candle_core::bail!("cannot widen {other:?}"),
-    }
-}
-
 /// Σ_k x[k]·w[k] with the weight widened in registers: 32 f32 lanes, so the adds of consecutive chunks do
 /// not wait on each other.
 #[inline(always)]
@@ -309,7 +267,7 @@ type DotBlock<W> = fn(&[f32], &[W], &mut [f32], usize, usize);
 fn dot_kernel<W: Elem>() -> DotBlock<W> {
     #[cfg(target_arch = "x86_64")]
     {
-        if crate::model::fused::has_avx512() {
+        if crate::kernels::has_avx512() {
             // SAFETY: chosen only where the CPU has the features the function was compiled for.
             return |x, w, o, r, k| unsafe { dot_block_avx512(x, w, o, r, k) };
         }
@@ -401,7 +359,7 @@ mod tests {
                 unsafe { dot_block_avx2(xs, ws, &mut avx2, rows, k) };
                 assert_eq!(portable, avx2);
             }
-            if crate::model::fused::has_avx512() {
+            if crate::kernels::has_avx512() {
                 let mut avx512 = vec![0f32; n * rows];
                 // SAFETY: as above.
                 unsafe { dot_block_avx512(xs, ws, &mut avx512, rows, k) };

@@ -5,8 +5,8 @@
 //! score block stays under [`SCORE_BUDGET`] elements. Peak memory is therefore O(N·window) for the vision
 //! tower and O(N) per chunk for prefill.
 
-use super::fused::Elem;
 use crate::backend::Backend;
+use crate::kernels::Elem;
 use candle_core::{DType, Result, Tensor};
 use rayon::prelude::*;
 

@@ -4,52 +4,10 @@
 //! activations (and 10,764 × 6,840 for the MLP) those passes and allocations cost as much as a third of a
 //! window block in bf16. These kernels read and write each element once.
 
+use crate::kernels::exp::exp_nonpositive;
+use crate::kernels::{pick_kernel, Elem};
 use candle_core::{DType, Device, Result, Storage, Tensor};
 use rayon::prelude::*;
-
-/// Values the kernels compute in f32 and store in their own type, rounding as a cast from f32 does.
-pub(crate) trait Elem: Copy + Send + Sync + candle_core::WithDType {
-    fn f(self) -> f32;
-    fn from_f(v: f32) -> Self;
-}
-
-impl Elem for f32 {
-    #[inline(always)]
-    fn f(self) -> f32 {
-        self
-    }
-    #[inline(always)]
-    fn from_f(v: f32) -> Self {
-        v
-    }
-}
-
-impl Elem for half::bf16 {
-    #[inline(always)]
-    fn f(self) -> f32 {
-        f32::from_bits((self.to_bits() as u32) << 16)
-    }
-    /// Round to nearest even (NaN stays NaN: its payload is made quiet).
-    #[inline(always)]
-    fn from_f(v: f32) -> Self {
-        let b = v.to_bits();
-        if v.is_nan() {
-            return half::bf16::from_bits(((b >> 16) as u16) | 0x40);
-        }
-        half::bf16::from_bits(((b + 0x7FFF + ((b >> 16) & 1)) >> 16) as u16)
-    }
-}
-
-impl Elem for half::f16 {
-    #[inline(always)]
-    fn f(self) -> f32 {
-        self.to_f32()
-    }
-    #[inline(always)]
-    fn from_f(v: f32) -> Self {
-        half::f16::from_f32(v)
-    }
-}
 
 /// The contiguous CPU data of `t` as `T`, or None (other devices and layouts, and the device path, use the
 /// unfused path).
@@ -94,35 +52,6 @@ fn rms_row<T: Elem>(r: &[T], w: &[T], o: &mut [T], eps: f32) {
 unsafe fn rms_row_avx512<T: Elem>(r: &[T], w: &[T], o: &mut [T], eps: f32) {
     rms_row(r, w, o, eps)
 }
-
-/// Whether the element-wise kernels take their AVX-512 builds (the portable builds are SSE2 only).
-pub(crate) fn has_avx512() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::is_x86_feature_detected!("avx512f")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
-}
-
-/// `$avx512` where the CPU has AVX-512F, else `$portable`, as a `$kernel` fn pointer: the run-time choice of
-/// every element-wise kernel, made once per call. Off x86-64 `$avx512` is not compiled at all.
-macro_rules! pick_kernel {
-    ($kernel:ty; $portable:expr, $avx512:expr) => {{
-        #[cfg(target_arch = "x86_64")]
-        let kernel: $kernel = if $crate::model::fused::has_avx512() {
-            $avx512
-        } else {
-            $portable
-        };
-        #[cfg(not(target_arch = "x86_64"))]
-        let kernel: $kernel = $portable;
-        kernel
-    }};
-}
-pub(crate) use pick_kernel;
 
 fn rms_rows<T: Elem>(x: &[T], w: &[T], n: usize, eps: f32, dims: &[usize]) -> Result<Tensor> {
     let mut out: Vec<T> = vec![T::from_f(0.0); x.len()];
@@ -221,7 +150,7 @@ pub fn rms_norm(x: &Tensor, weight: &Tensor, eps: f64) -> Option<Result<Tensor>>
 /// `x·sigmoid(x)` in f32 with the exponential of a non-positive argument only (no overflow for any x).
 #[inline(always)]
 fn silu(x: f32) -> f32 {
-    let e = super::softmax::exp_nonpositive(-x.abs());
+    let e = exp_nonpositive(-x.abs());
     let sig = if x >= 0.0 {
         1.0 / (1.0 + e)
     } else {
@@ -249,12 +178,12 @@ fn silu_mul_rows<T: Elem>(gu: &[T], out: &mut [T], inter: usize) {
 /// The CPU has AVX-512F; `gu` holds whole `[gate | up]` rows of `2·inter`, `out` the matching `inter` rows.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn silu_mul_rows_avx512<T: Elem + super::softmax::avx512::Lanes>(
+unsafe fn silu_mul_rows_avx512<T: Elem + crate::kernels::exp::avx512::Lanes>(
     gu: &[T],
     out: &mut [T],
     inter: usize,
 ) {
-    use super::softmax::avx512::exp16;
+    use crate::kernels::exp::avx512::exp16;
     use std::arch::x86_64::*;
     let full = inter / 16 * 16;
     for (o, r) in out.chunks_mut(inter).zip(gu.chunks(2 * inter)) {
@@ -434,6 +363,7 @@ pub fn rotary_qk(qkv: &Tensor, cos: &Tensor, sin: &Tensor) -> Option<Result<(Ten
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kernels::has_avx512;
     use crate::test_util::{max_abs, max_diff};
 
     fn rand(shape: &[usize], seed: u64) -> Tensor {

@@ -1189,7 +1189,7 @@ impl TileProducts {
         let packing = self.packing(nb, tile.dtype())?;
         let prim = self.primitive(rows, nb, &packing)?;
         let tile = if packing.from_f32 {
-            super::widening::widen(tile)?
+            crate::kernels::widen(tile)?
         } else {
             tile.contiguous()?
         };

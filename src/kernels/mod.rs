@@ -1,0 +1,124 @@
+//! The CPU kernels' shared pieces, below both `model` and `backend`: the element types they compute in
+//! ([`Elem`]), the run-time choice between portable and AVX-512 builds ([`pick_kernel!`], [`has_avx512`]), the
+//! exponential ([`exp`]), and widening half-precision tensors to f32 ([`widen`]). Device and kernel choices
+//! live here and in `backend`; the model files only call them.
+
+pub mod exp;
+
+use candle_core::{DType, Device, Result, Storage, Tensor};
+use rayon::prelude::*;
+
+/// Values the kernels compute in f32 and store in their own type, rounding as a cast from f32 does.
+pub(crate) trait Elem: Copy + Send + Sync + candle_core::WithDType {
+    fn f(self) -> f32;
+    fn from_f(v: f32) -> Self;
+}
+
+impl Elem for f32 {
+    #[inline(always)]
+    fn f(self) -> f32 {
+        self
+    }
+    #[inline(always)]
+    fn from_f(v: f32) -> Self {
+        v
+    }
+}
+
+impl Elem for half::bf16 {
+    #[inline(always)]
+    fn f(self) -> f32 {
+        f32::from_bits((self.to_bits() as u32) << 16)
+    }
+    /// Round to nearest even (NaN stays NaN: its payload is made quiet).
+    #[inline(always)]
+    fn from_f(v: f32) -> Self {
+        let b = v.to_bits();
+        if v.is_nan() {
+            return half::bf16::from_bits(((b >> 16) as u16) | 0x40);
+        }
+        half::bf16::from_bits(((b + 0x7FFF + ((b >> 16) & 1)) >> 16) as u16)
+    }
+}
+
+impl Elem for half::f16 {
+    #[inline(always)]
+    fn f(self) -> f32 {
+        self.to_f32()
+    }
+    #[inline(always)]
+    fn from_f(v: f32) -> Self {
+        half::f16::from_f32(v)
+    }
+}
+
+/// Whether the element-wise kernels take their AVX-512 builds (the portable builds are SSE2 only).
+pub(crate) fn has_avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::is_x86_feature_detected!("avx512f")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// `$avx512` where the CPU has AVX-512F, else `$portable`, as a `$kernel` fn pointer: the run-time choice of
+/// every element-wise kernel, made once per call. Off x86-64 `$avx512` is not compiled at all.
+macro_rules! pick_kernel {
+    ($kernel:ty; $portable:expr, $avx512:expr) => {{
+        #[cfg(target_arch = "x86_64")]
+        let kernel: $kernel = if $crate::kernels::has_avx512() {
+            $avx512
+        } else {
+            $portable
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let kernel: $kernel = $portable;
+        kernel
+    }};
+}
+pub(crate) use pick_kernel;
+
+/// Runs `f` on the contiguous CPU data of `t` as `T` (the storage stays locked for reading meanwhile).
+pub(crate) fn with_cpu_slice<T: candle_core::WithDType, R>(
+    t: &Tensor,
+    f: impl FnOnce(&[T]) -> Result<R>,
+) -> Result<R> {
+    let (storage, layout) = t.storage_and_layout();
+    let Some((a, b)) = layout.contiguous_offsets() else {
+        candle_core::bail!("widening needs contiguous tensors");
+    };
+    let Storage::Cpu(cpu) = &*storage else {
+        candle_core::bail!("widening runs on the CPU");
+    };
+    f(&T::cpu_storage_as_slice(cpu)?[a..b])
+}
+
+/// A bf16 or f16 tensor widened to a contiguous f32 one, in parallel (exact: every half value is an f32).
+pub fn widen(t: &Tensor) -> Result<Tensor> {
+    let t = t.contiguous()?;
+    fn run<T: Elem>(src: &[T], dims: &[usize]) -> Result<Tensor> {
+        // Written once, not zeroed first.
+        let mut out: Vec<f32> = Vec::with_capacity(src.len());
+        const CHUNK: usize = 1 << 16;
+        out.spare_capacity_mut()[..src.len()]
+            .par_chunks_mut(CHUNK)
+            .zip(src.par_chunks(CHUNK))
+            .for_each(|(o, s)| {
+                for (o, s) in o.iter_mut().zip(s) {
+                    o.write(s.f());
+                }
+            });
+        // SAFETY: every element up to src.len() was written above.
+        unsafe { out.set_len(src.len()) };
+        Tensor::from_vec(out, dims, &Device::Cpu)
+    }
+    match t.dtype() {
+        DType::BF16 => with_cpu_slice::<half::bf16, _>(&t, |s| run(s, t.dims())),
+        DType::F16 => with_cpu_slice::<half::f16, _>(&t, |s| run(s, t.dims())),
+        DType::F32 => Ok(t),
+        other => candle_core::bail!("cannot widen {other:?}"),
+    }
+}
