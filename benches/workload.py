@@ -174,7 +174,7 @@ NORMS = ("input_layernorm.weight", "post_attention_layernorm.weight", "norm1.wei
 def make_outliers(args):
     """A variant of a bf16 checkpoint whose activations have outlier channels: in every RMSNorm weight the
     channels of OUTLIER_CHANNELS are multiplied by 20-100x (how real LLMs' outlier channels arise). The other
-    shards are linked, the changed norms written to one extra shard that the index points them to (numpy only)."""
+    shards are hard-linked, the changed norms written to one extra shard that the index points them to (numpy only)."""
     src, out = Path(args.checkpoint), Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     index = json.loads((src / "model.safetensors.index.json").read_text())
@@ -205,9 +205,13 @@ def make_outliers(args):
         f.write(len(h).to_bytes(8, "little") + h + b"".join(blobs))
     index["weight_map"].update(changed)
     (out / "model.safetensors.index.json").write_text(json.dumps(index, indent=1))
+    # Hard links, not symlinks: gta1 refuses checkpoint files that resolve outside their folder.
     for f in src.iterdir():
         if f.name != "model.safetensors.index.json" and not (out / f.name).exists():
-            (out / f.name).symlink_to(f.resolve())
+            try:
+                os.link(f.resolve(), out / f.name)
+            except OSError:
+                shutil.copy2(f.resolve(), out / f.name)
     print(f"wrote {out}: {len(changed)} norm weights with channels {sorted(OUTLIER_CHANNELS)} scaled")
 
 

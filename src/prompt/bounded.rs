@@ -116,7 +116,8 @@ fn vet_in_child(builder: &PromptBuilder) -> Result<()> {
     let mapped = std::fs::read_to_string("/proc/self/statm")
         .ok()
         .and_then(|s| s.split_whitespace().next()?.parse::<u64>().ok())
-        .map(|pages| pages * 4096);
+        // SAFETY: sysconf only reads a system setting.
+        .map(|pages| pages * (unsafe { libc::sysconf(libc::_SC_PAGESIZE) }.max(4096) as u64));
     let Some(mapped) = mapped else {
         return Ok(());
     };
