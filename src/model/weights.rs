@@ -305,6 +305,58 @@ impl SimpleBackend for ShardReader {
 #[cfg(test)]
 mod tests {
     use super::canonical_name;
+    use super::{tensor_infos, weight_files};
+    use std::path::PathBuf;
+
+    fn scratch(tag: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("gta1-weights-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    proptest::proptest! {
+        /// What `fuzz/fuzz_targets/load_checkpoint.rs` fuzzes, as a property test that runs with every `cargo
+        /// test`: a shard built from a header of arbitrary tensors (any dtype name, shape, offsets, including
+        /// overflowing ones) and arbitrary data, or arbitrary bytes, is read or refused, never a panic; what is
+        /// accepted lies inside the file.
+        #[test]
+        fn any_shard_is_read_or_refused(
+            tensors in proptest::collection::vec(
+                (0usize..6, proptest::collection::vec(0u64..5, 0..3), 0u64..64, 0u64..64, proptest::bool::ANY),
+                0..4),
+            data in 0usize..80,
+            raw in proptest::collection::vec(proptest::num::u8::ANY, 0..64),
+            use_raw in proptest::bool::ANY,
+        ) {
+            const DTYPES: [&str; 6] = ["F32", "BF16", "F16", "I8", "X", "F64"];
+            let mut header = serde_json::Map::new();
+            for (i, (dt, shape, a, b, huge)) in tensors.iter().enumerate() {
+                let shape: Vec<u64> = if *huge { vec![1 << 62, 1 << 62] } else { shape.clone() };
+                header.insert(format!("t{i}"), serde_json::json!({
+                    "dtype": DTYPES[*dt], "shape": shape, "data_offsets": [a, if *huge { u64::MAX } else { *b }]}));
+            }
+            let bytes = if use_raw {
+                raw.clone()
+            } else {
+                let h = serde_json::Value::Object(header).to_string();
+                let mut v = (h.len() as u64).to_le_bytes().to_vec();
+                v.extend_from_slice(h.as_bytes());
+                v.resize(v.len() + data, 0);
+                v
+            };
+            let dir = scratch("prop");
+            std::fs::write(dir.join("model.safetensors"), &bytes).unwrap();
+            let files = weight_files(&dir).unwrap();
+            if let Ok(infos) = tensor_infos(&files) {
+                let total: usize = infos
+                    .iter()
+                    .map(|t| t.shape.iter().product::<usize>() * t.dtype.size_in_bytes())
+                    .sum();
+                proptest::prop_assert!(total <= bytes.len());
+            }
+        }
+    }
 
     #[test]
     fn both_name_schemes_map_to_legacy_names() {

@@ -312,11 +312,14 @@ async function ground(instruction) {
   answer.li.addEventListener("click", () => select(answer));
   state.answers.push(answer);
   $("answers").appendChild(answer.li);
-  const body = {image: state.image.dataUrl, instruction};
+  const image = state.image;
+  const body = {image: image.dataUrl, instruction};
   state.last = {instruction, name: state.image.name};
   $("copy").hidden = false;
   try {
     const resp = await api("/v1/ground", body);
+    // Another screenshot was given meanwhile: this answer belongs to the old one.
+    if (state.image !== image) return;
     answer.response = resp;
     answer.result = resp.results[0];
     $("sizes").textContent = "native " + resp.original.width + "×" + resp.original.height + " · resized " +
@@ -325,6 +328,7 @@ async function ground(instruction) {
     renderAnswer(answer);
     select(answer);
   } catch (e) {
+    if (state.image !== image) return;
     answer.error = e.message;
     renderAnswer(answer);
     showError(e.message);
