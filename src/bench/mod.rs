@@ -424,16 +424,16 @@ pub fn run(ds: &Dataset, backend: Predictor, opts: &BenchOptions) -> Result<repo
         .map_err(|e| Error::io(opts.out.join("report.json"), e))?;
     std::fs::write(opts.out.join("report.md"), report::markdown(&rep))
         .map_err(|e| Error::io(opts.out.join("report.md"), e))?;
-    let gallery_dir = opts.out.join("gallery");
-    if opts.gallery || opts.gallery_all {
-        write_gallery(&selected, &order, &gallery_dir, opts.gallery_all)?;
-    }
-    let drawn: std::collections::BTreeSet<String> = std::fs::read_dir(&gallery_dir)
-        .into_iter()
-        .flatten()
-        .flatten()
-        .filter_map(|e| e.file_name().into_string().ok())
-        .collect();
+    let drawn = if opts.gallery || opts.gallery_all {
+        write_gallery(
+            &selected,
+            &order,
+            &opts.out.join("gallery"),
+            opts.gallery_all,
+        )?
+    } else {
+        Default::default()
+    };
     std::fs::write(
         opts.out.join("report.html"),
         report::html(&rep, &order, &drawn, opts.gallery_all),
@@ -740,13 +740,14 @@ fn run_remote(
 }
 
 /// Images of the misses (or, with `all`, of every sample) with the ground-truth target (green) and the
-/// predicted point (red), named by [`report::gallery_name`].
+/// predicted point (red), named by [`report::gallery_name`]; returns the names written (for `report.html`).
 fn write_gallery(
     samples: &[Sample],
     results: &[SampleResult],
     dir: &Path,
     all: bool,
-) -> Result<()> {
+) -> Result<std::collections::BTreeSet<String>> {
+    let mut written = std::collections::BTreeSet::new();
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let by_id: HashMap<&str, &SampleResult> = results.iter().map(|r| (r.id.as_str(), r)).collect();
     for s in samples {
@@ -815,11 +816,13 @@ fn write_gallery(
                 }
             }
         }
-        let p = dir.join(report::gallery_name(&s.id));
+        let name = report::gallery_name(&s.id);
+        let p = dir.join(&name);
         img.save(&p)
             .map_err(|e| Error::Image(format!("cannot write {}: {e}", p.display())))?;
+        written.insert(name);
     }
-    Ok(())
+    Ok(written)
 }
 
 #[cfg(test)]

@@ -157,12 +157,17 @@ fn ordered(present: Vec<String>, preferred: &[&str]) -> Vec<String> {
 pub fn markdown(r: &Report) -> String {
     let mut md = markdown_tables(r);
     if let Some(p) = &r.paper {
-        md.push_str(&format!(
-            "\nPublished for {}: {:.1} ({}); measured here: {:.1} ({:+.1}).\n",
-            p.profile, p.published, p.source, p.measured, p.difference
-        ));
+        md.push_str(&format!("\n{}\n", paper_line(p)));
     }
     md
+}
+
+/// "Published for P: X (source); measured here: Y (±D)." — in report.md and report.html alike.
+fn paper_line(p: &PaperComparison) -> String {
+    format!(
+        "Published for {}: {:.1} ({}); measured here: {:.1} ({:+.1}).",
+        p.profile, p.published, p.source, p.measured, p.difference
+    )
 }
 
 /// One table of the paper's layout: what `report.md` and `report.html` both print, so their numbers are the
@@ -434,14 +439,7 @@ pub fn html(
     }
     h += &format!("<p id=\"summary\">{}</p>\n", esc(&summary(&r.overall)));
     if let Some(p) = &r.paper {
-        h += &format!(
-            "<p id=\"paper\">Published for {}: {:.1} ({}); measured here: {:.1} ({:+.1}).</p>\n",
-            esc(&p.profile),
-            p.published,
-            esc(&p.source),
-            p.measured,
-            p.difference
-        );
+        h += &format!("<p id=\"paper\">{}</p>\n", esc(&paper_line(p)));
     }
     // Accuracy per slice, as bars.
     h += "<h2>Accuracy by slice</h2>\n";

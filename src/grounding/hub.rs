@@ -23,16 +23,17 @@ pub const DEFAULT_MODEL: &str = "HelloKKMe/GTA1-7B";
 const REQUIRED: &[&str] = &["config.json"];
 /// Fetched when the repository has them: configs, chat templates and every kind of tokenizer file
 /// (`tokenizer.json`; `vocab.json` + `merges.txt`; `tiktoken.model` with its `tokenization_*.py`).
-const OPTIONAL: &[&str] = &[
-    "preprocessor_config.json",
-    "generation_config.json",
-    "tokenizer_config.json",
-    "chat_template.jinja",
-    "chat_template.json",
-    "tokenizer.json",
-    "vocab.json",
-    "merges.txt",
-    "tiktoken.model",
+/// Each with the kind that sets its size cap.
+const OPTIONAL: &[(&str, Kind)] = &[
+    ("preprocessor_config.json", Kind::Json),
+    ("generation_config.json", Kind::Json),
+    ("tokenizer_config.json", Kind::Json),
+    ("chat_template.jinja", Kind::Source),
+    ("chat_template.json", Kind::Json),
+    ("tokenizer.json", Kind::Tokenizer),
+    ("vocab.json", Kind::Json),
+    ("merges.txt", Kind::Tokenizer),
+    ("tiktoken.model", Kind::Tokenizer),
 ];
 const INDEX: &str = "model.safetensors.index.json";
 const SINGLE: &str = "model.safetensors";
@@ -192,6 +193,17 @@ impl Hub {
             .build()
     }
 
+    /// A GET of `url` following `redirects`, with the whole-request limit unless it fetches a shard (shards are
+    /// held to the rate floor instead).
+    fn get(&self, url: &str, redirects: u32, kind: Kind) -> ureq::Request {
+        let req = self.agent(redirects).get(url);
+        if kind == Kind::Shard {
+            req
+        } else {
+            req.timeout(self.limits.small_request)
+        }
+    }
+
     fn repo_dir(&self, id: &str) -> PathBuf {
         self.cache
             .join(hf_hub::Repo::model(id.to_string()).folder_name())
@@ -227,15 +239,8 @@ impl Hub {
             fetch(f, Kind::Json)?;
         }
         let has = |n: &str| info.files.iter().any(|f| f == n);
-        for f in OPTIONAL {
+        for &(f, kind) in OPTIONAL {
             if has(f) {
-                let kind = if f.ends_with(".json") && *f != "tokenizer.json" {
-                    Kind::Json
-                } else if *f == "chat_template.jinja" {
-                    Kind::Source
-                } else {
-                    Kind::Tokenizer
-                };
                 fetch(f, kind)?;
             }
         }
@@ -273,7 +278,7 @@ impl Hub {
             self.endpoint,
             revision.replace('/', "%2F")
         );
-        let resp = self.send(self.agent(5).get(&url).timeout(self.limits.small_request))?;
+        let resp = self.send(self.get(&url, 5, Kind::Json))?;
         let mut body = Vec::new();
         resp.into_reader()
             .take(Kind::Json.cap() + 1)
@@ -341,18 +346,14 @@ impl Hub {
         kind: Kind,
     ) -> std::result::Result<(), Fetch> {
         let refused = |m: String| Fetch::Refused(Error::Input(m));
-        files::check_plain_name(name, "the hub").map_err(Fetch::Refused)?;
+        files::check_plain_name(name, "the hub")?;
         let snap = repo.join("snapshots").join(commit);
         let link = snap.join(name);
         if link.is_file() {
             return Ok(());
         }
         let url = format!("{}/{id}/resolve/{commit}/{name}", self.endpoint);
-        let mut req = self.agent(0).get(&url);
-        if kind != Kind::Shard {
-            req = req.timeout(self.limits.small_request);
-        }
-        let first = self.send(req)?;
+        let first = self.send(self.get(&url, 0, kind))?;
         let header = |r: &ureq::Response, k: &str| r.header(k).map(str::to_string);
         let etag = header(&first, "x-linked-etag").or_else(|| header(&first, "etag"));
         let linked_size = header(&first, "x-linked-size");
@@ -363,11 +364,7 @@ impl Hub {
                 .filter(|u| matches!(u.scheme(), "http" | "https"))
                 .ok_or_else(|| refused(format!("the hub redirected {name} to no usable URL")))?;
             // The token is not sent on to the storage host.
-            let mut req = self.agent(5).get(location.as_str());
-            if kind != Kind::Shard {
-                req = req.timeout(self.limits.small_request);
-            }
-            match req.call() {
+            match self.get(location.as_str(), 5, kind).call() {
                 Ok(r) => r,
                 Err(ureq::Error::Status(code, _)) => {
                     return Err(refused(format!(
@@ -408,9 +405,9 @@ impl Hub {
             })
             .transpose()?;
         let blobs = repo.join("blobs");
-        std::fs::create_dir_all(&blobs).map_err(|e| Fetch::Refused(Error::io(&blobs, e)))?;
-        std::fs::create_dir_all(&snap).map_err(|e| Fetch::Refused(Error::io(&snap, e)))?;
-        let part = Partial::create(&blobs, name).map_err(Fetch::Refused)?;
+        std::fs::create_dir_all(&blobs).map_err(|e| Error::io(&blobs, e))?;
+        std::fs::create_dir_all(&snap).map_err(|e| Error::io(&snap, e))?;
+        let part = Partial::create(&blobs, name)?;
         let digest = self.copy(resp, &part, name, size, kind)?;
         let blob_name = match etag {
             Some(e) => {
@@ -428,10 +425,10 @@ impl Hub {
             None => digest,
         };
         let blob = blobs.join(&blob_name);
-        part.commit(&blob).map_err(Fetch::Refused)?;
+        part.commit(&blob)?;
         let _ = std::fs::remove_file(&link);
         std::os::unix::fs::symlink(Path::new("../../blobs").join(&blob_name), &link)
-            .map_err(|e| Fetch::Refused(Error::io(&link, e)))?;
+            .map_err(|e| Error::io(&link, e))?;
         Ok(())
     }
 
@@ -477,7 +474,7 @@ impl Hub {
             }
             hash.update(&buf[..n]);
             out.write_all(&buf[..n])
-                .map_err(|e| Fetch::Refused(Error::io(&part.path, e)))?;
+                .map_err(|e| Error::io(&part.path, e))?;
             bar.inc(n as u64);
             let t = start.elapsed();
             if t > self.limits.grace
@@ -492,8 +489,7 @@ impl Hub {
             }
         }
         bar.finish_and_clear();
-        out.flush()
-            .map_err(|e| Fetch::Refused(Error::io(&part.path, e)))?;
+        out.flush().map_err(|e| Error::io(&part.path, e))?;
         if let Some(size) = size.filter(|&s| s != total) {
             return Err(Fetch::Unreachable(format!(
                 "{name} ended after {total} of {size} bytes"
@@ -507,7 +503,7 @@ impl Hub {
 struct Partial {
     path: PathBuf,
     file: std::fs::File,
-    done: std::cell::Cell<bool>,
+    done: bool,
 }
 
 impl Partial {
@@ -524,20 +520,20 @@ impl Partial {
         Ok(Self {
             path,
             file,
-            done: false.into(),
+            done: false,
         })
     }
 
-    fn commit(self, to: &Path) -> Result<()> {
+    fn commit(mut self, to: &Path) -> Result<()> {
         std::fs::rename(&self.path, to).map_err(|e| Error::io(to, e))?;
-        self.done.set(true);
+        self.done = true;
         Ok(())
     }
 }
 
 impl Drop for Partial {
     fn drop(&mut self) {
-        if !self.done.get() {
+        if !self.done {
             let _ = std::fs::remove_file(&self.path);
         }
     }

@@ -165,8 +165,8 @@ pub(crate) fn read_json(path: &Path) -> Result<Value> {
     })
 }
 
-/// "an object", "a list", ... for error messages.
-fn json_kind(v: &Value) -> &'static str {
+/// "an object", "a list", ... for error messages (configs and request bodies).
+pub(crate) fn json_kind(v: &Value) -> &'static str {
     match v {
         Value::Null => "null",
         Value::Bool(_) => "a boolean",
@@ -279,6 +279,11 @@ fn token_ids(v: &Value) -> Option<Vec<u32>> {
         Value::Array(a) => a.iter().map(id).collect(),
         _ => None,
     }
+}
+
+/// The first of `ids` that is not a token of a vocabulary of `vocab` tokens.
+fn outside_vocabulary<'a>(ids: impl IntoIterator<Item = &'a u32>, vocab: usize) -> Option<u32> {
+    ids.into_iter().copied().find(|&id| id as usize >= vocab)
 }
 
 /// Bounds on sizes read from configs (see [`Lookup::count_or`]). A dimension times a dimension times a
@@ -514,21 +519,20 @@ impl ModelConfig {
                 message,
             })
         };
-        if t.num_attention_heads == 0 || !t.hidden_size.is_multiple_of(t.num_attention_heads) {
+        // Sizes and counts are at least 1 (read with `count_or`), so none of the divisions below is by zero.
+        if !t.hidden_size.is_multiple_of(t.num_attention_heads) {
             return fail(format!(
                 "hidden_size {} is not divisible by num_attention_heads {}",
                 t.hidden_size, t.num_attention_heads
             ));
         }
-        if t.num_key_value_heads == 0
-            || !t.num_attention_heads.is_multiple_of(t.num_key_value_heads)
-        {
+        if !t.num_attention_heads.is_multiple_of(t.num_key_value_heads) {
             return fail(format!(
                 "num_attention_heads {} is not divisible by num_key_value_heads {}",
                 t.num_attention_heads, t.num_key_value_heads
             ));
         }
-        // Entries are at most bounds::DIM each, so the sum cannot overflow.
+        // Three entries of at most bounds::DIM each (checked as read), so the sum cannot overflow.
         if t.mrope_section.iter().sum::<usize>() * 2 != t.head_dim() {
             return fail(format!(
                 "sum(mrope_section {:?}) must equal head_dim/2 = {}",
@@ -536,16 +540,7 @@ impl ModelConfig {
                 t.head_dim() / 2
             ));
         }
-        if t.mrope_section.len() != 3 {
-            return fail(format!(
-                "mrope_section must have 3 entries (T, H, W), got {:?}",
-                t.mrope_section
-            ));
-        }
-        if v.num_heads == 0
-            || !v.hidden_size.is_multiple_of(v.num_heads)
-            || !v.head_dim().is_multiple_of(4)
-        {
+        if !v.hidden_size.is_multiple_of(v.num_heads) || !v.head_dim().is_multiple_of(4) {
             return fail(format!(
                 "vision hidden_size {} / num_heads {} must give a head_dim divisible by 4",
                 v.hidden_size, v.num_heads
@@ -557,17 +552,15 @@ impl ModelConfig {
                 v.out_hidden_size, t.hidden_size
             ));
         }
-        let vocab = t.vocab_size;
         // Ids given in the file were checked as they were read; eos ids are always given.
-        for (key, id) in self.eos_token_ids.iter().map(|&i| ("eos_token_id", i)) {
-            if id as usize >= vocab {
-                return fail(format!(
-                    "`{key}` {id} is not a token of the vocabulary (vocab_size {vocab}: ids 0 to {})",
-                    vocab - 1
-                ));
-            }
+        if let Some(id) = outside_vocabulary(&self.eos_token_ids, t.vocab_size) {
+            return fail(format!(
+                "`eos_token_id` {id} is not a token of the vocabulary (vocab_size {}: ids 0 to {})",
+                t.vocab_size,
+                t.vocab_size - 1
+            ));
         }
-        if v.spatial_merge_size == 0 || v.patch_size == 0 || v.window_merged() == 0 {
+        if v.window_merged() == 0 {
             return fail(format!(
                 "window_size {} must be at least patch_size·spatial_merge_size = {}",
                 v.window_size,
@@ -751,12 +744,13 @@ impl CheckpointFiles {
             GenerationDefaults::default()
         };
         let vocab = config.text.vocab_size;
-        if let Some(id) = generation
-            .eos_token_ids
-            .iter()
-            .chain(&generation.pad_token_id)
-            .find(|&&id| id as usize >= vocab)
-        {
+        if let Some(id) = outside_vocabulary(
+            generation
+                .eos_token_ids
+                .iter()
+                .chain(&generation.pad_token_id),
+            vocab,
+        ) {
             return Err(Error::Config {
                 path: gen,
                 message: format!(

@@ -103,36 +103,24 @@ pub fn open(path: &Path, kind: Kind) -> Result<(File, u64)> {
             real_dir.display()
         )));
     }
-    open_regular(path, kind).map_err(|e| match e {
-        OpenError::Io(e) => Error::io(path, e),
-        OpenError::Refused(why) => refuse(why),
-    })
-}
-
-enum OpenError {
-    Io(std::io::Error),
-    Refused(String),
-}
-
-/// Opens without blocking (a FIFO would wait for a writer forever) and checks, on the opened file itself, that
-/// it is a regular file within the cap.
-fn open_regular(path: &Path, kind: Kind) -> std::result::Result<(File, u64), OpenError> {
+    // Opened without blocking (a FIFO would wait for a writer forever); the type and size are checked on the
+    // opened file itself.
     use std::os::unix::fs::OpenOptionsExt;
     let file = std::fs::OpenOptions::new()
         .read(true)
         .custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY)
         .open(path)
-        .map_err(OpenError::Io)?;
-    let meta = file.metadata().map_err(OpenError::Io)?;
+        .map_err(|e| Error::io(path, e))?;
+    let meta = file.metadata().map_err(|e| Error::io(path, e))?;
     if !meta.file_type().is_file() {
-        return Err(OpenError::Refused(format!(
+        return Err(refuse(format!(
             "is not a regular file ({}); a checkpoint's files must be plain files",
             file_type_name(&meta.file_type())
         )));
     }
     let len = meta.len();
     if len > kind.cap() {
-        return Err(OpenError::Refused(format!(
+        return Err(refuse(format!(
             "is {len} bytes; {} is at most {} bytes",
             kind.describe(),
             kind.cap()

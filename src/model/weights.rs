@@ -154,8 +154,7 @@ impl ShardReader {
         let mut tensors = HashMap::new();
         for (i, path) in paths.iter().enumerate() {
             let (f, size) = files::open(path, files::Kind::Shard)?;
-            for (name, t) in read_header(&f, size, path)? {
-                let t = StoredTensor { file: i, ..t };
+            for (name, t) in read_header(&f, size, path, i)? {
                 if let Some(old) = tensors.insert(canonical_name(&name), t) {
                     if old.file != i {
                         return Err(Error::Weights(format!(
@@ -215,7 +214,13 @@ impl ShardReader {
 /// under the `safetensors` crate's own rules (integer shapes, offsets contiguous from 0 without overlap, each
 /// tensor's byte length its shape's product times its dtype's size, no overflow), and the data ends exactly at
 /// the end of the file. The file's bytes are never echoed: a foreign file gets "not a safetensors file".
-fn read_header(f: &std::fs::File, size: u64, path: &Path) -> Result<Vec<(String, StoredTensor)>> {
+/// `file` is the shard's index in the reader.
+fn read_header(
+    f: &std::fs::File,
+    size: u64,
+    path: &Path,
+    file: usize,
+) -> Result<Vec<(String, StoredTensor)>> {
     use std::os::unix::fs::FileExt;
     let bad = |m: String| Error::Weights(format!("{}: {m}", path.display()));
     let mut n = [0u8; 8];
@@ -261,7 +266,7 @@ fn read_header(f: &std::fs::File, size: u64, path: &Path) -> Result<Vec<(String,
         out.push((
             name,
             StoredTensor {
-                file: 0,
+                file,
                 dtype,
                 shape: info.shape.clone(),
                 start: 8 + n + a as u64,

@@ -177,16 +177,13 @@ fn vet_in_child(builder: &PromptBuilder) -> Result<()> {
         // SAFETY: ends the child at once.
         unsafe { libc::_exit(code) }
     }
-    // SAFETY: the parent's copy of the write end is not needed.
+    // SAFETY: the parent's copy of the write end is not needed; the read end is ours alone, owned (and closed
+    // on every path) by this File.
     unsafe { libc::close(write_end) };
-    let rendered = || {
-        let mut b = 0u8;
-        // SAFETY: reads at most one byte from our pipe; the child has exited or been killed, so this does not
-        // block (a closed write end gives 0).
-        let n = unsafe { libc::read(read_end, (&mut b as *mut u8).cast(), 1) };
-        unsafe { libc::close(read_end) };
-        n == 1
-    };
+    let mut from_child =
+        unsafe { <std::fs::File as std::os::fd::FromRawFd>::from_raw_fd(read_end) };
+    // Read once the child has exited or been killed, so it does not block (a closed write end gives 0).
+    let mut rendered = || std::io::Read::read(&mut from_child, &mut [0u8; 1]).is_ok_and(|n| n == 1);
     let which = |rendered: bool| {
         if rendered {
             "its tokenizer (tokenizer.json: normalizer, pre-tokenizer or model), tokenising the rendered prompt"

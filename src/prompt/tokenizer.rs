@@ -124,7 +124,6 @@ fn with_specials(
             _ => {}
         }
     }
-    drop(by_id);
     for (id, content, _) in specials {
         vocab.insert(content.clone(), *id);
     }

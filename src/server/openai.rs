@@ -2,6 +2,7 @@
 //! messages plus the image references they carry.
 
 use super::error::ApiError;
+use crate::model::config::json_kind;
 use crate::prompt::{Content, ContentPart, Message};
 use serde::Deserialize;
 use serde_json::Value;
@@ -122,7 +123,7 @@ pub fn to_messages(wire: &[WireMessage]) -> Result<(Vec<Message>, Vec<String>), 
             other => {
                 return Err(ApiError::bad_request(format!(
                     "messages[{i}].content must be a string or a list of parts, got {}",
-                    kind(other)
+                    json_kind(other)
                 ))
                 .param("messages"))
             }
@@ -133,17 +134,6 @@ pub fn to_messages(wire: &[WireMessage]) -> Result<(Vec<Message>, Vec<String>), 
         });
     }
     Ok((out, images))
-}
-
-fn kind(v: &Value) -> &'static str {
-    match v {
-        Value::Null => "null",
-        Value::Bool(_) => "a boolean",
-        Value::Number(_) => "a number",
-        Value::String(_) => "a string",
-        Value::Array(_) => "a list",
-        Value::Object(_) => "an object",
-    }
 }
 
 fn part(p: &Value, images: &mut Vec<String>) -> Result<ContentPart, String> {
