@@ -87,7 +87,10 @@ fn main() {
             int8.quantize = Quantize::Int8;
             row("--quantize int8", int8);
             match be {
-                Backend::OneDnn(lib) => integer_only(lib, m, k, n, runs, flop),
+                Backend::OneDnn(lib) => {
+                    epilogues(be, &w, &x, runs, flop);
+                    integer_only(lib, m, k, n, runs, flop)
+                }
                 Backend::Candle => candle_q8_0(&w, &x, runs, flop),
             }
         }
@@ -109,6 +112,46 @@ fn candle_q8_0(w: &Tensor, x: &Tensor, runs: usize, flop: f64) {
         s * 1e3,
         flop / s / 1e9,
     );
+}
+
+/// `--quantize int8` with the integer sums turned into numbers inside oneDNN's product (its post-ops, what
+/// `Int8Linear::forward` runs) and by gta1's own pass after it, side by side; and the same with four
+/// outlier channels (×20–100) in the activations, which oneDNN's epilogue adds from a prefilled output.
+fn epilogues(be: Backend, w: &Tensor, x: &Tensor, runs: usize, flop: f64) {
+    use gta1::backend::int8::Int8Linear;
+    let (m, k) = x.dims2().unwrap();
+    let n = w.dim(0).unwrap();
+    let l = Int8Linear::new(w, None, false, be).unwrap();
+    let mut spiky = x.to_dtype(DType::F32).unwrap().to_vec2::<f32>().unwrap();
+    for r in spiky.iter_mut() {
+        for (c, f) in [(7usize, 20f32), (300, 50.0), (901, 100.0), (1100, 60.0)] {
+            if c < k {
+                r[c] *= f;
+            }
+        }
+    }
+    let spiky = Tensor::new(spiky, &Device::Cpu)
+        .unwrap()
+        .to_dtype(x.dtype())
+        .unwrap();
+    for (label, x) in [("", x), (", outlier channels", &spiky)] {
+        for (how, own) in [("epilogue in oneDNN", false), ("gta1's own pass", true)] {
+            let s = best(runs, || {
+                if own {
+                    l.forward_own_epilogue(x).unwrap()
+                } else {
+                    l.forward(x).unwrap()
+                }
+            });
+            println!(
+                "{:<10} {m:>6}×{k}→{n:<6} {:<34} {:>8.1} ms {:>7.1} GFLOP/s",
+                "onednn",
+                format!("int8, {how}{label}"),
+                s * 1e3,
+                flop / s / 1e9,
+            );
+        }
+    }
 }
 
 /// The integer product alone, on operands already quantized.

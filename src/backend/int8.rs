@@ -15,10 +15,10 @@
 //! from the gain of the RMSNorm before the product ([`ExactInputs`], f32 weight columns) and those found in
 //! each call's activations ([`outlier_channels`], against the int8 weights).
 
-use super::onednn::{Int8Products, OneDnn};
+use super::onednn::{Int8Epilogue, Int8Products, Int8Scales, OneDnn};
 use super::widening::{rows_from_channels, DOT_MAX_ROWS, TILE_ELEMENTS};
 use super::Backend;
-use crate::kernels::Elem;
+use crate::kernels::{with_cpu_slice, Elem};
 use candle_core::{DType, Device, Result, Storage, Tensor, WithDType};
 use rayon::prelude::*;
 
@@ -44,10 +44,12 @@ impl Quantize {
 enum Products {
     /// W8A8 on oneDNN; activations quantized to |q| ≤ `act_max`, shifted by `act_max + 1` into u8.
     OneDnn {
-        products: Int8Products,
+        products: Box<Int8Products>,
         act_max: i32,
         /// `(act_max + 1) · Σ_k q[n, k]`: the zero point's share of each integer sum.
         zero_sums: Vec<i32>,
+        /// `-zero_sums[n] · s[n]`: the same share after the weight scale, for the epilogue in oneDNN.
+        zero_share: Vec<f32>,
     },
     /// Weight-only on candle: the int8 rows widened for f32 products.
     Candle,
@@ -101,8 +103,8 @@ fn round_even(x: f32) -> f32 {
 /// Quantizes one activation row to |q| ≤ `max` (its channels where `keep` is 0 set to 0), shifted by `zero`
 /// into `out`'s integer type (u8 for oneDNN's `u8·s8`, i8 with zero 0 for [`dot_i8`]); returns the row's scale.
 /// Branch-free, so that it vectorises.
-fn quantize_row<Q: QuantizedActivation>(
-    row: &[f32],
+fn quantize_row<E: Elem, Q: QuantizedActivation>(
+    row: &[E],
     keep: &[f32],
     max: f32,
     zero: i32,
@@ -111,14 +113,28 @@ fn quantize_row<Q: QuantizedActivation>(
     let amax = row
         .iter()
         .zip(keep)
-        .fold(0f32, |a, (v, w)| a.max(v.abs() * w));
+        .fold(0f32, |a, (v, w)| a.max(v.f().abs() * w));
     let s = if amax > 0.0 { amax / max } else { 1.0 };
     let inv = 1.0 / s;
     for ((o, &v), &w) in out.iter_mut().zip(row).zip(keep) {
         // |v·inv| ≤ max by the scale's choice; the clamp only guards rounding.
-        *o = Q::from_i32(round_even((v * inv * w).clamp(-max, max)) as i32 + zero);
+        *o = Q::from_i32(round_even((v.f() * inv * w).clamp(-max, max)) as i32 + zero);
     }
     s
+}
+
+/// Every row of `x` (`[rows, k]`) quantized by [`quantize_row`] to |q| ≤ `act_max`, shifted by `act_max + 1`
+/// into u8 (oneDNN's `u8·s8`), in parallel; with each row's scale.
+fn quantize_rows<E: Elem>(x: &[E], k: usize, keep: &[f32], act_max: i32) -> (Vec<u8>, Vec<f32>) {
+    let rows = x.len() / k.max(1);
+    let mut xq = vec![0u8; rows * k];
+    let mut row_scale = vec![0f32; rows];
+    let m = act_max as f32;
+    xq.par_chunks_mut(k.max(1))
+        .zip(row_scale.par_iter_mut())
+        .zip(x.par_chunks(k.max(1)))
+        .for_each(|((qr, s), row)| *s = quantize_row(row, keep, m, act_max + 1, qr));
+    (xq, row_scale)
 }
 
 /// The integer types activations are quantized to.
@@ -273,14 +289,20 @@ impl Int8Linear {
         let products = match backend {
             Backend::OneDnn(lib) => {
                 let act_max = activation_max(lib);
-                let zero_sums = q
+                let zero_sums: Vec<i32> = q
                     .par_chunks(in_dim.max(1))
                     .map(|r| (act_max + 1) * r.iter().map(|&x| x as i32).sum::<i32>())
                     .collect();
+                let zero_share = zero_sums
+                    .iter()
+                    .zip(&scales)
+                    .map(|(&z, &s)| -(z as f32) * s)
+                    .collect();
                 Products::OneDnn {
-                    products: Int8Products::new(lib, out_dim, in_dim),
+                    products: Box::new(Int8Products::new(lib, out_dim, in_dim)),
                     act_max,
                     zero_sums,
+                    zero_share,
                 }
             }
             Backend::Candle => Products::Candle,
@@ -327,18 +349,51 @@ impl Int8Linear {
     /// The oneDNN implementation for `rows` rows, or what runs on candle.
     pub fn implementation(&self, rows: usize) -> String {
         match &self.products {
-            Products::OneDnn { products, .. } => products
-                .implementation(rows)
-                .unwrap_or_else(|e| format!("error: {e}")),
+            Products::OneDnn { products, .. } => {
+                let epi = Int8Epilogue {
+                    dst: DType::F32,
+                    bias: self.bias.is_some(),
+                    prefilled: false,
+                    gelu: self.gelu,
+                };
+                if rows > DOT_MAX_ROWS && products.supports(epi) {
+                    products
+                        .scaled_implementation(rows, epi)
+                        .map(|i| format!("{i}, epilogue in the product"))
+                } else {
+                    products.implementation(rows)
+                }
+                .unwrap_or_else(|e| format!("error: {e}"))
+            }
             Products::Candle => "candle (int8 weights widened)".into(),
         }
     }
 
     /// `x: [rows, in]` → `[rows, out]` in x's dtype.
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        self.forward_with(x, true)
+    }
+
+    /// [`Self::forward`] with the integer sums turned into numbers by gta1's own pass even where oneDNN's
+    /// epilogue could (`benches/int8_speed.rs` times the two side by side).
+    pub fn forward_own_epilogue(&self, x: &Tensor) -> Result<Tensor> {
+        self.forward_with(x, false)
+    }
+
+    fn forward_with(&self, x: &Tensor, epilogue_in_product: bool) -> Result<Tensor> {
         let (rows, k) = x.dims2()?;
         if k != self.in_dim {
             candle_core::bail!("linear expects {} input features, got {k}", self.in_dim);
+        }
+        if let (Products::OneDnn { .. }, true) = (&self.products, rows > DOT_MAX_ROWS) {
+            let x = x.contiguous()?;
+            let fused = epilogue_in_product;
+            return match x.dtype() {
+                DType::F32 => with_cpu_slice::<f32, _>(&x, |v| self.many_rows(v, fused)),
+                DType::BF16 => with_cpu_slice::<half::bf16, _>(&x, |v| self.many_rows(v, fused)),
+                DType::F16 => with_cpu_slice::<half::f16, _>(&x, |v| self.many_rows(v, fused)),
+                other => candle_core::bail!("int8 products take f32, bf16 or f16, not {other:?}"),
+            };
         }
         let out_dtype = x.dtype();
         let xf = x.to_dtype(DType::F32)?.contiguous()?;
@@ -354,12 +409,8 @@ impl Int8Linear {
         let y = match &self.products {
             // Decode's few rows on every backend: oneDNN's int8 matmul would repack the whole weight at each
             // call, and a dot per channel reads it once.
-            _ if rows <= DOT_MAX_ROWS => self.few_rows(xv, rows),
-            Products::OneDnn {
-                products,
-                act_max,
-                zero_sums,
-            } => self.integer(products, *act_max, zero_sums, xv, rows)?,
+            Products::OneDnn { .. } => self.few_rows(xv, rows),
+            Products::Candle if rows <= DOT_MAX_ROWS => self.few_rows(xv, rows),
             Products::Candle => self.widened(&self.q, &xf, xv, rows)?,
         };
         drop(storage);
@@ -368,33 +419,53 @@ impl Int8Linear {
         y.to_dtype(out_dtype)
     }
 
-    /// W8A8: per-row activation scales, integer products, one pass back to f32 (with the bias). The columns
-    /// [`Self::outside`] names are left out of the integer product and added in f32, so that a handful of
-    /// channels 20-100x the others does not flatten every other channel of their rows into a few levels.
-    fn integer(
+    /// oneDNN's W8A8 for many rows, in and out in the activations' dtype: the epilogue inside the product
+    /// where `fused` and oneDNN has a kernel for it ([`Self::scaled`]), else [`Self::integer`].
+    fn many_rows<E: Elem>(&self, x: &[E], fused: bool) -> Result<Tensor> {
+        let Products::OneDnn {
+            products,
+            act_max,
+            zero_sums,
+            zero_share,
+        } = &self.products
+        else {
+            candle_core::bail!("W8A8 products run on oneDNN");
+        };
+        if fused {
+            if let Some(y) = self.scaled(products, *act_max, zero_share, x)? {
+                return Ok(y);
+            }
+        }
+        let rows = x.len() / self.in_dim.max(1);
+        let y = self.integer(products, *act_max, zero_sums, x, rows)?;
+        let y = Tensor::from_vec(y, (rows, self.out_dim), &Device::Cpu)?;
+        if self.gelu {
+            y.gelu_erf()
+        } else {
+            Ok(y)
+        }
+    }
+
+    /// W8A8: per-row activation scales, integer products, one pass of gta1's own back to numbers (with the
+    /// bias), written in the activations' dtype. The columns [`Self::outside`] names are left out of the
+    /// integer product and added in f32, so that a handful of channels 20-100x the others does not flatten
+    /// every other channel of their rows into a few levels.
+    fn integer<E: Elem>(
         &self,
         p: &Int8Products,
         act_max: i32,
         zero_sums: &[i32],
-        x: &[f32],
+        x: &[E],
         rows: usize,
-    ) -> Result<Vec<f32>> {
+    ) -> Result<Vec<E>> {
         let k = self.in_dim;
-        let zero = act_max + 1;
         let outside = self.outside(x, rows);
         let keep = keep_mask(k, &outside.channels());
-        let mut xq = vec![0u8; rows * k];
-        let mut row_scale = vec![0f32; rows];
-        let m = act_max as f32;
-        xq.par_chunks_mut(k)
-            .zip(row_scale.par_iter_mut())
-            .zip(x.par_chunks(k))
-            .for_each(|((qr, s), row)| *s = quantize_row(row, &keep, m, zero, qr));
-        let mut sums = p.forward(&xq, &self.q, rows)?;
+        let (xq, row_scale) = quantize_rows(x, k, &keep, act_max);
+        let sums = p.forward(&xq, &self.q, rows)?;
         drop(xq);
         let n = self.out_dim;
-        // Back to real numbers in place of the sums (same size): `(Σ - zp·Σq) · s_row · s[n] + b`, plus the
-        // outside columns' f32 share.
+        // `(Σ - zp·Σq) · s_row · s[n] + b`, plus the outside columns' f32 share.
         let zeros;
         let bias = match &self.bias {
             Some(b) => b.as_slice(),
@@ -403,31 +474,93 @@ impl Int8Linear {
                 zeros.as_slice()
             }
         };
-        sums.par_chunks_mut(n)
-            .zip(x.par_chunks(k))
+        let mut y: Vec<E> = Vec::with_capacity(rows * n);
+        y.spare_capacity_mut()[..rows * n]
+            .par_chunks_mut(n.max(1))
+            .zip(sums.par_chunks(n.max(1)))
+            .zip(x.par_chunks(k.max(1)))
             .zip(row_scale.par_iter())
             .for_each_init(
                 || vec![0f32; n],
-                |extra, ((sr, xr), &rs)| {
+                |extra, (((yr, sr), xr), &rs)| {
                     outside.row(xr, extra);
-                    for ((((v, &z), &sc), &b), &e) in sr
+                    for (((((o, &v), &z), &sc), &b), &e) in yr
                         .iter_mut()
+                        .zip(sr)
                         .zip(zero_sums)
                         .zip(&self.scales)
                         .zip(bias)
                         .zip(extra.iter())
                     {
-                        *v = ((*v - z) as f32 * rs * sc + b + e).to_bits() as i32;
+                        o.write(E::from_f((v - z) as f32 * rs * sc + b + e));
                     }
                 },
             );
-        Ok(sums.into_iter().map(|b| f32::from_bits(b as u32)).collect())
+        // SAFETY: every row of `y` was written above.
+        unsafe { y.set_len(rows * n) };
+        Ok(y)
+    }
+
+    /// W8A8 with the sums turned into numbers inside oneDNN's call ([`Int8Epilogue`]: weight scales, zero
+    /// point, row scales, bias and GELU as its post-ops): the activations read where they lie in their own
+    /// dtype and the output written in it, with no pass of gta1's own over the output unless channels are
+    /// left to f32 (their share is written first and the product adds to it). `None` where
+    /// this oneDNN has no kernel for the epilogue (then [`Self::integer`] runs).
+    fn scaled<E: Elem>(
+        &self,
+        p: &Int8Products,
+        act_max: i32,
+        zero_share: &[f32],
+        x: &[E],
+    ) -> Result<Option<Tensor>> {
+        let (k, n) = (self.in_dim, self.out_dim);
+        let rows = x.len() / k.max(1);
+        let outside = self.outside(x, rows);
+        let epi = Int8Epilogue {
+            dst: E::DTYPE,
+            bias: self.bias.is_some(),
+            prefilled: !outside.is_empty(),
+            gelu: self.gelu,
+        };
+        if !p.supports(epi) {
+            return Ok(None);
+        }
+        let keep = keep_mask(k, &outside.channels());
+        let (xq, row_scale) = quantize_rows(x, k, &keep, act_max);
+        let mut y: Vec<E> = Vec::with_capacity(rows * n);
+        let out = &mut y.spare_capacity_mut()[..rows * n];
+        if epi.prefilled {
+            // The share is scaled back by the row's scale in the product (see `Int8Epilogue`).
+            out.par_chunks_mut(n.max(1))
+                .zip(x.par_chunks(k.max(1)))
+                .zip(row_scale.par_iter())
+                .for_each_init(
+                    || vec![0f32; n],
+                    |extra, ((yr, xr), &rs)| {
+                        outside.row(xr, extra);
+                        let inv = 1.0 / rs;
+                        for (o, e) in yr.iter_mut().zip(extra.iter()) {
+                            o.write(E::from_f(e * inv));
+                        }
+                    },
+                );
+        }
+        let scales = Int8Scales {
+            weight: &self.scales,
+            zero_share,
+            row: &row_scale,
+            bias: self.bias.as_deref(),
+        };
+        p.forward_scaled(&xq, &self.q, rows, epi, &scales, out)?;
+        // SAFETY: the product wrote every element of `out` (it returned without error).
+        unsafe { y.set_len(rows * n) };
+        Tensor::from_vec(y, (rows, n), &Device::Cpu).map(Some)
     }
 
     /// The input channels an int8 product leaves to f32, with their weight columns: the exact inputs (against
     /// their f32 columns) and the activations' outlier channels ([`outlier_channels`], against their int8
     /// weights `q·s`).
-    fn outside(&self, x: &[f32], rows: usize) -> Outside<'_> {
+    fn outside<E: Elem>(&self, x: &[E], rows: usize) -> Outside<'_> {
         let (k, n) = (self.in_dim, self.out_dim);
         let channels = outlier_channels(x, rows, k, &self.exact);
         let columns = channels
@@ -564,13 +697,13 @@ impl Outside<'_> {
 
     /// `out[j] = Σ_c x[c] · column_c[j]` for one row `x` (one pass over `out` per channel); `out` is left
     /// alone when there are no channels (it starts, and stays, zero).
-    fn row(&self, x: &[f32], out: &mut [f32]) {
+    fn row<E: Elem>(&self, x: &[E], out: &mut [f32]) {
         if self.is_empty() {
             return;
         }
         out.fill(0.0);
         for (c, col) in self.parts() {
-            let v = x[c];
+            let v = x[c].f();
             for (o, w) in out.iter_mut().zip(col) {
                 *o += v * w;
             }
@@ -640,7 +773,7 @@ impl ExactInputs {
 /// Input channels of `x` (`[rows, k]`) whose largest magnitude is over 6x the median channel's (at most 1 in
 /// 16 of them, the largest first), other than those in `skip`: what LLM activations' outlier channels look
 /// like. They are computed in f32.
-fn outlier_channels(x: &[f32], rows: usize, k: usize, skip: &[usize]) -> Vec<usize> {
+fn outlier_channels<E: Elem>(x: &[E], rows: usize, k: usize, skip: &[usize]) -> Vec<usize> {
     if k < 16 || rows == 0 {
         return vec![];
     }
@@ -650,7 +783,7 @@ fn outlier_channels(x: &[f32], rows: usize, k: usize, skip: &[usize]) -> Vec<usi
             || vec![0f32; k],
             |mut m, r| {
                 for (m, v) in m.iter_mut().zip(r) {
-                    *m = m.max(v.abs());
+                    *m = m.max(v.f().abs());
                 }
                 m
             },
@@ -879,6 +1012,104 @@ mod tests {
                 assert!(known < found, "{be:?} rows {rows}: {known} vs {found}");
             }
         }
+    }
+
+    /// The sums turned into numbers inside oneDNN's call ([`Int8Linear::scaled`]: weight scales, zero point,
+    /// row scales, bias, GELU as post-ops) against gta1's own pass over the same integer sums
+    /// ([`Int8Linear::integer`]): with and without bias and GELU, exact inputs and run-time outlier channels
+    /// (the prefilled output), f32 and bf16 activations. Where oneDNN runs AVX2 or better, the f32 epilogues
+    /// must run on its fast kernels (not its reference one, and not fall back).
+    #[test]
+    fn the_epilogue_in_onednn_equals_the_pass_of_our_own() {
+        let (rows, k, n) = (67usize, 256usize, 72usize);
+        let mut gain = vec![1f32; k];
+        gain[5] = 40.0;
+        let g = Tensor::new(gain.as_slice(), &Device::Cpu).unwrap();
+        let mut x = rand(&[rows, k], 51, 1).broadcast_mul(&g).unwrap();
+        // A run-time outlier channel besides the gain's.
+        let spike = Tensor::zeros((rows, k), DType::F32, &Device::Cpu)
+            .unwrap()
+            .slice_assign(
+                &[0..rows, 77..78],
+                &(rand(&[rows, 1], 52, 1) * 30.0).unwrap(),
+            )
+            .unwrap();
+        x = (x + spike).unwrap();
+        let w = rand(&[n, k], 53, 1);
+        let b = rand(&[n], 54, 1);
+        let mut ran = 0;
+        for be in Backend::available() {
+            let Backend::OneDnn(lib) = be else { continue };
+            for (bias, gelu, exact) in [
+                (false, false, false),
+                (true, false, false),
+                (true, true, false),
+                (false, true, true),
+                (true, false, true),
+            ] {
+                let exact = if exact {
+                    ExactInputs::from_gain(&gain, 1)
+                } else {
+                    ExactInputs::default()
+                };
+                let l = Int8Linear::with_exact_inputs(&w, bias.then(|| b.clone()), gelu, be, exact)
+                    .unwrap();
+                let Products::OneDnn {
+                    products,
+                    act_max,
+                    zero_sums,
+                    zero_share,
+                } = &l.products
+                else {
+                    unreachable!()
+                };
+                for dtype in [DType::F32, DType::BF16] {
+                    let xd = x.to_dtype(dtype).unwrap();
+                    let xf = xd.to_dtype(DType::F32).unwrap().flatten_all().unwrap();
+                    let xv = xf.to_vec1::<f32>().unwrap();
+                    let own = l.integer(products, *act_max, zero_sums, &xv, rows).unwrap();
+                    let own = Tensor::from_vec(own, (rows, n), &Device::Cpu).unwrap();
+                    let own = if gelu { own.gelu_erf().unwrap() } else { own };
+                    let scaled = match dtype {
+                        DType::F32 => with_cpu_slice::<f32, _>(&xd, |v| {
+                            l.scaled(products, *act_max, zero_share, v)
+                        }),
+                        _ => with_cpu_slice::<half::bf16, _>(&xd, |v| {
+                            l.scaled(products, *act_max, zero_share, v)
+                        }),
+                    }
+                    .unwrap();
+                    // gta1's own pass in the activations' dtype against the same in f32.
+                    let tol = if dtype == DType::F32 { 2e-5 } else { 8e-3 };
+                    let close = |got: &Tensor, what: &str| {
+                        assert_eq!(got.dtype(), dtype, "{what}");
+                        let (got, want) = (got.values(), own.values());
+                        let scale = want.iter().fold(0f32, |m, v| m.max(v.abs()));
+                        for (i, (a, e)) in got.iter().zip(&want).enumerate() {
+                            assert!(
+                                (a - e).abs() <= tol * (scale + e.abs()),
+                                "{what}, {dtype:?} bias {bias} gelu {gelu}: element {i}: {a} vs {e}"
+                            );
+                        }
+                    };
+                    close(&l.forward_own_epilogue(&xd).unwrap(), "own pass");
+                    let Some(got) = scaled else {
+                        assert!(
+                            dtype != DType::F32 || lib.isa_name() == "sse4.1",
+                            "bias {bias} gelu {gelu}: no fast oneDNN kernel for the f32 epilogue on {}",
+                            lib.isa_name()
+                        );
+                        continue;
+                    };
+                    // The same integer sums: f32 rounding (or the bf16 output's) apart.
+                    close(&got, "epilogue in oneDNN");
+                    // And through `forward`, which takes this path.
+                    assert_eq!(l.forward(&xd).unwrap().values(), got.values());
+                    ran += 1;
+                }
+            }
+        }
+        eprintln!("{ran} epilogues compared");
     }
 
     /// The worst case for 16-bit pair sums: every activation and weight at its largest magnitude, same sign.

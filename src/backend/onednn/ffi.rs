@@ -29,11 +29,15 @@ pub const DNNL_U8: c_int = 6;
 
 // dnnl_format_tag_t
 pub const DNNL_FORMAT_TAG_ANY: c_int = 1;
+pub const DNNL_A: c_int = 2;
 pub const DNNL_AB: c_int = 3;
+pub const DNNL_ABC: c_int = 4;
 pub const DNNL_BA: c_int = 14;
 
 // dnnl_alg_kind_t
 pub const DNNL_ELTWISE_GELU_ERF: c_int = 49;
+pub const DNNL_BINARY_ADD: c_int = 0x1fff0;
+pub const DNNL_BINARY_MUL: c_int = 0x1fff1;
 
 // dnnl_query_t
 pub const DNNL_QUERY_IMPL_INFO_STR: c_int = 8;
@@ -52,6 +56,16 @@ pub const DNNL_ARG_DST: c_int = 17;
 pub const DNNL_ARG_WEIGHTS: c_int = 33;
 pub const DNNL_ARG_BIAS: c_int = 41;
 pub const DNNL_ARG_SCRATCHPAD: c_int = 80;
+/// The second operand of a binary post-op, or'ed with [`dnnl_arg_post_op`].
+pub const DNNL_ARG_SRC_1: c_int = 2;
+/// Scales given at execution time, or'ed with the argument they scale.
+pub const DNNL_ARG_ATTR_SCALES: c_int = 4096;
+const DNNL_ARG_ATTR_MULTIPLE_POST_OP_BASE: c_int = 32768;
+
+/// `DNNL_ARG_ATTR_MULTIPLE_POST_OP(index)`: the arguments of the post-op at `index` in the chain.
+pub const fn dnnl_arg_post_op(index: usize) -> c_int {
+    DNNL_ARG_ATTR_MULTIPLE_POST_OP_BASE * (index as c_int + 1)
+}
 pub const DNNL_ARG_FROM: c_int = DNNL_ARG_SRC;
 pub const DNNL_ARG_TO: c_int = DNNL_ARG_DST;
 
@@ -134,6 +148,9 @@ api! {
     dnnl_post_ops_create: fn(*mut dnnl_post_ops_t) -> dnnl_status_t;
     dnnl_post_ops_destroy: fn(dnnl_post_ops_t) -> dnnl_status_t;
     dnnl_post_ops_append_eltwise: fn(dnnl_post_ops_t, c_int, f32, f32) -> dnnl_status_t;
+    dnnl_post_ops_append_binary: fn(dnnl_post_ops_t, c_int, const_dnnl_memory_desc_t) -> dnnl_status_t;
+    dnnl_post_ops_append_sum: fn(dnnl_post_ops_t, f32, i32, c_int) -> dnnl_status_t;
+    dnnl_primitive_attr_set_scales_mask: fn(dnnl_primitive_attr_t, c_int, c_int) -> dnnl_status_t;
 }
 
 /// oneDNN's name for a status code (`dnnl_status_t`).

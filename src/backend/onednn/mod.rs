@@ -47,6 +47,9 @@ fn cached_by_rows<K: std::hash::Hash + Eq + Copy>(
     Ok(p)
 }
 
+/// Rows of the small product that [`Int8Products::supports`] builds a primitive for.
+const DOT_PROBE_ROWS: usize = 64;
+
 /// Cached primitives for [`OneDnn::matmul`] beyond which the cache is emptied (each is a few KB).
 const MATMUL_CACHE_LIMIT: usize = 4096;
 
@@ -363,6 +366,23 @@ impl OneDnn {
         dst: &Md,
         gelu: bool,
     ) -> Result<Primitive> {
+        let chain = [PostOp::Eltwise(DNNL_ELTWISE_GELU_ERF)];
+        let post_ops: &[PostOp] = if gelu { &chain } else { &[] };
+        self.matmul_primitive_with(src, wei, bias, dst, None, post_ops)
+    }
+
+    /// A matmul primitive with `weight_scales_mask` (per-channel weight scales given at execution, as
+    /// `DNNL_ARG_ATTR_SCALES | DNNL_ARG_WEIGHTS`) and `post_ops` in order (binary operands given at execution
+    /// as `dnnl_arg_post_op(index) | DNNL_ARG_SRC_1`).
+    fn matmul_primitive_with(
+        &self,
+        src: &Md,
+        wei: const_dnnl_memory_desc_t,
+        bias: Option<&Md>,
+        dst: &Md,
+        weight_scales_mask: Option<c_int>,
+        post_ops: &[PostOp],
+    ) -> Result<Primitive> {
         let mut attr = std::ptr::null_mut();
         check(
             unsafe { (self.api.dnnl_primitive_attr_create)(&mut attr) },
@@ -383,30 +403,47 @@ impl OneDnn {
             },
             "set_scratchpad_mode",
         )?;
-        if gelu {
-            let mut post_ops = std::ptr::null_mut();
+        if let Some(mask) = weight_scales_mask {
             check(
-                unsafe { (self.api.dnnl_post_ops_create)(&mut post_ops) },
-                "post_ops_create",
-            )?;
-            let appended = check(
                 unsafe {
-                    (self.api.dnnl_post_ops_append_eltwise)(
-                        post_ops,
-                        DNNL_ELTWISE_GELU_ERF,
-                        0.0,
-                        0.0,
+                    (self.api.dnnl_primitive_attr_set_scales_mask)(
+                        attr.attr,
+                        DNNL_ARG_WEIGHTS,
+                        mask,
                     )
                 },
-                "append_eltwise",
-            )
-            .and_then(|_| {
-                check(
-                    unsafe { (self.api.dnnl_primitive_attr_set_post_ops)(attr.attr, post_ops) },
-                    "set_post_ops",
-                )
-            });
-            unsafe { (self.api.dnnl_post_ops_destroy)(post_ops) };
+                "set_scales_mask",
+            )?;
+        }
+        if !post_ops.is_empty() {
+            let mut chain = std::ptr::null_mut();
+            check(
+                unsafe { (self.api.dnnl_post_ops_create)(&mut chain) },
+                "post_ops_create",
+            )?;
+            let appended = post_ops
+                .iter()
+                .try_for_each(|op| {
+                    let s = unsafe {
+                        match op {
+                            PostOp::Eltwise(alg) => {
+                                (self.api.dnnl_post_ops_append_eltwise)(chain, *alg, 0.0, 0.0)
+                            }
+                            PostOp::Binary(alg, operand) => {
+                                (self.api.dnnl_post_ops_append_binary)(chain, *alg, operand.md)
+                            }
+                            PostOp::Sum => (self.api.dnnl_post_ops_append_sum)(chain, 1.0, 0, 0),
+                        }
+                    };
+                    check(s, "post_ops_append")
+                })
+                .and_then(|_| {
+                    check(
+                        unsafe { (self.api.dnnl_primitive_attr_set_post_ops)(attr.attr, chain) },
+                        "set_post_ops",
+                    )
+                });
+            unsafe { (self.api.dnnl_post_ops_destroy)(chain) };
             appended?;
         }
         let mut pd = std::ptr::null_mut();
@@ -640,6 +677,17 @@ impl Drop for Md<'_> {
     fn drop(&mut self) {
         unsafe { (self.api.dnnl_memory_desc_destroy)(self.md) };
     }
+}
+
+/// One step of a product's post-op chain, applied in order to the scaled sums before they are written.
+enum PostOp<'a> {
+    /// An element-wise function (`dnnl_alg_kind_t`).
+    Eltwise(c_int),
+    /// Add or multiply (`DNNL_BINARY_*`) by a second tensor broadcast to the output (`[1, N]` per column,
+    /// `[M, 1]` per row, `[M, N]` whole).
+    Binary(c_int, &'a Md<'a>),
+    /// Add what the output buffer held before the product.
+    Sum,
 }
 
 /// An owned primitive attribute.
@@ -993,6 +1041,32 @@ pub struct Int8Products {
     in_dim: usize,
     out_dim: usize,
     by_rows: Mutex<HashMap<usize, Arc<Primitive>>>,
+    scaled: Mutex<HashMap<(usize, Int8Epilogue), Arc<Primitive>>>,
+    /// Epilogues this library has no fast kernel for (asked once each).
+    unsupported: Mutex<Vec<Int8Epilogue>>,
+}
+
+/// What an int8 product does with its exact sums inside the one oneDNN call ([`Int8Products::forward_scaled`]):
+/// `y = act(rs[m] · (ws[n] · Σ[m, n] + y₀[m, n] + zs[n]) + b[n])`, written in `dst`'s dtype, where `rs` is
+/// each row's activation scale, `ws` each output channel's weight scale, `zs` the zero point's share
+/// (already scaled by `ws`) and `y₀` what the output held (when `prefilled`; a share to add, divided by its
+/// row's scale).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Int8Epilogue {
+    pub dst: DType,
+    /// `+ b[n]`.
+    pub bias: bool,
+    /// `+ y₀`: the output buffer holds a share to add.
+    pub prefilled: bool,
+    pub gelu: bool,
+}
+
+/// The per-call operands of [`Int8Products::forward_scaled`], named as in [`Int8Epilogue`].
+pub struct Int8Scales<'a> {
+    pub weight: &'a [f32],
+    pub zero_share: &'a [f32],
+    pub row: &'a [f32],
+    pub bias: Option<&'a [f32]>,
 }
 
 impl Int8Products {
@@ -1002,12 +1076,158 @@ impl Int8Products {
             in_dim,
             out_dim,
             by_rows: Mutex::new(HashMap::new()),
+            scaled: Mutex::new(HashMap::new()),
+            unsupported: Mutex::new(Vec::new()),
         }
+    }
+
+    /// Whether `epi` has a kernel here other than oneDNN's reference one (built once for a small product and
+    /// remembered): where it has not, the caller turns the sums into numbers itself.
+    pub fn supports(&self, epi: Int8Epilogue) -> bool {
+        if self
+            .unsupported
+            .lock()
+            .expect("epilogue list")
+            .contains(&epi)
+        {
+            return false;
+        }
+        let ok = self.scaled_primitive(DOT_PROBE_ROWS, epi).is_ok();
+        if !ok {
+            self.unsupported.lock().expect("epilogue list").push(epi);
+        }
+        ok
+    }
+
+    /// The descriptors of a product with an epilogue: the source, weights and output, and the operands of its
+    /// post-ops (per output column, per row). Written as a batch of one (`[1, M, ·]`): oneDNN 3.2's gemm-based
+    /// int8 kernel takes a per-row operand only in that form (`[M, 1]` on a 2-D output sends it to the
+    /// reference kernel).
+    fn scaled_mds(&self, rows: usize, dst: DType) -> Result<[Md<'_>; 5]> {
+        let (m, k, n) = (rows as i64, self.in_dim as i64, self.out_dim as i64);
+        Ok([
+            self.lib.md_tag(&[1, m, k], DNNL_U8, DNNL_ABC)?,
+            // Logical K×N; the [N, K] rows are its transposed layout.
+            self.lib.md_strides(&[1, k, n], DNNL_S8, &[k * n, 1, k])?,
+            self.lib.md_tag(&[1, m, n], dt(dst)?, DNNL_ABC)?,
+            self.lib.md_tag(&[1, 1, n], DNNL_F32, DNNL_ABC)?,
+            self.lib.md_tag(&[1, m, 1], DNNL_F32, DNNL_ABC)?,
+        ])
+    }
+
+    fn scaled_primitive(&self, rows: usize, epi: Int8Epilogue) -> Result<Arc<Primitive>> {
+        cached_by_rows(
+            &self.scaled,
+            (rows, epi),
+            |k| k.0,
+            || {
+                let [src, wei, dst, per_column, per_row] = self.scaled_mds(rows, epi.dst)?;
+                // The sum comes first: oneDNN 3.2's gemm-based kernel takes it nowhere else (hence `y₀ / rs`).
+                let mut chain = Vec::new();
+                if epi.prefilled {
+                    chain.push(PostOp::Sum);
+                }
+                chain.push(PostOp::Binary(DNNL_BINARY_ADD, &per_column));
+                chain.push(PostOp::Binary(DNNL_BINARY_MUL, &per_row));
+                if epi.bias {
+                    chain.push(PostOp::Binary(DNNL_BINARY_ADD, &per_column));
+                }
+                if epi.gelu {
+                    chain.push(PostOp::Eltwise(DNNL_ELTWISE_GELU_ERF));
+                }
+                // Weight scales per output channel: bit 2 of the `[1, K, N]` weight's dimensions.
+                let p = self.lib.matmul_primitive_with(
+                    &src,
+                    wei.md,
+                    None,
+                    &dst,
+                    Some(1 << 2),
+                    &chain,
+                )?;
+                if p.implementation.starts_with("ref") {
+                    return Err(err(format!(
+                        "oneDNN has only its reference kernel ({}) for {epi:?}",
+                        p.implementation
+                    )));
+                }
+                Ok(p)
+            },
+        )
+    }
+
+    /// `xq: [rows, in]` (u8) times `q: [out, in]` (s8), turned into numbers as `epi` says, into `out`
+    /// (`[rows, out]`, initialised when `epi.prefilled`, written whole otherwise).
+    pub fn forward_scaled<T: WithDType>(
+        &self,
+        xq: &[u8],
+        q: &[i8],
+        rows: usize,
+        epi: Int8Epilogue,
+        scales: &Int8Scales,
+        out: &mut [std::mem::MaybeUninit<T>],
+    ) -> Result<()> {
+        let n = self.out_dim;
+        if xq.len() != rows * self.in_dim
+            || q.len() != n * self.in_dim
+            || out.len() != rows * n
+            || T::DTYPE != epi.dst
+            || scales.weight.len() != n
+            || scales.zero_share.len() != n
+            || scales.row.len() != rows
+            || scales.bias.map_or(epi.bias, |b| b.len() != n || !epi.bias)
+        {
+            return Err(err("int8 operands of the wrong size"));
+        }
+        if rows == 0 {
+            return Ok(());
+        }
+        let prim = self.scaled_primitive(rows, epi)?;
+        let [src, wei, dst, per_column, per_row] = self.scaled_mds(rows, epi.dst)?;
+        let per_channel = self.lib.md_tag(&[n as i64], DNNL_F32, DNNL_A)?;
+        let ptr = |s: &[f32]| s.as_ptr() as *mut c_void;
+        let mut args = vec![
+            (
+                DNNL_ARG_SRC,
+                src.md as const_dnnl_memory_desc_t,
+                xq.as_ptr() as *mut c_void,
+            ),
+            (DNNL_ARG_WEIGHTS, wei.md, q.as_ptr() as *mut c_void),
+            (DNNL_ARG_DST, dst.md, out.as_mut_ptr() as *mut c_void),
+            (
+                DNNL_ARG_ATTR_SCALES | DNNL_ARG_WEIGHTS,
+                per_channel.md,
+                ptr(scales.weight),
+            ),
+        ];
+        let first = usize::from(epi.prefilled);
+        args.push((
+            dnnl_arg_post_op(first) | DNNL_ARG_SRC_1,
+            per_column.md,
+            ptr(scales.zero_share),
+        ));
+        args.push((
+            dnnl_arg_post_op(first + 1) | DNNL_ARG_SRC_1,
+            per_row.md,
+            ptr(scales.row),
+        ));
+        if let Some(b) = scales.bias {
+            args.push((
+                dnnl_arg_post_op(first + 2) | DNNL_ARG_SRC_1,
+                per_column.md,
+                ptr(b),
+            ));
+        }
+        self.lib.execute(&prim, &args, &[])
     }
 
     /// The oneDNN implementation used for `rows` rows, for logs and tests.
     pub fn implementation(&self, rows: usize) -> Result<String> {
         Ok(self.primitive(rows)?.implementation.clone())
+    }
+
+    /// The same for the product with an epilogue.
+    pub fn scaled_implementation(&self, rows: usize, epi: Int8Epilogue) -> Result<String> {
+        Ok(self.scaled_primitive(rows, epi)?.implementation.clone())
     }
 
     fn mds(&self, rows: usize) -> Result<[Md<'_>; 3]> {
