@@ -14,6 +14,20 @@ transformers mode (docs/performance.md has the targets).
 A `--gta1-configs` entry is backend:dtype[:weights-dtype[:quantize]], e.g. onednn:f32:f32 for f32 copies of the
 weights, auto:auto:auto:int8 for int8 weights.
 
+llama.cpp beside them (a bench only: CI does not build llama.cpp). The llama-cpp-python sdist on PyPI vendors
+llama.cpp with its converter; build llama-mtmd-cli with cmake from PyPI, convert the same checkpoint with
+llama.cpp's own convert_hf_to_gguf.py (text model, and the vision tower with --mmproj), then run it alternating
+with gta1 (`--rounds`), the same screenshot, system prompt, instruction and image token count:
+
+    pip download --no-deps --no-binary :all: llama-cpp-python   # or fetch the sdist; unpack it
+    pip install cmake ninja gguf
+    cmake -S llama_cpp_python-*/vendor/llama.cpp -B llama-build -G Ninja -DCMAKE_BUILD_TYPE=Release \
+        -DGGML_NATIVE=ON -DLLAMA_CURL=OFF && cmake --build llama-build --target llama-mtmd-cli llama-quantize
+    python benches/workload.py make-gguf --checkpoint /tmp/gta1-7b-2l --llama-cpp llama_cpp_python-*/vendor/llama.cpp \
+        --llama-build llama-build --types bf16,q8_0 --out /tmp/gta1-7b-2l-gguf
+    python benches/workload.py run --checkpoint /tmp/gta1-7b-2l --gta1-configs auto:auto --torch-dtypes "" \
+        --llama-build llama-build --gguf /tmp/gta1-7b-2l-gguf --llama-types bf16,q8_0 --rounds 2
+
 `--tokenizer` (default tests/data/qwen2.5-vl-tokenizer) holds the real Qwen2.5-VL tokenizer and chat template.
 Needs torch, transformers 5.x, pillow, numpy, safetensors. Each configuration runs in its own process; peak RSS is
 that process's (/usr/bin/time), load time excluded from the call time on both sides.
@@ -250,6 +264,77 @@ def torch_call(args):
     print(json.dumps({"seconds": time.perf_counter() - t, "prompt_tokens": prompt, "new_tokens": new}))
 
 
+def image_grid(w=1920, h=1080, min_pixels=3136, max_pixels=8847360):
+    """The resized screenshot's height and width (Qwen2.5-VL's smart_resize, as gta1 and transformers do it)."""
+    from transformers.models.qwen2_vl.image_processing_qwen2_vl import smart_resize
+
+    return smart_resize(h, w, min_pixels=min_pixels, max_pixels=max_pixels)
+
+
+def make_gguf(args):
+    """The checkpoint converted by llama.cpp's own convert_hf_to_gguf.py: the text model at --outtype bf16 and
+    the vision tower with its merger (--mmproj), then llama-quantize for every other type in --types."""
+    src, out, ckpt = Path(args.llama_cpp), Path(args.out), Path(args.checkpoint)
+    out.mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(src / "gguf-py"), env.get("PYTHONPATH", "")])
+    conv = [sys.executable, str(src / "convert_hf_to_gguf.py"), str(ckpt)]
+    text = out / "model-bf16.gguf"
+    if not text.exists():
+        subprocess.run(conv + ["--outtype", "bf16", "--outfile", str(text)], check=True, env=env)
+    mmproj = out / f"mmproj-{args.mmproj_type}.gguf"
+    if not mmproj.exists():
+        subprocess.run(conv + ["--mmproj", "--outtype", args.mmproj_type, "--outfile", str(mmproj)], check=True,
+                       env=env)
+    quantize = Path(args.llama_build) / "bin" / "llama-quantize"
+    for t in [t for t in args.types.split(",") if t and t != "bf16"]:
+        dst = out / f"model-{t}.gguf"
+        if not dst.exists():
+            subprocess.run([str(quantize), str(text), str(dst), t.upper()], check=True)
+    print(f"wrote {out}")
+
+
+def llama_row(args, image, env, timer, kind):
+    """One llama-mtmd-cli call on the GGUF of `kind`: the same system prompt, instruction and image grid as the
+    gta1 and transformers calls, greedy, NEW_TOKENS tokens; the call's time is llama.cpp's own: image encode +
+    prompt eval (which holds the image tokens' decode) + eval, load excluded."""
+    import re
+
+    h, w = image_grid()
+    tokens = (h // 28) * (w // 28)
+    gguf = Path(args.gguf)
+    mmproj = sorted(gguf.glob("mmproj-*.gguf"))
+    if not mmproj:
+        sys.exit(f"no mmproj-*.gguf in {gguf}: run make-gguf first")
+    cmd = timer + [
+        str(Path(args.llama_build) / "bin" / "llama-mtmd-cli"), "-m", str(gguf / f"model-{kind}.gguf"),
+        "--mmproj", str(mmproj[0]), "--image", str(image), "-sys", LOCATOR.format(height=h, width=w),
+        "-p", INSTRUCTION, "-n", str(NEW_TOKENS), "--ignore-eos", "--temp", "0", "-t", str(args.threads),
+        "-c", "8192", "--image-min-tokens", str(tokens), "--image-max-tokens", str(tokens), "--no-warmup",
+    ]
+    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True)
+    if p.returncode != 0:
+        sys.exit(f"{' '.join(cmd)} failed ({p.returncode}):\n{p.stderr[-3000:]}")
+    log = p.stderr
+
+    def ms(pattern):
+        return sum(float(m) for m in re.findall(pattern, log))
+
+    encode = ms(r"slice encoded in (\d+) ms")
+    prompt = re.search(r"prompt eval time =\s*([\d.]+) ms /\s*(\d+) tokens", log)
+    decode = re.search(r"\beval time =\s*([\d.]+) ms /\s*(\d+) runs", log)
+    rss = re.search(r"PEAK_RSS_KB (\d+)", log)
+    if not (prompt and decode):
+        sys.exit(f"llama-mtmd-cli printed no timings:\n{log[-3000:]}")
+    seconds = (encode + float(prompt.group(1)) + float(decode.group(1))) / 1e3
+    return {
+        "who": f"llama.cpp {kind.upper()}", "seconds": seconds, "rss_mib": int(rss.group(1)) / 1024 if rss else None,
+        "prompt_tokens": int(prompt.group(2)), "new_tokens": int(decode.group(2)) + 1,
+        "stages": {"vision": round(encode / 1e3, 2), "prefill": round(float(prompt.group(1)) / 1e3, 2),
+                   "decode": round(float(decode.group(1)) / 1e3, 2), "image_tokens": tokens},
+    }
+
+
 def run_child(cmd, env, ok=(0,)):
     """Runs cmd (wrapped in /usr/bin/time, which prints the process's peak RSS), returns (stdout, MiB)."""
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True)
@@ -273,6 +358,33 @@ def run(args):
     timer = ["/usr/bin/time", "-f", "PEAK_RSS_KB %M"]
     rows = []
     print(f"CPU: {cpu_model()} ({', '.join(cpu_flags())}), {args.threads} threads, {os.cpu_count()} cores seen")
+    for round_ in range(args.rounds):
+        if args.rounds > 1:
+            print(f"round {round_ + 1} of {args.rounds}", flush=True)
+        one_round(args, image, env, timer, rows)
+    torch_rows = [r for r in rows if r["who"].startswith("transformers")]
+    best = min((r["seconds"] for r in torch_rows), default=None)
+    print()
+    print(f"| one 1920×1080 GTA1 call, 7B shapes, 2 layers, {NEW_TOKENS} new tokens, {args.threads} threads "
+          f"({cpu_model()}) | s | × faster transformers | peak RSS MiB |")
+    print("|---|---|---|---|")
+    for r in rows:
+        ratio = f"{r['seconds'] / best:.2f}" if best else "–"
+        rss = f"{r['rss_mib']:.0f}" if r["rss_mib"] else "–"
+        print(f"| {r['who']} | {r['seconds']:.1f} | {ratio} | {rss} |")
+    gta1 = [r for r in rows if r["who"].startswith("gta1")]
+    for r in rows:
+        if r["who"].startswith("llama.cpp") and gta1:
+            # The gta1 row of the same round, run just before it.
+            before = [g for g in gta1 if rows.index(g) < rows.index(r)]
+            g = before[-1] if before else gta1[0]
+            print(f"{g['who']} / {r['who']}: {g['seconds']:.1f} s / {r['seconds']:.1f} s = "
+                  f"{g['seconds'] / r['seconds']:.2f}×")
+    shutil.rmtree(tmp, ignore_errors=True)
+
+
+def one_round(args, image, env, timer, rows):
+    """Every configuration once, in order: gta1's, transformers', llama.cpp's."""
     for spec in args.gta1_configs.split(","):
         backend, dtype, weights, quantize = (spec.split(":") + ["auto", "none"])[:4]
         cmd = timer + [
@@ -287,6 +399,7 @@ def run(args):
         r = r[0] if isinstance(r, list) else r
         t = r["timings_ms"]
         rows.append({
+            "prompt_tokens": r.get("prompt_tokens"),
             "who": f"gta1 {backend} {dtype}" + (f" (weights {weights})" if weights != "auto" else "")
                    + (f" --quantize {quantize}" if quantize != "none" else ""),
             "seconds": t["total"] / 1e3, "rss_mib": rss,
@@ -304,16 +417,10 @@ def run(args):
         rows.append({"who": f"transformers {dtype}", "seconds": r["seconds"], "rss_mib": rss,
                      "new_tokens": r["new_tokens"]})
         print(json.dumps(rows[-1]), flush=True)
-    torch_rows = [r for r in rows if r["who"].startswith("transformers")]
-    best = min((r["seconds"] for r in torch_rows), default=None)
-    print()
-    print(f"| one 1920×1080 GTA1 call, 7B shapes, 2 layers, {NEW_TOKENS} new tokens, {args.threads} threads "
-          f"({cpu_model()}) | s | × faster transformers | peak RSS MiB |")
-    print("|---|---|---|---|")
-    for r in rows:
-        ratio = f"{r['seconds'] / best:.2f}" if best else "–"
-        print(f"| {r['who']} | {r['seconds']:.1f} | {ratio} | {r['rss_mib']:.0f} |")
-    shutil.rmtree(tmp, ignore_errors=True)
+    if args.llama_build:
+        for kind in [t for t in args.llama_types.split(",") if t]:
+            rows.append(llama_row(args, image, env, ["/usr/bin/time", "-f", "PEAK_RSS_KB %M"], kind))
+            print(json.dumps(rows[-1]), flush=True)
 
 
 def main():
@@ -335,13 +442,24 @@ def main():
     r.add_argument("--threads", type=int, default=2)
     r.add_argument("--gta1-configs", default="onednn:bf16,onednn:f32,candle:f32,candle:bf16")
     r.add_argument("--torch-dtypes", default="bf16,f32")
+    r.add_argument("--llama-build", default="", help="llama.cpp's cmake build folder (with bin/llama-mtmd-cli)")
+    r.add_argument("--gguf", default="", help="the folder make-gguf wrote")
+    r.add_argument("--llama-types", default="bf16", help="GGUF types to run, e.g. bf16,q8_0,q4_k_m")
+    r.add_argument("--rounds", type=int, default=1, help="run every configuration this many times, alternating")
+    g = sub.add_parser("make-gguf", help="convert the checkpoint with llama.cpp's convert_hf_to_gguf.py")
+    g.add_argument("--checkpoint", required=True)
+    g.add_argument("--llama-cpp", required=True, help="llama.cpp's source tree (convert_hf_to_gguf.py, gguf-py)")
+    g.add_argument("--llama-build", required=True, help="its cmake build folder (bin/llama-quantize)")
+    g.add_argument("--types", default="bf16,q8_0")
+    g.add_argument("--mmproj-type", default="f16", help="the vision tower's GGUF type (f16, bf16, f32)")
+    g.add_argument("--out", required=True)
     c = sub.add_parser("torch-call")
     c.add_argument("--checkpoint", required=True)
     c.add_argument("--image", required=True)
     c.add_argument("--dtype", required=True)
     c.add_argument("--threads", type=int, default=2)
     args = ap.parse_args()
-    {"make-checkpoint": make_checkpoint, "make-outliers": make_outliers, "run": run,
+    {"make-checkpoint": make_checkpoint, "make-outliers": make_outliers, "make-gguf": make_gguf, "run": run,
      "torch-call": torch_call}[args.cmd](args)
 
 

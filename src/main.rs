@@ -713,6 +713,7 @@ fn result_json(r: &GroundResult, g: &Grounder) -> serde_json::Value {
         "original": r.original,
         "raw": r.raw,
         "profile": g.profile.name,
+        "prompt_tokens": r.input_ids.len(),
         "generated_tokens": r.generated_tokens,
         "confidence": r.confidence,
         "timings_ms": r.timings,

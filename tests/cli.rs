@@ -88,6 +88,10 @@ fn json_output_dump_and_draw() {
         to_i64(&refs["single.input_ids"])
     );
     assert_eq!(
+        v["prompt_tokens"].as_u64().unwrap() as usize,
+        to_i64(&dump["input_ids"]).len()
+    );
+    assert_eq!(
         to_i64(&dump["position_ids"]),
         to_i64(&refs["single.position_ids"])
     );

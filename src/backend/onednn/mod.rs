@@ -1293,13 +1293,16 @@ pub struct TileProducts {
     by_shape: Mutex<HashMap<(usize, usize), Arc<Primitive>>>,
 }
 
-/// The blocked f32 layout of a tile and the reorder that fills it from the tile's rows.
+/// The f32 layout a tile's product reads and the reorder that fills it from the tile's rows, or none: where
+/// oneDNN has only its generic (`simple`) reorder from half precision, which on AVX2 took 0.9 s for a
+/// 3,584 × 4,681 bf16 tile (the product itself 1.1 s), the tile is widened by [`crate::kernels::widen`]
+/// and the product reads its f32 rows as they are.
 struct TilePacking {
     packed: Md<'static>,
     plain: Md<'static>,
-    reorder: Primitive,
+    reorder: Option<Primitive>,
     bytes: usize,
-    /// The reorder reads f32 (the tile is widened first).
+    /// The tile is widened first (the reorder, if any, reads f32).
     from_f32: bool,
 }
 
@@ -1337,18 +1340,28 @@ impl TileProducts {
             let r = lib.reorder_primitive(plain.md, packed.md)?;
             Ok((plain, r))
         };
-        let ((plain, reorder), from_f32) = match reorder_from(dt(src)?) {
-            Ok(r) => (r, false),
-            Err(_) => (reorder_from(DNNL_F32)?, true),
+        let generic = |r: &Primitive| r.implementation.starts_with("simple");
+        let p = match reorder_from(dt(src)?) {
+            Ok((plain, r)) if !generic(&r) || src == DType::F32 => TilePacking {
+                bytes: unsafe { (lib.api.dnnl_memory_desc_get_size)(packed.md) },
+                packed,
+                plain,
+                reorder: Some(r),
+                from_f32: false,
+            },
+            _ => {
+                let plain = lib.md_strides(&[k, n], DNNL_F32, &[1, k])?;
+                let same = lib.md_strides(&[k, n], DNNL_F32, &[1, k])?;
+                TilePacking {
+                    packed: same,
+                    plain,
+                    reorder: None,
+                    bytes: 0,
+                    from_f32: true,
+                }
+            }
         };
-        let bytes = unsafe { (lib.api.dnnl_memory_desc_get_size)(packed.md) };
-        let p = Arc::new(TilePacking {
-            packed,
-            plain,
-            reorder,
-            bytes,
-            from_f32,
-        });
+        let p = Arc::new(p);
         self.packings
             .lock()
             .expect("packings")
@@ -1419,20 +1432,27 @@ impl TileProducts {
         let bias_md = lib.md_tag(&[1, n], DNNL_F32, DNNL_AB)?;
         let dst = lib.md_tag(&[m, n], DNNL_F32, DNNL_AB)?;
         TILE_BUFFER.with(|buf| {
-            let mut buf = buf.borrow_mut();
-            if buf.len() * 8 < packing.bytes {
-                buf.resize(packing.bytes.div_ceil(8), 0);
-            }
-            let packed = buf.as_mut_ptr() as *mut c_void;
             let (st, lt) = tile.storage_and_layout();
-            lib.execute(
-                &packing.reorder,
-                &[
-                    (DNNL_ARG_FROM, packing.plain.md, data_ptr(&st, lt)?),
-                    (DNNL_ARG_TO, packing.packed.md, packed),
-                ],
-                &[],
-            )?;
+            let rows_of_tile = data_ptr(&st, lt)?;
+            let mut buf = buf.borrow_mut();
+            let packed = match &packing.reorder {
+                Some(reorder) => {
+                    if buf.len() * 8 < packing.bytes {
+                        buf.resize(packing.bytes.div_ceil(8), 0);
+                    }
+                    let packed = buf.as_mut_ptr() as *mut c_void;
+                    lib.execute(
+                        reorder,
+                        &[
+                            (DNNL_ARG_FROM, packing.plain.md, rows_of_tile),
+                            (DNNL_ARG_TO, packing.packed.md, packed),
+                        ],
+                        &[],
+                    )?;
+                    packed
+                }
+                None => rows_of_tile,
+            };
             let (sx, lx) = x.storage_and_layout();
             let mut args = vec![
                 (
@@ -1676,6 +1696,18 @@ mod tests {
         for (rows, nb) in [(64, 128), (1000, 96), (5, 4681)] {
             let name = t.implementation(rows, nb).unwrap();
             assert!(!name.starts_with("ref"), "rows {rows} nb {nb}: {name}");
+            // Nor is a half-precision tile reordered by oneDNN's generic loop (it cost as much as the
+            // product on AVX2): widened by gta1 instead.
+            for dtype in [DType::BF16, DType::F16] {
+                let packing = t.packing(nb, dtype).unwrap();
+                if let Some(r) = &packing.reorder {
+                    assert!(
+                        !r.implementation.starts_with("simple") && !packing.from_f32,
+                        "{dtype:?} tile of {nb}: reorder {}",
+                        r.implementation
+                    );
+                }
+            }
         }
     }
 
