@@ -114,14 +114,17 @@ fn candle_q8_0(w: &Tensor, x: &Tensor, runs: usize, flop: f64) {
     );
 }
 
-/// `--quantize int8` with the integer sums turned into numbers inside oneDNN's product (its post-ops, what
-/// `Int8Linear::forward` runs) and by gta1's own pass after it, side by side; and the same with four
+/// `--quantize int8` with the integer sums turned into numbers inside oneDNN's product (its post-ops) and by
+/// gta1's own pass after it, side by side (`Int8Linear::forward` takes the first where oneDNN applies
+/// post-ops inside its kernel, brgemm); and the same with four
 /// outlier channels (×20–100) in the activations, which oneDNN's epilogue adds from a prefilled output.
 fn epilogues(be: Backend, w: &Tensor, x: &Tensor, runs: usize, flop: f64) {
-    use gta1::backend::int8::Int8Linear;
+    use gta1::backend::int8::{Dequantize, Int8Linear};
     let (m, k) = x.dims2().unwrap();
     let n = w.dim(0).unwrap();
-    let l = Int8Linear::new(w, None, false, be).unwrap();
+    // With a bias, as the vision tower's products have.
+    let bias = (Tensor::randn(0f32, 1.0, n, &Device::Cpu).unwrap() * 0.1).unwrap();
+    let l = Int8Linear::new(w, Some(bias), false, be).unwrap();
     let mut spiky = x.to_dtype(DType::F32).unwrap().to_vec2::<f32>().unwrap();
     for r in spiky.iter_mut() {
         for (c, f) in [(7usize, 20f32), (300, 50.0), (901, 100.0), (1100, 60.0)] {
@@ -135,14 +138,11 @@ fn epilogues(be: Backend, w: &Tensor, x: &Tensor, runs: usize, flop: f64) {
         .to_dtype(x.dtype())
         .unwrap();
     for (label, x) in [("", x), (", outlier channels", &spiky)] {
-        for (how, own) in [("epilogue in oneDNN", false), ("gta1's own pass", true)] {
-            let s = best(runs, || {
-                if own {
-                    l.forward_own_epilogue(x).unwrap()
-                } else {
-                    l.forward(x).unwrap()
-                }
-            });
+        for (how, d) in [
+            ("epilogue in oneDNN", Dequantize::InProduct),
+            ("gta1's own pass", Dequantize::OwnPass),
+        ] {
+            let s = best(runs, || l.forward_with(x, d).unwrap());
             println!(
                 "{:<10} {m:>6}×{k}→{n:<6} {:<34} {:>8.1} ms {:>7.1} GFLOP/s",
                 "onednn",

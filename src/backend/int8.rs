@@ -4,8 +4,9 @@
 //!
 //! On oneDNN the products are integer (W8A8): each activation row is quantized on the fly with its own scale
 //! (symmetric, per token), shifted to `u8` by a zero point, multiplied by the `s8` weights into exact `s32`
-//! sums, and turned back into real numbers in one pass (`(Σ - zp·Σq) · s_row · s[n] + b`), before the next
-//! element-wise step in the compute dtype. Where the CPU has no VNNI (AVX2, AVX-512 without VNNI), oneDNN sums
+//! sums, and turned back into real numbers (`(Σ - zp·Σq) · s_row · s[n] + b`, GELU where the layer has it)
+//! by the product's own post-ops ([`Int8Epilogue`]), written straight in the activations' dtype; where the
+//! library has no kernel for that epilogue, by one pass of gta1's own. Where the CPU has no VNNI (AVX2, AVX-512 without VNNI), oneDNN sums
 //! `u8 × s8` pairs in 16 bits (`vpmaddubsw`), which saturates for `u8` above 127: activations are then held to
 //! 7 bits (|q| ≤ 63, `u8` ≤ 127), which can never saturate. On candle (any CPU, the portable path) the weights
 //! are int8 and the products of many rows f32 (weight-only, widened a tile at a time). Decode's few rows run on
@@ -53,6 +54,19 @@ enum Products {
     },
     /// Weight-only on candle: the int8 rows widened for f32 products.
     Candle,
+}
+
+/// Where oneDNN's integer sums become numbers ([`Int8Linear::forward_with`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dequantize {
+    /// In the product's post-ops where oneDNN applies them inside its kernel (brgemm, as each block of sums
+    /// is made), else in gta1's pass: oneDNN 3.2's gemm-based int8 kernel (AVX2, AVX-512 without VNNI)
+    /// applies them in a pass of its own, which measured slower than gta1's (docs/performance.md, int8).
+    Auto,
+    /// In the product's post-ops wherever oneDNN has a kernel for them.
+    InProduct,
+    /// In gta1's own pass after the product.
+    OwnPass,
 }
 
 /// `y = act(x · (q·s)ᵀ + b)` with int8 `q`.
@@ -356,12 +370,14 @@ impl Int8Linear {
                     prefilled: false,
                     gelu: self.gelu,
                 };
-                if rows > DOT_MAX_ROWS && products.supports(epi) {
+                if rows > DOT_MAX_ROWS && products.epilogue_in_kernel() && products.supports(epi) {
                     products
                         .scaled_implementation(rows, epi)
                         .map(|i| format!("{i}, epilogue in the product"))
                 } else {
-                    products.implementation(rows)
+                    products
+                        .implementation(rows)
+                        .map(|i| format!("{i}, gta1's epilogue"))
                 }
                 .unwrap_or_else(|e| format!("error: {e}"))
             }
@@ -371,23 +387,26 @@ impl Int8Linear {
 
     /// `x: [rows, in]` → `[rows, out]` in x's dtype.
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        self.forward_with(x, true)
+        self.forward_with(x, Dequantize::Auto)
     }
 
-    /// [`Self::forward`] with the integer sums turned into numbers by gta1's own pass even where oneDNN's
-    /// epilogue could (`benches/int8_speed.rs` times the two side by side).
-    pub fn forward_own_epilogue(&self, x: &Tensor) -> Result<Tensor> {
-        self.forward_with(x, false)
-    }
-
-    fn forward_with(&self, x: &Tensor, epilogue_in_product: bool) -> Result<Tensor> {
+    /// [`Self::forward`] with the integer sums turned into numbers as `how` says rather than as this CPU's
+    /// kernels make fastest (`benches/int8_speed.rs` times the ways side by side; tests compare them).
+    pub fn forward_with(&self, x: &Tensor, how: Dequantize) -> Result<Tensor> {
         let (rows, k) = x.dims2()?;
         if k != self.in_dim {
             candle_core::bail!("linear expects {} input features, got {k}", self.in_dim);
         }
         if let (Products::OneDnn { .. }, true) = (&self.products, rows > DOT_MAX_ROWS) {
             let x = x.contiguous()?;
-            let fused = epilogue_in_product;
+            let fused = match (how, &self.products) {
+                (Dequantize::InProduct, _) => true,
+                (Dequantize::OwnPass, _) => false,
+                (Dequantize::Auto, Products::OneDnn { products, .. }) => {
+                    products.epilogue_in_kernel()
+                }
+                (Dequantize::Auto, Products::Candle) => false,
+            };
             return match x.dtype() {
                 DType::F32 => with_cpu_slice::<f32, _>(&x, |v| self.many_rows(v, fused)),
                 DType::BF16 => with_cpu_slice::<half::bf16, _>(&x, |v| self.many_rows(v, fused)),
@@ -1092,7 +1111,11 @@ mod tests {
                             );
                         }
                     };
-                    close(&l.forward_own_epilogue(&xd).unwrap(), "own pass");
+                    close(
+                        &l.forward_with(&xd, Dequantize::OwnPass).unwrap(),
+                        "own pass",
+                    );
+                    close(&l.forward(&xd).unwrap(), "forward");
                     let Some(got) = scaled else {
                         assert!(
                             dtype != DType::F32 || lib.isa_name() == "sse4.1",
@@ -1103,8 +1126,9 @@ mod tests {
                     };
                     // The same integer sums: f32 rounding (or the bf16 output's) apart.
                     close(&got, "epilogue in oneDNN");
-                    // And through `forward`, which takes this path.
-                    assert_eq!(l.forward(&xd).unwrap().values(), got.values());
+                    // And through `forward_with`, which takes this path when told to.
+                    let through = l.forward_with(&xd, Dequantize::InProduct).unwrap();
+                    assert_eq!(through.values(), got.values());
                     ran += 1;
                 }
             }

@@ -187,11 +187,8 @@ pub fn join_plain(dir: &Path, name: &str, what: &str) -> Result<PathBuf> {
 mod tests {
     use super::*;
 
-    fn scratch(tag: &str) -> PathBuf {
-        let d = std::env::temp_dir().join(format!("gta1-files-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        d
+    fn scratch(tag: &str) -> crate::test_util::ScratchDir {
+        crate::test_util::ScratchDir::new("gta1-files", tag)
     }
 
     #[test]

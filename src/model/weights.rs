@@ -311,13 +311,9 @@ impl SimpleBackend for ShardReader {
 mod tests {
     use super::canonical_name;
     use super::{tensor_infos, weight_files};
-    use std::path::PathBuf;
 
-    fn scratch(tag: &str) -> PathBuf {
-        let d = std::env::temp_dir().join(format!("gta1-weights-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        d
+    fn scratch(tag: &str) -> crate::test_util::ScratchDir {
+        crate::test_util::ScratchDir::new("gta1-weights", tag)
     }
 
     proptest::proptest! {

@@ -472,8 +472,7 @@ mod tests {
         let json: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(real.join("tokenizer.json")).unwrap())
                 .unwrap();
-        let dir = std::env::temp_dir().join(format!("gta1-vocab-merges-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = crate::test_util::ScratchDir::new("gta1-vocab-merges", "real");
         std::fs::write(dir.join("vocab.json"), json["model"]["vocab"].to_string()).unwrap();
         let mut merges = String::from("#version: 0.2\n");
         for m in json["model"]["merges"].as_array().unwrap() {
@@ -513,7 +512,6 @@ mod tests {
             assert_eq!(a.get_ids(), b.get_ids(), "{text:?}");
             assert_eq!(got.decode(b.get_ids(), false).unwrap(), want.decode(a.get_ids(), false).unwrap());
         }
-        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
@@ -609,11 +607,8 @@ class TikTokenV3:
         assert_eq!(python_pat_str("pat_str = r\"日本|x\"").unwrap(), "日本|x");
     }
 
-    fn scratch(tag: &str) -> std::path::PathBuf {
-        let d = std::env::temp_dir().join(format!("gta1-tok-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        d
+    fn scratch(tag: &str) -> crate::test_util::ScratchDir {
+        crate::test_util::ScratchDir::new("gta1-tok", tag)
     }
 
     /// transformers' apply_chat_template neither truncates nor pads: whatever tokenizer.json says.

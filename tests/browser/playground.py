@@ -10,6 +10,7 @@ table cells against report.json.
 """
 
 import argparse
+import atexit
 import base64
 import json
 import math
@@ -51,13 +52,20 @@ def api_ground(base, image_bytes, instruction, key=None):
         return e.code, json.loads(e.read())
 
 
+def scratch(prefix):
+    """A temporary folder removed when the script exits."""
+    d = tempfile.mkdtemp(prefix=prefix)
+    atexit.register(shutil.rmtree, d, ignore_errors=True)
+    return d
+
+
 def driver(args):
     o = webdriver.ChromeOptions()
     o.binary_location = args.chromium
     for flag in ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
                  "--disable-dev-shm-usage", "--window-size=1400,900",
-                 "--user-data-dir=" + tempfile.mkdtemp(prefix="gta1-chromium-")]:
+                 "--user-data-dir=" + scratch("gta1-chromium-")]:
         o.add_argument(flag)
     d = webdriver.Chrome(service=Service(executable_path=args.chromedriver), options=o)
     d.set_page_load_timeout(60)
@@ -170,7 +178,7 @@ def playground(args, d):
     d.find_element(By.ID, "zoom-fit").click()
 
     # Copy as curl / Python: the snippets run and give the page's point.
-    work = tempfile.mkdtemp(prefix="gta1-snippets-")
+    work = scratch("gta1-snippets-")
     shutil.copy(args.image, os.path.join(work, os.path.basename(args.image)))
     # The last request was the XSS instruction: the snippets must carry it intact.
     for kind, button in [("curl", "copy-curl"), ("python", "copy-python")]:

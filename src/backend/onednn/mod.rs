@@ -1044,6 +1044,7 @@ pub struct Int8Products {
     scaled: Mutex<HashMap<(usize, Int8Epilogue), Arc<Primitive>>>,
     /// Epilogues this library has no fast kernel for (asked once each).
     unsupported: Mutex<Vec<Int8Epilogue>>,
+    in_kernel: OnceLock<bool>,
 }
 
 /// What an int8 product does with its exact sums inside the one oneDNN call ([`Int8Products::forward_scaled`]):
@@ -1078,6 +1079,7 @@ impl Int8Products {
             by_rows: Mutex::new(HashMap::new()),
             scaled: Mutex::new(HashMap::new()),
             unsupported: Mutex::new(Vec::new()),
+            in_kernel: OnceLock::new(),
         }
     }
 
@@ -1113,6 +1115,23 @@ impl Int8Products {
             self.lib.md_tag(&[1, 1, n], DNNL_F32, DNNL_ABC)?,
             self.lib.md_tag(&[1, m, 1], DNNL_F32, DNNL_ABC)?,
         ])
+    }
+
+    /// Whether oneDNN applies this product's post-ops inside its kernel (brgemm: in registers, as each block
+    /// of sums is made) rather than in a pass of its own after the product (its gemm-based kernel); asked once.
+    pub fn epilogue_in_kernel(&self) -> bool {
+        *self.in_kernel.get_or_init(|| {
+            let epi = Int8Epilogue {
+                dst: DType::F32,
+                bias: true,
+                prefilled: false,
+                gelu: false,
+            };
+            self.supports(epi)
+                && self
+                    .scaled_implementation(DOT_PROBE_ROWS, epi)
+                    .is_ok_and(|i| i.starts_with("brg"))
+        })
     }
 
     fn scaled_primitive(&self, rows: usize, epi: Int8Epilogue) -> Result<Arc<Primitive>> {

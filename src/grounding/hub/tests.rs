@@ -83,9 +83,8 @@ fn fake_hub(handler: impl Fn(&str) -> Reply + Send + Sync + 'static) -> String {
     format!("http://{addr}")
 }
 
-fn scratch(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("gta1-hub-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
+fn scratch(tag: &str) -> crate::test_util::ScratchDir {
+    let d = crate::test_util::ScratchDir::new("gta1-hub", tag);
     std::fs::create_dir_all(d.join("home/hub")).unwrap();
     d
 }
