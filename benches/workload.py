@@ -6,6 +6,8 @@ transformers mode (docs/performance.md has the targets).
 
     python benches/workload.py make-checkpoint --out /tmp/gta1-7b-2l   # once, ~4.5 GB bf16
     python benches/workload.py run --checkpoint /tmp/gta1-7b-2l --gta1 target/release/gta1 [--threads 2]
+    # where the time goes (oneDNN's primitives vs the rest), default and int8:
+    python benches/workload.py profile --checkpoint /tmp/gta1-7b-2l --gta1-configs auto:auto,auto:auto:auto:int8
 
     # all 28 layers (16.6 GB), written with numpy alone (no torch), run with default flags:
     python benches/workload.py make-checkpoint --layers 28 --writer numpy --out /tmp/gta1-7b-28l
@@ -296,8 +298,9 @@ def make_gguf(args):
 
 def llama_row(args, image, env, timer, kind):
     """One llama-mtmd-cli call on the GGUF of `kind`: the same system prompt, instruction and image grid as the
-    gta1 and transformers calls, greedy, NEW_TOKENS tokens; the call's time is llama.cpp's own: image encode +
-    prompt eval (which holds the image tokens' decode) + eval, load excluded."""
+    gta1 and transformers calls, greedy, NEW_TOKENS tokens. The call's time is read off llama.cpp's own log
+    clock (`-v`): from the end of loading (its "experimental CLI" notice, printed before the system prompt is
+    evaluated) to its performance summary after the last token, so load is excluded as on the other sides."""
     import re
 
     h, w = image_grid()
@@ -311,26 +314,35 @@ def llama_row(args, image, env, timer, kind):
         "--mmproj", str(mmproj[0]), "--image", str(image), "-sys", LOCATOR.format(height=h, width=w),
         "-p", INSTRUCTION, "-n", str(NEW_TOKENS), "--ignore-eos", "--temp", "0", "-t", str(args.threads),
         "-c", "8192", "--image-min-tokens", str(tokens), "--image-max-tokens", str(tokens), "--no-warmup",
+        "--perf", "-v",
     ]
     p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True)
     if p.returncode != 0:
         sys.exit(f"{' '.join(cmd)} failed ({p.returncode}):\n{p.stderr[-3000:]}")
     log = p.stderr
 
-    def ms(pattern):
-        return sum(float(m) for m in re.findall(pattern, log))
+    def clock(marker):
+        """The log clock (minutes.seconds.ms.us) of the first line holding `marker`, in seconds."""
+        for line in log.splitlines():
+            if marker in line:
+                m = re.match(r"\s*(\d+)\.(\d+)\.(\d+)\.(\d+) ", line)
+                if m:
+                    mi, se, ms, us = map(int, m.groups())
+                    return mi * 60 + se + ms / 1e3 + us / 1e6
+        return None
 
-    encode = ms(r"slice encoded in (\d+) ms")
+    start, end = clock("This is an experimental CLI"), clock("llama_perf_context_print")
     prompt = re.search(r"prompt eval time =\s*([\d.]+) ms /\s*(\d+) tokens", log)
     decode = re.search(r"\beval time =\s*([\d.]+) ms /\s*(\d+) runs", log)
-    rss = re.search(r"PEAK_RSS_KB (\d+)", log)
-    if not (prompt and decode):
+    if start is None or end is None or not (prompt and decode):
         sys.exit(f"llama-mtmd-cli printed no timings:\n{log[-3000:]}")
-    seconds = (encode + float(prompt.group(1)) + float(decode.group(1))) / 1e3
+    encode = sum(float(m) for m in re.findall(r"(?:batch encoding done|slice encoded) in (\d+) ms", log))
+    rss = re.search(r"PEAK_RSS_KB (\d+)", log)
     return {
-        "who": f"llama.cpp {kind.upper()}", "seconds": seconds, "rss_mib": int(rss.group(1)) / 1024 if rss else None,
+        "who": f"llama.cpp {kind.upper()}", "seconds": end - start,
+        "rss_mib": int(rss.group(1)) / 1024 if rss else None,
         "prompt_tokens": int(prompt.group(2)), "new_tokens": int(decode.group(2)) + 1,
-        "stages": {"vision": round(encode / 1e3, 2), "prefill": round(float(prompt.group(1)) / 1e3, 2),
+        "stages": {"vision": round(encode / 1e3, 2), "prompt_eval": round(float(prompt.group(1)) / 1e3, 2),
                    "decode": round(float(decode.group(1)) / 1e3, 2), "image_tokens": tokens},
     }
 
@@ -383,16 +395,60 @@ def run(args):
     shutil.rmtree(tmp, ignore_errors=True)
 
 
+def gta1_command(args, image, spec):
+    backend, dtype, weights, quantize = (spec.split(":") + ["auto", "none"])[:4]
+    return [
+        args.gta1, "ground", "--model", args.checkpoint, "--profile", "gta1-7b", "--json",
+        "--image", str(image), "--max-new-tokens", str(NEW_TOKENS), "--backend", backend,
+        "--dtype", dtype, "--weights-dtype", weights, "--quantize", quantize,
+        "--threads", str(args.threads), INSTRUCTION,
+    ]
+
+
+def profile(args):
+    """Where one call's time goes: each gta1 configuration once under ONEDNN_VERBOSE=profile_exec, its oneDNN
+    primitives summed by kind and shape, against the call's total (the rest is outside oneDNN: gta1's own
+    element-wise passes, quantization, softmax)."""
+    import collections
+
+    tmp = Path(tempfile.mkdtemp(prefix="gta1-profile-"))
+    image = tmp / "screenshot_1920x1080.png"
+    screenshot(image)
+    env = dict(os.environ, ONEDNN_VERBOSE="profile_exec", OMP_NUM_THREADS=str(args.threads),
+               RAYON_NUM_THREADS=str(args.threads))
+    print(f"CPU: {cpu_model()} ({', '.join(cpu_flags())}), {args.threads} threads")
+    for spec in args.gta1_configs.split(","):
+        p = subprocess.run(gta1_command(args, image, spec), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                           env=env, text=True)
+        if p.returncode not in (0, 3):
+            sys.exit(f"gta1 failed ({p.returncode}):\n{p.stderr[-3000:]}")
+        lines = p.stdout.splitlines()
+        rest = "\n".join(line for line in lines if not line.startswith("onednn_verbose"))
+        r = json.loads(rest[rest.index("{"):])
+        r = r[0] if isinstance(r, list) else r
+        by_kind, by_shape = collections.defaultdict(lambda: [0, 0.0]), collections.defaultdict(lambda: [0, 0.0])
+        for line in lines:
+            if line.startswith("onednn_verbose,") and ",exec," in line:
+                f = line.split(",")
+                for table, key in [(by_kind, f"{f[3]} {f[4]}"), (by_shape, f"{f[4]} {f[-2]}")]:
+                    table[key][0] += 1
+                    table[key][1] += float(f[-1]) / 1e3
+        t = {k: v / 1e3 for k, v in r["timings_ms"].items() if isinstance(v, (int, float))}
+        inside = sum(v[1] for v in by_kind.values())
+        print(f"\n{spec}: call {t['total']:.1f} s (vision {t['vision']:.1f}, prefill {t['prefill']:.1f}, decode "
+              f"{t['decode']:.2f}); oneDNN {inside:.1f} s, outside oneDNN {t['total'] - inside:.1f} s")
+        for key, (n, sec) in sorted(by_kind.items(), key=lambda kv: -kv[1][1]):
+            print(f"  {key}: {n} calls, {sec:.2f} s")
+        for key, (n, sec) in sorted(by_shape.items(), key=lambda kv: -kv[1][1])[:args.top]:
+            print(f"    {key}: {n} × {sec / n * 1e3:.0f} ms = {sec:.2f} s")
+    shutil.rmtree(tmp, ignore_errors=True)
+
+
 def one_round(args, image, env, timer, rows):
     """Every configuration once, in order: gta1's, transformers', llama.cpp's."""
     for spec in args.gta1_configs.split(","):
         backend, dtype, weights, quantize = (spec.split(":") + ["auto", "none"])[:4]
-        cmd = timer + [
-            args.gta1, "ground", "--model", args.checkpoint, "--profile", "gta1-7b", "--json",
-            "--image", str(image), "--max-new-tokens", str(NEW_TOKENS), "--backend", backend,
-            "--dtype", dtype, "--weights-dtype", weights, "--quantize", quantize,
-            "--threads", str(args.threads), INSTRUCTION,
-        ]
+        cmd = timer + gta1_command(args, image, spec)
         # Exit 3 is "the answer has no point", the usual outcome with random weights.
         out, rss = run_child(cmd, env, ok=(0, 3))
         r = json.loads(out)
@@ -453,13 +509,19 @@ def main():
     g.add_argument("--types", default="bf16,q8_0")
     g.add_argument("--mmproj-type", default="f16", help="the vision tower's GGUF type (f16, bf16, f32)")
     g.add_argument("--out", required=True)
+    f = sub.add_parser("profile", help="each gta1 configuration once under ONEDNN_VERBOSE=profile_exec")
+    f.add_argument("--checkpoint", required=True)
+    f.add_argument("--gta1", default=str(ROOT / "target" / "release" / "gta1"))
+    f.add_argument("--threads", type=int, default=2)
+    f.add_argument("--gta1-configs", default="auto:auto,auto:auto:auto:int8")
+    f.add_argument("--top", type=int, default=8, help="the largest shapes to list")
     c = sub.add_parser("torch-call")
     c.add_argument("--checkpoint", required=True)
     c.add_argument("--image", required=True)
     c.add_argument("--dtype", required=True)
     c.add_argument("--threads", type=int, default=2)
     args = ap.parse_args()
-    {"make-checkpoint": make_checkpoint, "make-outliers": make_outliers, "make-gguf": make_gguf, "run": run,
+    {"make-checkpoint": make_checkpoint, "make-outliers": make_outliers, "make-gguf": make_gguf, "run": run, "profile": profile,
      "torch-call": torch_call}[args.cmd](args)
 
 

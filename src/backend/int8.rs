@@ -5,12 +5,13 @@
 //! On oneDNN the products are integer (W8A8): each activation row is quantized on the fly with its own scale
 //! (symmetric, per token), shifted to `u8` by a zero point, multiplied by the `s8` weights into exact `s32`
 //! sums, and turned back into real numbers (`(Σ - zp·Σq) · s_row · s[n] + b`, GELU where the layer has it)
-//! by the product's own post-ops ([`Int8Epilogue`]), written straight in the activations' dtype; where the
-//! library has no kernel for that epilogue, by one pass of gta1's own. Where the CPU has no VNNI (AVX2, AVX-512 without VNNI), oneDNN sums
-//! `u8 × s8` pairs in 16 bits (`vpmaddubsw`), which saturates for `u8` above 127: activations are then held to
-//! 7 bits (|q| ≤ 63, `u8` ≤ 127), which can never saturate. On candle (any CPU, the portable path) the weights
-//! are int8 and the products of many rows f32 (weight-only, widened a tile at a time). Decode's few rows run on
-//! either backend as 8-bit `i8 · i8` dots ([`dot_i8`]), summed in 32 bits.
+//! in the activations' dtype, by the product's own post-ops where oneDNN applies them inside its kernel
+//! ([`Int8Epilogue`]), else by one pass of gta1's own ([`Dequantize`]). Where the CPU has no VNNI (AVX2,
+//! AVX-512 without VNNI), oneDNN sums `u8 × s8` pairs in 16 bits (`vpmaddubsw`), which saturates for `u8`
+//! above 127: activations are then held to 7 bits (|q| ≤ 63, `u8` ≤ 127), which can never saturate. On candle
+//! (any CPU, the portable path) the weights are int8 and the products of many rows f32 (weight-only, widened a
+//! tile at a time). Decode's few rows run on either backend as 8-bit `i8 · i8` dots ([`dot_i8`]), summed in
+//! 32 bits.
 //!
 //! Input channels far larger than the rest are computed in f32 beside the integer product: those known at load
 //! from the gain of the RMSNorm before the product ([`ExactInputs`], f32 weight columns) and those found in
