@@ -1037,8 +1037,8 @@ mod tests {
     /// The sums turned into numbers inside oneDNN's call ([`Int8Linear::scaled`]: weight scales, zero point,
     /// row scales, bias, GELU as post-ops) against gta1's own pass over the same integer sums
     /// ([`Int8Linear::integer`]): with and without bias and GELU, exact inputs and run-time outlier channels
-    /// (the prefilled output), f32 and bf16 activations. Where oneDNN runs AVX2 or better, the f32 epilogues
-    /// must run on its fast kernels (not its reference one, and not fall back).
+    /// (the prefilled output), f32 and bf16 activations. Where oneDNN runs AVX2 (its gemm-based int8 kernel),
+    /// the f32 epilogues must run on a fast kernel (not its reference one, and not fall back).
     #[test]
     fn the_epilogue_in_onednn_equals_the_pass_of_our_own() {
         let (rows, k, n) = (67usize, 256usize, 72usize);
@@ -1119,7 +1119,8 @@ mod tests {
                     close(&l.forward(&xd).unwrap(), "forward");
                     let Some(got) = scaled else {
                         assert!(
-                            dtype != DType::F32 || lib.isa_name() == "sse4.1",
+                            // Known on AVX2 (oneDNN 3.2's gemm:jit); elsewhere gta1's pass stands in.
+                            dtype != DType::F32 || lib.isa_name() != "avx2",
                             "bias {bias} gelu {gelu}: no fast oneDNN kernel for the f32 epilogue on {}",
                             lib.isa_name()
                         );
