@@ -398,15 +398,12 @@ impl Int8Linear {
         if k != self.in_dim {
             candle_core::bail!("linear expects {} input features, got {k}", self.in_dim);
         }
-        if let (Products::OneDnn { .. }, true) = (&self.products, rows > DOT_MAX_ROWS) {
+        if let (Products::OneDnn { products, .. }, true) = (&self.products, rows > DOT_MAX_ROWS) {
             let x = x.contiguous()?;
-            let fused = match (how, &self.products) {
-                (Dequantize::InProduct, _) => true,
-                (Dequantize::OwnPass, _) => false,
-                (Dequantize::Auto, Products::OneDnn { products, .. }) => {
-                    products.epilogue_in_kernel()
-                }
-                (Dequantize::Auto, Products::Candle) => false,
+            let fused = match how {
+                Dequantize::InProduct => true,
+                Dequantize::OwnPass => false,
+                Dequantize::Auto => products.epilogue_in_kernel(),
             };
             return match x.dtype() {
                 DType::F32 => with_cpu_slice::<f32, _>(&x, |v| self.many_rows(v, fused)),
