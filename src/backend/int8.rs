@@ -436,8 +436,9 @@ impl Int8Linear {
         y.to_dtype(out_dtype)
     }
 
-    /// oneDNN's W8A8 for many rows, in and out in the activations' dtype: the epilogue inside the product
-    /// where `fused` and oneDNN has a kernel for it ([`Self::scaled`]), else [`Self::integer`].
+    /// oneDNN's W8A8 for many rows, in and out in the activations' dtype: the activations prepared once
+    /// ([`Self::prepare`]), then the epilogue inside the product where `fused` and oneDNN has a kernel for it
+    /// ([`Self::scaled`]), else [`Self::integer`].
     fn many_rows<E: Elem>(&self, x: &[E], fused: bool) -> Result<Tensor> {
         let Products::OneDnn {
             products,
@@ -448,13 +449,13 @@ impl Int8Linear {
         else {
             candle_core::bail!("W8A8 products run on oneDNN");
         };
-        if fused {
-            if let Some(y) = self.scaled(products, *act_max, zero_share, x)? {
-                return Ok(y);
-            }
+        let a = self.prepare(x, *act_max);
+        let epi = self.epilogue::<E>(&a);
+        if fused && products.supports(epi) {
+            return self.scaled(products, zero_share, x, &a, epi);
         }
-        let rows = x.len() / self.in_dim.max(1);
-        let y = self.integer(products, *act_max, zero_sums, x, rows)?;
+        let rows = a.row_scale.len();
+        let y = self.integer(products, zero_sums, x, a)?;
         let y = Tensor::from_vec(y, (rows, self.out_dim), &Device::Cpu)?;
         if self.gelu {
             y.gelu_erf()
@@ -463,22 +464,47 @@ impl Int8Linear {
         }
     }
 
-    /// W8A8: per-row activation scales, integer products, one pass of gta1's own back to numbers (with the
-    /// bias), written in the activations' dtype. The columns [`Self::outside`] names are left out of the
-    /// integer product and added in f32, so that a handful of channels 20-100x the others does not flatten
-    /// every other channel of their rows into a few levels.
+    /// One call's activations `x` made ready for the integer product: the columns [`Self::outside`] names
+    /// are left out of it and added in f32, so that a handful of channels 20-100x the others does not flatten
+    /// every other channel of their rows into a few levels; the others are quantized per row.
+    fn prepare<E: Elem>(&self, x: &[E], act_max: i32) -> Prepared<'_> {
+        let k = self.in_dim;
+        let outside = self.outside(x, x.len() / k.max(1));
+        let keep = keep_mask(k, &outside.channels());
+        let (xq, row_scale) = quantize_rows(x, k, &keep, act_max);
+        Prepared {
+            outside,
+            xq,
+            row_scale,
+        }
+    }
+
+    /// What oneDNN's epilogue does for this layer on activations of type `E` prepared as `a`.
+    fn epilogue<E: Elem>(&self, a: &Prepared) -> Int8Epilogue {
+        Int8Epilogue {
+            dst: E::DTYPE,
+            bias: self.bias.is_some(),
+            prefilled: !a.outside.is_empty(),
+            gelu: self.gelu,
+        }
+    }
+
+    /// W8A8: the integer product of the prepared activations, then one pass of gta1's own back to numbers
+    /// (with the bias and the outside columns' share), written in the activations' dtype.
     fn integer<E: Elem>(
         &self,
         p: &Int8Products,
-        act_max: i32,
         zero_sums: &[i32],
         x: &[E],
-        rows: usize,
+        a: Prepared,
     ) -> Result<Vec<E>> {
         let k = self.in_dim;
-        let outside = self.outside(x, rows);
-        let keep = keep_mask(k, &outside.channels());
-        let (xq, row_scale) = quantize_rows(x, k, &keep, act_max);
+        let Prepared {
+            outside,
+            xq,
+            row_scale,
+        } = a;
+        let rows = row_scale.len();
         let sums = p.forward(&xq, &self.q, rows)?;
         drop(xq);
         let n = self.out_dim;
@@ -518,32 +544,25 @@ impl Int8Linear {
         Ok(y)
     }
 
-    /// W8A8 with the sums turned into numbers inside oneDNN's call ([`Int8Epilogue`]: weight scales, zero
-    /// point, row scales, bias and GELU as its post-ops): the activations read where they lie in their own
-    /// dtype and the output written in it, with no pass of gta1's own over the output unless channels are
-    /// left to f32 (their share is written first and the product adds to it). `None` where
-    /// this oneDNN has no kernel for the epilogue (then [`Self::integer`] runs).
+    /// W8A8 with the sums turned into numbers inside oneDNN's call (`epi`, [`Self::epilogue`]: weight scales,
+    /// zero point, row scales, bias and GELU as its post-ops; the caller has checked that oneDNN has a kernel
+    /// for it): the output written in the activations' dtype, with no pass of gta1's own over it unless
+    /// channels are left to f32 (their share is written first and the product adds to it).
     fn scaled<E: Elem>(
         &self,
         p: &Int8Products,
-        act_max: i32,
         zero_share: &[f32],
         x: &[E],
-    ) -> Result<Option<Tensor>> {
+        a: &Prepared,
+        epi: Int8Epilogue,
+    ) -> Result<Tensor> {
         let (k, n) = (self.in_dim, self.out_dim);
-        let rows = x.len() / k.max(1);
-        let outside = self.outside(x, rows);
-        let epi = Int8Epilogue {
-            dst: E::DTYPE,
-            bias: self.bias.is_some(),
-            prefilled: !outside.is_empty(),
-            gelu: self.gelu,
-        };
-        if !p.supports(epi) {
-            return Ok(None);
-        }
-        let keep = keep_mask(k, &outside.channels());
-        let (xq, row_scale) = quantize_rows(x, k, &keep, act_max);
+        let Prepared {
+            outside,
+            xq,
+            row_scale,
+        } = a;
+        let rows = row_scale.len();
         let mut y: Vec<E> = Vec::with_capacity(rows * n);
         let out = &mut y.spare_capacity_mut()[..rows * n];
         if epi.prefilled {
@@ -565,13 +584,13 @@ impl Int8Linear {
         let scales = Int8Scales {
             weight: &self.scales,
             zero_share,
-            row: &row_scale,
+            row: row_scale,
             bias: self.bias.as_deref(),
         };
-        p.forward_scaled(&xq, &self.q, rows, epi, &scales, out)?;
+        p.forward_scaled(xq, &self.q, rows, epi, &scales, out)?;
         // SAFETY: the product wrote every element of `out` (it returned without error).
         unsafe { y.set_len(rows * n) };
-        Tensor::from_vec(y, (rows, n), &Device::Cpu).map(Some)
+        Tensor::from_vec(y, (rows, n), &Device::Cpu)
     }
 
     /// The input channels an int8 product leaves to f32, with their weight columns: the exact inputs (against
@@ -682,6 +701,16 @@ impl Int8Linear {
         );
         Ok(y)
     }
+}
+
+/// One call's activations ready for oneDNN's integer product ([`Int8Linear::prepare`]).
+struct Prepared<'a> {
+    /// The channels left to f32.
+    outside: Outside<'a>,
+    /// The others, quantized: `[rows, in]` u8.
+    xq: Vec<u8>,
+    /// Each row's scale.
+    row_scale: Vec<f32>,
 }
 
 /// Input channels computed in f32 beside an int8 product, each with its weight column over the `n` outputs:
@@ -1084,15 +1113,32 @@ mod tests {
                     let xd = x.to_dtype(dtype).unwrap();
                     let xf = xd.to_dtype(DType::F32).unwrap().flatten_all().unwrap();
                     let xv = xf.to_vec1::<f32>().unwrap();
-                    let own = l.integer(products, *act_max, zero_sums, &xv, rows).unwrap();
+                    let own = l
+                        .integer(products, zero_sums, &xv, l.prepare(&xv, *act_max))
+                        .unwrap();
                     let own = Tensor::from_vec(own, (rows, n), &Device::Cpu).unwrap();
                     let own = if gelu { own.gelu_erf().unwrap() } else { own };
+                    // The epilogue in oneDNN, where it has a kernel for it.
+                    fn in_product<E: Elem>(
+                        l: &Int8Linear,
+                        p: &Int8Products,
+                        act_max: i32,
+                        zero_share: &[f32],
+                        x: &[E],
+                    ) -> Result<Option<Tensor>> {
+                        let a = l.prepare(x, act_max);
+                        let epi = l.epilogue::<E>(&a);
+                        if !p.supports(epi) {
+                            return Ok(None);
+                        }
+                        l.scaled(p, zero_share, x, &a, epi).map(Some)
+                    }
                     let scaled = match dtype {
                         DType::F32 => with_cpu_slice::<f32, _>(&xd, |v| {
-                            l.scaled(products, *act_max, zero_share, v)
+                            in_product(&l, products, *act_max, zero_share, v)
                         }),
                         _ => with_cpu_slice::<half::bf16, _>(&xd, |v| {
-                            l.scaled(products, *act_max, zero_share, v)
+                            in_product(&l, products, *act_max, zero_share, v)
                         }),
                     }
                     .unwrap();
