@@ -1307,9 +1307,10 @@ pub struct TileProducts {
     in_dim: usize,
     bias: bool,
     gelu: bool,
-    /// Per (tile width, source dtype): the packed layout and the reorder into it.
+    /// Per (tile width, source dtype): the layout the product reads and how the tile gets there.
     packings: Mutex<HashMap<(usize, DType), Arc<TilePacking>>>,
-    by_shape: Mutex<HashMap<(usize, usize), Arc<Primitive>>>,
+    /// Per (rows, tile width, whether the product reads the widened rows as they are).
+    by_shape: Mutex<HashMap<(usize, usize, bool), Arc<Primitive>>>,
 }
 
 /// The f32 layout a tile's product reads and the reorder that fills it from the tile's rows, or none: where
@@ -1317,12 +1318,19 @@ pub struct TileProducts {
 /// 3,584 × 4,681 bf16 tile (the product itself 1.1 s), the tile is widened by [`crate::kernels::widen`]
 /// and the product reads its f32 rows as they are.
 struct TilePacking {
-    packed: Md<'static>,
-    plain: Md<'static>,
-    reorder: Option<Primitive>,
+    /// The f32 layout the product reads the tile in.
+    weights: Md<'static>,
+    /// oneDNN's reorder from the tile's rows into `weights`, or none: the tile is widened by gta1 and the
+    /// product reads its rows.
+    reorder: Option<TileReorder>,
+}
+
+/// A reorder from a tile's rows (`rows`: logical K × nb in the tile's dtype) into a per-thread buffer of
+/// `bytes`.
+struct TileReorder {
+    rows: Md<'static>,
+    reorder: Primitive,
     bytes: usize,
-    /// The tile is widened first (the reorder, if any, reads f32).
-    from_f32: bool,
 }
 
 // SAFETY: descriptors and primitives are immutable after creation (see `Primitive`).
@@ -1353,32 +1361,21 @@ impl TileProducts {
         let lib = self.lib;
         let (k, n) = (self.in_dim as i64, nb as i64);
         let packed = lib.preferred_weights(k, n, DNNL_F32)?;
-        let reorder_from = |d: c_int| -> Result<(Md<'static>, Primitive)> {
-            // Logical K × nb over the tile's [nb, K] rows.
-            let plain = lib.md_strides(&[k, n], d, &[1, k])?;
-            let r = lib.reorder_primitive(plain.md, packed.md)?;
-            Ok((plain, r))
-        };
-        let generic = |r: &Primitive| r.implementation.starts_with("simple");
-        let p = match reorder_from(dt(src)?) {
-            Ok((plain, r)) if !generic(&r) || src == DType::F32 => TilePacking {
-                bytes: unsafe { (lib.api.dnnl_memory_desc_get_size)(packed.md) },
-                packed,
-                plain,
-                reorder: Some(r),
-                from_f32: false,
+        // Logical K × nb over the tile's [nb, K] rows.
+        let rows = lib.md_strides(&[k, n], dt(src)?, &[1, k])?;
+        let p = match lib.reorder_primitive(rows.md, packed.md) {
+            Ok(r) if !r.implementation.starts_with("simple") || src == DType::F32 => TilePacking {
+                reorder: Some(TileReorder {
+                    bytes: unsafe { (lib.api.dnnl_memory_desc_get_size)(packed.md) },
+                    rows,
+                    reorder: r,
+                }),
+                weights: packed,
             },
-            _ => {
-                let plain = lib.md_strides(&[k, n], DNNL_F32, &[1, k])?;
-                let same = lib.md_strides(&[k, n], DNNL_F32, &[1, k])?;
-                TilePacking {
-                    packed: same,
-                    plain,
-                    reorder: None,
-                    bytes: 0,
-                    from_f32: true,
-                }
-            }
+            _ => TilePacking {
+                weights: lib.md_strides(&[k, n], DNNL_F32, &[1, k])?,
+                reorder: None,
+            },
         };
         let p = Arc::new(p);
         self.packings
@@ -1391,8 +1388,8 @@ impl TileProducts {
     fn primitive(&self, rows: usize, nb: usize, packing: &TilePacking) -> Result<Arc<Primitive>> {
         cached_by_rows(
             &self.by_shape,
-            (rows, nb),
-            |&(r, _)| r,
+            (rows, nb, packing.reorder.is_none()),
+            |&(r, _, _)| r,
             || {
                 let lib = self.lib;
                 let (k, m, n) = (self.in_dim as i64, rows as i64, nb as i64);
@@ -1401,7 +1398,7 @@ impl TileProducts {
                 let dst = lib.md_tag(&[m, n], DNNL_F32, DNNL_AB)?;
                 lib.matmul_primitive(
                     &src,
-                    packing.packed.md,
+                    packing.weights.md,
                     self.bias.then_some(&bias),
                     &dst,
                     self.gelu,
@@ -1440,7 +1437,7 @@ impl TileProducts {
         }
         let packing = self.packing(nb, tile.dtype())?;
         let prim = self.primitive(rows, nb, &packing)?;
-        let tile = if packing.from_f32 {
+        let tile = if packing.reorder.is_none() {
             crate::kernels::widen(tile)?
         } else {
             tile.contiguous()?
@@ -1454,17 +1451,17 @@ impl TileProducts {
             let (st, lt) = tile.storage_and_layout();
             let rows_of_tile = data_ptr(&st, lt)?;
             let mut buf = buf.borrow_mut();
-            let packed = match &packing.reorder {
-                Some(reorder) => {
-                    if buf.len() * 8 < packing.bytes {
-                        buf.resize(packing.bytes.div_ceil(8), 0);
+            let weights = match &packing.reorder {
+                Some(r) => {
+                    if buf.len() * 8 < r.bytes {
+                        buf.resize(r.bytes.div_ceil(8), 0);
                     }
                     let packed = buf.as_mut_ptr() as *mut c_void;
                     lib.execute(
-                        reorder,
+                        &r.reorder,
                         &[
-                            (DNNL_ARG_FROM, packing.plain.md, rows_of_tile),
-                            (DNNL_ARG_TO, packing.packed.md, packed),
+                            (DNNL_ARG_FROM, r.rows.md, rows_of_tile),
+                            (DNNL_ARG_TO, packing.weights.md, packed),
                         ],
                         &[],
                     )?;
@@ -1479,7 +1476,7 @@ impl TileProducts {
                     src.md as const_dnnl_memory_desc_t,
                     data_ptr(&sx, lx)?,
                 ),
-                (DNNL_ARG_WEIGHTS, packing.packed.md, packed),
+                (DNNL_ARG_WEIGHTS, packing.weights.md, weights),
                 (DNNL_ARG_DST, dst.md, out as *mut c_void),
             ];
             let bias_guard = bias.map(|b| b.storage_and_layout());
@@ -1721,9 +1718,9 @@ mod tests {
                 let packing = t.packing(nb, dtype).unwrap();
                 if let Some(r) = &packing.reorder {
                     assert!(
-                        !r.implementation.starts_with("simple") && !packing.from_f32,
+                        !r.reorder.implementation.starts_with("simple"),
                         "{dtype:?} tile of {nb}: reorder {}",
-                        r.implementation
+                        r.reorder.implementation
                     );
                 }
             }
