@@ -48,7 +48,7 @@ fn cached_by_rows<K: std::hash::Hash + Eq + Copy>(
 }
 
 /// Rows of the small product that [`Int8Products::supports`] builds a primitive for.
-const DOT_PROBE_ROWS: usize = 64;
+const EPILOGUE_PROBE_ROWS: usize = 64;
 
 /// Cached primitives for [`OneDnn::matmul`] beyond which the cache is emptied (each is a few KB).
 const MATMUL_CACHE_LIMIT: usize = 4096;
@@ -1094,7 +1094,7 @@ impl Int8Products {
         {
             return false;
         }
-        let ok = self.scaled_primitive(DOT_PROBE_ROWS, epi).is_ok();
+        let ok = self.scaled_primitive(EPILOGUE_PROBE_ROWS, epi).is_ok();
         if !ok {
             self.unsupported.lock().expect("epilogue list").push(epi);
         }
@@ -1129,7 +1129,7 @@ impl Int8Products {
             };
             self.supports(epi)
                 && self
-                    .scaled_implementation(DOT_PROBE_ROWS, epi)
+                    .scaled_implementation(EPILOGUE_PROBE_ROWS, epi)
                     .is_ok_and(|i| i.starts_with("brg"))
         })
     }

@@ -314,7 +314,7 @@ async function ground(instruction) {
   $("answers").appendChild(answer.li);
   const image = state.image;
   const body = {image: image.dataUrl, instruction};
-  state.last = {instruction, name: state.image.name};
+  state.last = {instruction, name: image.name};
   $("copy").hidden = false;
   try {
     const resp = await api("/v1/ground", body);
