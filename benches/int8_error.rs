@@ -5,10 +5,13 @@
 //! distance between their points in resized pixels (when both have one).
 //!
 //!     cargo bench --bench int8_error -- --model DIR --image SCREENSHOT [--steps 16] [--against bf16]
+//!         [--reference FILE]
 //!
 //! `--against bf16` compares bf16 products (unquantized) instead of int8: how sensitive the checkpoint itself is
 //! to a perturbation of that size, the yardstick for the int8 figures (on candle where oneDNN has no bf16
 //! products on this CPU).
+//! `--reference FILE` reads the unquantized run from FILE, or runs it and writes it there when FILE does not
+//! exist: several comparisons against one reference run it once.
 //! The two models are loaded one after the other (never both in memory).
 
 use candle_core::{DType, Tensor};
@@ -121,6 +124,45 @@ fn run(
     }
 }
 
+impl Run {
+    /// The unquantized run as little-endian words: steps + 1 tokens, the vocabulary size, the logits rows,
+    /// the answer's bytes (`--reference`: the same reference for several comparisons).
+    fn write(&self, path: &std::path::Path) {
+        let mut b = Vec::new();
+        let vocab = self.logits[0].len() as u32;
+        for w in [self.tokens.len() as u32, vocab] {
+            b.extend(w.to_le_bytes());
+        }
+        self.tokens.iter().for_each(|t| b.extend(t.to_le_bytes()));
+        self.logits
+            .iter()
+            .flatten()
+            .for_each(|v| b.extend(v.to_le_bytes()));
+        b.extend(self.answer.as_bytes());
+        std::fs::write(path, b).unwrap();
+    }
+
+    fn read(path: &std::path::Path) -> Self {
+        let b = std::fs::read(path).unwrap();
+        let word = |i: usize| u32::from_le_bytes(b[i * 4..i * 4 + 4].try_into().unwrap());
+        let (n, vocab) = (word(0) as usize, word(1) as usize);
+        let tokens = (0..n).map(|i| word(2 + i)).collect();
+        let logits = (0..n)
+            .map(|r| {
+                (0..vocab)
+                    .map(|j| f32::from_bits(word(2 + n + r * vocab + j)))
+                    .collect()
+            })
+            .collect();
+        let answer = String::from_utf8(b[(2 + n + n * vocab) * 4..].to_vec()).unwrap();
+        Run {
+            logits,
+            tokens,
+            answer,
+        }
+    }
+}
+
 fn argmax(v: &[f32]) -> u32 {
     v.iter()
         .enumerate()
@@ -149,7 +191,7 @@ fn main() {
     };
     let Some(model) = arg("--model") else {
         eprintln!(
-            "usage: cargo bench --bench int8_error -- --model DIR --image SCREENSHOT [--steps 16]"
+            "usage: cargo bench --bench int8_error -- --model DIR --image SCREENSHOT [--steps 16] [--against bf16] [--reference FILE]"
         );
         return;
     };
@@ -161,7 +203,20 @@ fn main() {
         Some("bf16") => (Quantize::None, DTypeChoice::Bf16),
         _ => (Quantize::Int8, DTypeChoice::Auto),
     };
-    let full = run(&dir, &image, Quantize::None, DTypeChoice::Auto, None, steps);
+    let full = match arg("--reference").map(PathBuf::from) {
+        Some(path) if path.exists() => Run::read(&path),
+        Some(path) => {
+            let full = run(&dir, &image, Quantize::None, DTypeChoice::Auto, None, steps);
+            full.write(&path);
+            full
+        }
+        None => run(&dir, &image, Quantize::None, DTypeChoice::Auto, None, steps),
+    };
+    assert_eq!(
+        full.tokens.len(),
+        steps + 1,
+        "the reference holds another number of steps"
+    );
     let forced: Vec<u32> = full.tokens[..steps].to_vec();
     let int8 = run(&dir, &image, quantize, dtype, Some(&forced), steps);
     let cos: Vec<f64> = full

@@ -189,46 +189,59 @@ NORMS = ("input_layernorm.weight", "post_attention_layernorm.weight", "norm1.wei
 
 def make_outliers(args):
     """A variant of a bf16 checkpoint whose activations have outlier channels: in every RMSNorm weight the
-    channels of OUTLIER_CHANNELS are multiplied by 20-100x (how real LLMs' outlier channels arise). The other
-    shards are hard-linked, the changed norms written to one extra shard that the index points them to (numpy only)."""
+    channels of OUTLIER_CHANNELS are multiplied by 20-100x (how real LLMs' outlier channels arise). A shard
+    holding a norm is copied and the norm's bytes rewritten in place (same header, same index; gta1 refuses a
+    tensor stored in two files, so the changed norms cannot go to a shard of their own); the other files are
+    hard-linked (numpy only)."""
     src, out = Path(args.checkpoint), Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    index = json.loads((src / "model.safetensors.index.json").read_text())
-    changed, header, blobs, offset = {}, {}, [], 0
-    for name, shard in sorted(index["weight_map"].items()):
-        if not name.endswith(NORMS):
-            continue
-        with open(src / shard, "rb") as f:
+    index_path = src / "model.safetensors.index.json"
+    if index_path.exists():
+        weight_map = json.loads(index_path.read_text())["weight_map"]
+    else:
+        weight_map = {name: "model.safetensors" for name in safetensors_names(src / "model.safetensors")}
+    by_shard = {}
+    for name, shard in sorted(weight_map.items()):
+        if name.endswith(NORMS):
+            by_shard.setdefault(shard, []).append(name)
+    changed = 0
+    for shard, names in by_shard.items():
+        target = out / shard
+        if target.exists():
+            target.unlink()
+        shutil.copyfile((src / shard).resolve(), target)
+        with open(target, "r+b") as f:
             n = int.from_bytes(f.read(8), "little")
-            meta = json.loads(f.read(n))[name]
-            assert meta["dtype"] == "BF16", meta
-            a, b = meta["data_offsets"]
-            f.seek(8 + n + a)
-            raw = np.frombuffer(f.read(b - a), dtype="<u2").copy()
-        vals = (raw.astype(np.uint32) << 16).view(np.float32)
-        for c, scale in OUTLIER_CHANNELS.items():
-            if c < len(vals):
-                vals[c] *= scale
-        bits = vals.view(np.uint32)
-        raw = ((bits + 0x7FFF + ((bits >> 16) & 1)) >> 16).astype("<u2")  # round to nearest even
-        header[name] = {"dtype": "BF16", "shape": meta["shape"], "data_offsets": [offset, offset + raw.nbytes]}
-        blobs.append(raw.tobytes())
-        offset += raw.nbytes
-        changed[name] = "model-zz-outliers.safetensors"
-    h = json.dumps(header).encode()
-    h += b" " * (-len(h) % 8)
-    with open(out / "model-zz-outliers.safetensors", "wb") as f:
-        f.write(len(h).to_bytes(8, "little") + h + b"".join(blobs))
-    index["weight_map"].update(changed)
-    (out / "model.safetensors.index.json").write_text(json.dumps(index, indent=1))
+            header = json.loads(f.read(n))
+            for name in names:
+                meta = header[name]
+                assert meta["dtype"] == "BF16", meta
+                a, b = meta["data_offsets"]
+                f.seek(8 + n + a)
+                raw = np.frombuffer(f.read(b - a), dtype="<u2").copy()
+                vals = (raw.astype(np.uint32) << 16).view(np.float32)
+                for c, scale in OUTLIER_CHANNELS.items():
+                    if c < len(vals):
+                        vals[c] *= scale
+                bits = vals.view(np.uint32)
+                raw = ((bits + 0x7FFF + ((bits >> 16) & 1)) >> 16).astype("<u2")  # round to nearest even
+                f.seek(8 + n + a)
+                f.write(raw.tobytes())
+                changed += 1
     # Hard links, not symlinks: gta1 refuses checkpoint files that resolve outside their folder.
     for f in src.iterdir():
-        if f.name != "model.safetensors.index.json" and not (out / f.name).exists():
+        if not (out / f.name).exists():
             try:
                 os.link(f.resolve(), out / f.name)
             except OSError:
                 shutil.copy2(f.resolve(), out / f.name)
-    print(f"wrote {out}: {len(changed)} norm weights with channels {sorted(OUTLIER_CHANNELS)} scaled")
+    print(f"wrote {out}: {changed} norm weights with channels {sorted(OUTLIER_CHANNELS)} scaled")
+
+
+def safetensors_names(path):
+    with open(path, "rb") as f:
+        n = int.from_bytes(f.read(8), "little")
+        return [k for k in json.loads(f.read(n)) if k != "__metadata__"]
 
 
 def torch_call(args):

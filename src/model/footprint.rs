@@ -40,6 +40,8 @@ fn thousands(n: usize) -> String {
 /// One stored tensor: its shape and dtype.
 #[derive(Debug, Clone)]
 pub struct TensorInfo {
+    /// The canonical name ([`super::weights::canonical_name`]).
+    pub name: String,
     pub shape: Vec<usize>,
     pub dtype: DType,
 }
@@ -136,8 +138,10 @@ pub fn weight_bytes(tensors: &[TensorInfo], storage: DType, compute: DType) -> u
 
 /// Bytes of the weights with `--quantize int8`: every matrix (the token embeddings included) one byte per
 /// element plus a scale and a sum per row (and room for the f32 columns of its exact inputs); vectors in
-/// `compute`.
-pub fn int8_weight_bytes(tensors: &[TensorInfo], compute: DType) -> u64 {
+/// `compute`. The q/k/v weights are counted at the larger of that and `storage`: they stay unquantized where
+/// the norm before them has outlier gains ([`crate::model::layers::Products::attention_input`]), which only
+/// the gains' values tell, and the plan reads no tensor data.
+pub fn int8_weight_bytes(tensors: &[TensorInfo], compute: DType, storage: DType) -> u64 {
     tensors
         .iter()
         .map(|t| {
@@ -146,9 +150,27 @@ pub fn int8_weight_bytes(tensors: &[TensorInfo], compute: DType) -> u64 {
                 return (n * compute.size_in_bytes()) as u64;
             }
             // int8 plus a scale and a sum per channel, and at most `ExactInputs::MAX` f32 columns.
-            (n + (8 + 4 * crate::backend::int8::ExactInputs::MAX) * t.shape[0]) as u64
+            let int8 = (n + (8 + 4 * crate::backend::int8::ExactInputs::MAX) * t.shape[0]) as u64;
+            if is_attention_input(&t.name) {
+                int8.max((n * storage.size_in_bytes()) as u64)
+            } else {
+                int8
+            }
         })
         .sum()
+}
+
+/// Whether a stored weight is a q/k/v projection (the decoder's `q_proj`/`k_proj`/`v_proj`, the vision
+/// blocks' fused `attn.qkv`).
+fn is_attention_input(name: &str) -> bool {
+    [
+        "q_proj.weight",
+        "k_proj.weight",
+        "v_proj.weight",
+        "attn.qkv.weight",
+    ]
+    .iter()
+    .any(|s| name.ends_with(s))
 }
 
 /// The process without the model (code, tokenizer, thread stacks, allocator slack).
@@ -221,7 +243,7 @@ pub fn plan(
 ) -> Result<Plan> {
     let footprint = |storage: DType, pixels: usize| Footprint {
         weights: match quantize {
-            Quantize::Int8 => int8_weight_bytes(tensors, compute),
+            Quantize::Int8 => int8_weight_bytes(tensors, compute, storage),
             Quantize::None => weight_bytes(tensors, storage, compute),
         },
         working: working_bytes(cfg, tensors, pixels, compute, storage),
@@ -264,7 +286,7 @@ pub fn plan(
         );
     }
     if quantize == Quantize::None {
-        let int8 = int8_weight_bytes(tensors, compute)
+        let int8 = int8_weight_bytes(tensors, compute, storage)
             + working_bytes(cfg, tensors, max_pixels, compute, storage);
         if int8 <= avail.bytes {
             hint = format!(
@@ -424,32 +446,78 @@ mod tests {
             .join("tests/data/configs/qwen2.5-vl-7b");
         let cfg = ModelConfig::from_file(dir.join("config.json")).expect("7B config");
         let (t, v) = (&cfg.text, &cfg.vision);
-        let bf = |shape: Vec<usize>| TensorInfo {
+        let bf = |name: &str, shape: Vec<usize>| TensorInfo {
+            name: name.into(),
             shape,
             dtype: DType::BF16,
         };
         let kv = t.num_key_value_heads * t.head_dim();
         let mut ts = vec![
-            bf(vec![t.vocab_size, t.hidden_size]),
-            bf(vec![t.vocab_size, t.hidden_size]),
-            bf(vec![v.hidden_size, v.patch_dim()]),
+            bf(
+                "model.embed_tokens.weight",
+                vec![t.vocab_size, t.hidden_size],
+            ),
+            bf("lm_head.weight", vec![t.vocab_size, t.hidden_size]),
+            bf(
+                "visual.patch_embed.proj.weight",
+                vec![v.hidden_size, v.patch_dim()],
+            ),
         ];
-        for _ in 0..t.num_hidden_layers {
-            ts.push(bf(vec![t.hidden_size + 2 * kv, t.hidden_size]));
-            ts.push(bf(vec![t.hidden_size, t.hidden_size]));
-            ts.push(bf(vec![2 * t.intermediate_size, t.hidden_size]));
-            ts.push(bf(vec![t.hidden_size, t.intermediate_size]));
-            ts.push(bf(vec![t.hidden_size]));
+        for l in 0..t.num_hidden_layers {
+            let p = format!("model.layers.{l}.");
+            ts.push(bf(
+                &format!("{p}self_attn.q_proj.weight"),
+                vec![t.hidden_size, t.hidden_size],
+            ));
+            for kv_proj in ["k_proj", "v_proj"] {
+                ts.push(bf(
+                    &format!("{p}self_attn.{kv_proj}.weight"),
+                    vec![kv, t.hidden_size],
+                ));
+            }
+            ts.push(bf(
+                &format!("{p}self_attn.o_proj.weight"),
+                vec![t.hidden_size, t.hidden_size],
+            ));
+            for mlp in ["gate_proj", "up_proj"] {
+                ts.push(bf(
+                    &format!("{p}mlp.{mlp}.weight"),
+                    vec![t.intermediate_size, t.hidden_size],
+                ));
+            }
+            ts.push(bf(
+                &format!("{p}mlp.down_proj.weight"),
+                vec![t.hidden_size, t.intermediate_size],
+            ));
+            ts.push(bf(
+                &format!("{p}input_layernorm.weight"),
+                vec![t.hidden_size],
+            ));
         }
-        for _ in 0..v.depth {
-            ts.push(bf(vec![3 * v.hidden_size, v.hidden_size]));
-            ts.push(bf(vec![v.hidden_size, v.hidden_size]));
-            ts.push(bf(vec![2 * v.intermediate_size, v.hidden_size]));
-            ts.push(bf(vec![v.hidden_size, v.intermediate_size]));
+        for b in 0..v.depth {
+            let p = format!("visual.blocks.{b}.");
+            ts.push(bf(
+                &format!("{p}attn.qkv.weight"),
+                vec![3 * v.hidden_size, v.hidden_size],
+            ));
+            ts.push(bf(
+                &format!("{p}attn.proj.weight"),
+                vec![v.hidden_size, v.hidden_size],
+            ));
+            for mlp in ["gate_proj", "up_proj"] {
+                ts.push(bf(
+                    &format!("{p}mlp.{mlp}.weight"),
+                    vec![v.intermediate_size, v.hidden_size],
+                ));
+            }
+            ts.push(bf(
+                &format!("{p}mlp.down_proj.weight"),
+                vec![v.hidden_size, v.intermediate_size],
+            ));
         }
         let m = v.hidden_size * 4;
-        ts.push(bf(vec![m, m]));
-        ts.push(bf(vec![v.out_hidden_size, m]));
+        ts.push(bf("visual.merger.mlp.0.weight", vec![m, m]));
+        ts.push(bf("visual.merger.mlp.2.weight", vec![v.out_hidden_size, m]));
         (cfg, ts)
     }
 
@@ -493,6 +561,39 @@ mod tests {
         .unwrap();
         assert_eq!(p.storage, DType::BF16);
         assert!(p.footprint.total() as f64 / GIB <= 22.0);
+    }
+
+    /// Under int8 every matrix is one byte per weight but the q/k/v projections, counted at the storage dtype
+    /// (they may stay unquantized); the 7B's int8 weights then take about half its bf16 ones.
+    #[test]
+    fn int8_weights_count_the_attention_inputs_unquantized() {
+        let (_, ts) = seven_b();
+        let int8 = int8_weight_bytes(&ts, DType::F32, DType::BF16);
+        let renamed: Vec<TensorInfo> = ts
+            .iter()
+            .map(|t| TensorInfo {
+                name: "other.weight".into(),
+                ..t.clone()
+            })
+            .collect();
+        let all_int8 = int8_weight_bytes(&renamed, DType::F32, DType::BF16);
+        let attention: Vec<&TensorInfo> =
+            ts.iter().filter(|t| is_attention_input(&t.name)).collect();
+        // 28 layers × q, k, v and 32 vision blocks' fused qkv.
+        assert_eq!(attention.len(), 28 * 3 + 32);
+        let extra: u64 = attention
+            .iter()
+            .map(|t| {
+                let n = (t.shape[0] * t.shape[1]) as u64;
+                2 * n - (n + 72 * t.shape[0] as u64)
+            })
+            .sum();
+        assert_eq!(int8 - all_int8, extra);
+        let bf16 = weight_bytes(&ts, DType::BF16, DType::F32) as f64;
+        let ratio = int8 as f64 / bf16;
+        assert!((0.5..0.6).contains(&ratio), "{ratio}");
+        // Stored in f32, the same weights count four bytes each.
+        assert!(int8_weight_bytes(&ts, DType::F32, DType::F32) > int8);
     }
 
     #[test]

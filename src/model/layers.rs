@@ -56,6 +56,24 @@ impl Products {
         Ok(self)
     }
 
+    /// `self` for the q/k/v product that reads `norm`'s output: as [`Self::reading`], but under int8 it stays
+    /// unquantized where the norm has outlier gains (any [`ExactInputs`]). Those gains make q and k large
+    /// along a few channels, so the softmax over their products is sharp and multiplies every error of q and
+    /// k, and int8's (several times bf16's, in the other channels) then changes which keys win; keeping this
+    /// one product unquantized is what brought int8 to the bf16 yardstick on such a checkpoint (measured:
+    /// docs/performance.md, int8). Without such gains it stays int8.
+    pub fn attention_input(self, norm: &RmsNorm) -> Result<Self> {
+        let products = self.reading(norm, 1)?;
+        if products.quantize == Quantize::Int8 && !products.exact_inputs.is_empty() {
+            tracing::debug!(
+                "int8: a q/k/v product stays unquantized (its norm has {} outlier gains)",
+                products.exact_inputs.channels().count()
+            );
+            return Ok(products.unquantized());
+        }
+        Ok(products)
+    }
+
     /// `self` without quantization: for the few weights kept in the compute dtype (the patch embedding).
     pub fn unquantized(mut self) -> Self {
         self.quantize = Quantize::None;
@@ -400,6 +418,53 @@ mod tests {
     use super::*;
     use crate::backend::widening::{set_tile_elements, DOT_MAX_ROWS};
     use crate::test_util::{max_abs, max_diff, rand};
+
+    /// Under int8 a q/k/v product stays unquantized (its weight in the storage dtype, its results those of
+    /// the unquantized product) exactly where the norm before it has outlier gains; the others and every
+    /// product without int8 are as before.
+    #[test]
+    fn attention_inputs_of_outlier_gains_stay_unquantized() {
+        let (out, inp) = (48, 64);
+        let w = rand(&[out, inp], 3, 1);
+        let x = rand(&[DOT_MAX_ROWS + 3, inp], 4, 1);
+        let norm = |gain: Vec<f32>| RmsNorm {
+            weight: Tensor::from_vec(gain, inp, &candle_core::Device::Cpu).unwrap(),
+            eps: 1e-6,
+        };
+        let plain = norm(vec![1.0; inp]);
+        let mut gains = vec![1.0; inp];
+        gains[7] = 40.0;
+        let outlying = norm(gains);
+        for backend in Backend::available() {
+            let f32_products = Products::new(backend, DType::F32);
+            let int8 = Products {
+                quantize: Quantize::Int8,
+                ..f32_products
+            };
+            let kept = int8.attention_input(&outlying).unwrap();
+            assert_eq!(kept.quantize, Quantize::None, "{}", backend.name());
+            assert_eq!(
+                int8.attention_input(&plain).unwrap().quantize,
+                Quantize::Int8
+            );
+            assert_eq!(
+                f32_products.attention_input(&outlying).unwrap().quantize,
+                Quantize::None
+            );
+            // The other products reading the same norm stay int8, with the gain's channel exact.
+            let other = int8.reading(&outlying, 1).unwrap();
+            assert_eq!(other.quantize, Quantize::Int8);
+            assert_eq!(other.exact_inputs.channels().collect::<Vec<_>>(), [7]);
+            let want = Linear::new(w.clone(), None, Epilogue::None, f32_products).unwrap();
+            let got = Linear::new(w.clone(), None, Epilogue::None, kept).unwrap();
+            assert_eq!(got.storage_dtype(), DType::F32);
+            let quantized = Linear::new(w.clone(), None, Epilogue::None, other).unwrap();
+            assert_eq!(quantized.storage_dtype(), DType::U8);
+            let e = want.forward(&x).unwrap();
+            assert_eq!(max_diff(&got.forward(&x).unwrap(), &e), 0.0);
+            assert!(max_diff(&quantized.forward(&x).unwrap(), &e) > 0.0);
+        }
+    }
 
     /// bf16 weights widened for f32 products give the f32 `Linear`'s results on the widened weights: bit for
     /// bit where the same f32 product runs (candle, one tile), within f32 rounding where the sums run in

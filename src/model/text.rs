@@ -37,7 +37,7 @@ impl SelfAttention {
                 h,
                 &[qd, kv, kv],
                 true,
-                products.reading(norm, 1)?,
+                products.attention_input(norm)?,
             )?,
             o: Linear::load(vb.pp("o_proj"), qd, h, false, products)?,
             backend: products.backend,

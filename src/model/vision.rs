@@ -155,7 +155,7 @@ impl VisionBlock {
                     hd,
                     3 * hd,
                     true,
-                    products.reading(&norm1, 1)?,
+                    products.attention_input(&norm1)?,
                 )?,
                 proj: Linear::load(vb.pp("attn.proj"), hd, hd, true, products)?,
                 backend: products.backend,

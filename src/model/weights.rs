@@ -117,8 +117,9 @@ pub fn tensor_infos(files: &[PathBuf]) -> Result<Vec<super::footprint::TensorInf
     let reader = ShardReader::open(files)?;
     Ok(reader
         .tensors
-        .into_values()
-        .map(|t| super::footprint::TensorInfo {
+        .into_iter()
+        .map(|(name, t)| super::footprint::TensorInfo {
+            name,
             shape: t.shape,
             dtype: t.dtype,
         })
