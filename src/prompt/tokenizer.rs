@@ -113,7 +113,15 @@ fn with_specials(
             origin.display()
         ))
     };
+    let mut seen: HashMap<&str, u32> = HashMap::new();
     for (id, content, _) in specials {
+        if let Some(first) = seen.insert(content, *id) {
+            return Err(Error::Prompt(format!(
+                "tokenizer_config.json gives the special token {content:?} two ids, {first} and {id}; each \
+                 special token needs one (for {})",
+                origin.display()
+            )));
+        }
         match (vocab.get(content), by_id.get(id)) {
             (Some(&have), _) if have != *id => {
                 return Err(clash(content, *id, format!("id {have} for it")))
@@ -146,10 +154,7 @@ fn from_tiktoken(dir: &Path, ranks_path: &Path) -> Result<Tokenizer> {
         )));
     }
     // The special tokens keep their ids: in the model's vocabulary under their own text.
-    let mut vocab = vocab;
-    for (id, content, _) in &specials {
-        vocab.insert(content.clone(), *id);
-    }
+    let vocab = with_specials(vocab, &specials, ranks_path)?;
     let bpe = BPE::builder()
         .vocab_and_merges(vocab.into_iter().collect::<Vocab>(), merges)
         .ignore_merges(true)
@@ -208,6 +213,8 @@ fn read_ranks(path: &Path) -> Result<Vec<(Vec<u8>, u32)>> {
         ))
     };
     let mut ranks = Vec::new();
+    // A rank or a token given twice would leave the ids to the order of insertion.
+    let (mut by_rank, mut by_token) = (HashMap::new(), HashMap::new());
     for (i, line) in text
         .lines()
         .enumerate()
@@ -223,6 +230,18 @@ fn read_ranks(path: &Path) -> Result<Vec<(Vec<u8>, u32)>> {
         let rank: u32 = rank
             .parse()
             .map_err(|_| bad(i + 1, "the rank is not an integer"))?;
+        if let Some(line) = by_rank.insert(rank, i + 1) {
+            return Err(bad(
+                i + 1,
+                &format!("rank {rank} is given on line {line} too"),
+            ));
+        }
+        if let Some(line) = by_token.insert(token.clone(), i + 1) {
+            return Err(bad(
+                i + 1,
+                &format!("the token is given on line {line} too"),
+            ));
+        }
         ranks.push((token, rank));
     }
     if ranks.is_empty() {
@@ -605,6 +624,75 @@ class TikTokenV3:
             let _ = python_pat_str(src);
         }
         assert_eq!(python_pat_str("pat_str = r\"日本|x\"").unwrap(), "日本|x");
+    }
+
+    /// A tiktoken tokenizer whose special tokens or ranks contradict each other is refused with what clashes
+    /// (the ids would otherwise depend on the order of insertion); the consistent one loads.
+    #[test]
+    fn tiktoken_specials_and_ranks_that_clash_are_refused() {
+        use base64::Engine;
+        let b64 = |t: &[u8]| base64::engine::general_purpose::STANDARD.encode(t);
+        let dir = scratch("tiktoken-clash");
+        std::fs::write(
+            dir.join("tokenization_test.py"),
+            "pat_str = r\"\\S+|\\s+\"\n",
+        )
+        .unwrap();
+        let mut ranks: String = (0..=255u8)
+            .map(|b| format!("{} {b}\n", b64(&[b])))
+            .collect();
+        ranks.push_str(&format!("{} 256\n", b64(b"ab")));
+        std::fs::write(dir.join("tiktoken.model"), &ranks).unwrap();
+        let config = |added: &str| {
+            std::fs::write(
+                dir.join("tokenizer_config.json"),
+                format!(r#"{{"added_tokens_decoder": {{{added}}}}}"#),
+            )
+            .unwrap()
+        };
+        config(r#""300": {"content": "<|im_end|>", "special": true}"#);
+        let t = load(&dir).unwrap();
+        assert_eq!(t.token_to_id("<|im_end|>"), Some(300));
+        assert_eq!(
+            t.encode("ab<|im_end|>", false).unwrap().get_ids(),
+            [256, 300]
+        );
+        // A special token at an id the ranks give to "ab".
+        config(r#""256": {"content": "<|im_end|>", "special": true}"#);
+        let e = load(&dir).unwrap_err().to_string();
+        assert!(
+            e.contains("id 256 for") && e.contains("tiktoken.model"),
+            "{e}"
+        );
+        // One special token under two ids.
+        config(
+            r#""300": {"content": "<|im_end|>", "special": true},
+               "301": {"content": "<|im_end|>", "special": true}"#,
+        );
+        let e = load(&dir).unwrap_err().to_string();
+        assert!(e.contains("two ids"), "{e}");
+        // A rank given twice, and a token given twice.
+        config(r#""300": {"content": "<|im_end|>", "special": true}"#);
+        std::fs::write(
+            dir.join("tiktoken.model"),
+            format!("{ranks}{} 256\n", b64(b"ba")),
+        )
+        .unwrap();
+        let e = load(&dir).unwrap_err().to_string();
+        assert!(
+            e.contains("line 258") && e.contains("rank 256 is given on line 257"),
+            "{e}"
+        );
+        std::fs::write(
+            dir.join("tiktoken.model"),
+            format!("{ranks}{} 257\n", b64(b"ab")),
+        )
+        .unwrap();
+        let e = load(&dir).unwrap_err().to_string();
+        assert!(
+            e.contains("line 258") && e.contains("token is given on line 257"),
+            "{e}"
+        );
     }
 
     fn scratch(tag: &str) -> crate::test_util::ScratchDir {
