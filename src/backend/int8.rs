@@ -20,7 +20,7 @@
 use super::onednn::{Int8Epilogue, Int8Products, Int8Scales, OneDnn};
 use super::widening::{rows_from_channels, DOT_MAX_ROWS, TILE_ELEMENTS};
 use super::Backend;
-use crate::kernels::{with_cpu_slice, Elem};
+use crate::kernels::{pick_kernel, with_cpu_slice, Elem};
 use candle_core::{DType, Device, Result, Storage, Tensor, WithDType};
 use rayon::prelude::*;
 
@@ -106,18 +106,41 @@ fn activation_max(lib: &OneDnn) -> i32 {
     }
 }
 
-/// Round to nearest, ties to even, for |x| < 2²²: adding and taking away 1.5·2²³ leaves the rounded value
-/// (the float's last mantissa bit is then the units bit). Unlike `f32::round`, which is a library call per
-/// element on baseline x86-64 (SSE2, no `roundps`), this vectorises.
+/// 1.5·2²³: for |x| < 2²², `x + MAGIC` is rounded to an integer, to nearest with ties to even (the float's last
+/// mantissa bit is then the units bit), and its bits are `MAGIC`'s plus that integer.
+const MAGIC: f32 = 12_582_912.0;
+
+/// `x` rounded to the nearest integer, ties to even, for |x| < 2²², read off the bits of `x + MAGIC`: integer
+/// arithmetic only after one add, so that it vectorises (`f32::round` is a library call per element on
+/// baseline x86-64, and a saturating float-to-int cast does not vectorise either).
 #[inline(always)]
-fn round_even(x: f32) -> f32 {
-    const MAGIC: f32 = 12_582_912.0;
-    (x + MAGIC) - MAGIC
+fn round_even_i32(x: f32) -> i32 {
+    (x + MAGIC).to_bits() as i32 - MAGIC.to_bits() as i32
+}
+
+/// The largest `|row[i]|·keep[i]`, in 16 lanes (a single running maximum is a chain the compiler may not
+/// reorder, so it would not vectorise); the same value in any order, since the maximum is exact.
+#[inline(always)]
+fn kept_amax<E: Elem>(row: &[E], keep: &[f32]) -> f32 {
+    let mut lanes = [0f32; 16];
+    let (rows, keeps) = (row.chunks_exact(16), keep.chunks_exact(16));
+    let tail = rows
+        .remainder()
+        .iter()
+        .zip(keeps.remainder())
+        .fold(0f32, |a, (v, w)| a.max(v.f().abs() * w));
+    for (r, k) in rows.zip(keeps) {
+        for ((l, v), w) in lanes.iter_mut().zip(r).zip(k) {
+            *l = l.max(v.f().abs() * w);
+        }
+    }
+    lanes.iter().fold(tail, |a, &l| a.max(l))
 }
 
 /// Quantizes one activation row to |q| ≤ `max` (its channels where `keep` is 0 set to 0), shifted by `zero`
 /// into `out`'s integer type (u8 for oneDNN's `u8·s8`, i8 with zero 0 for [`dot_i8`]); returns the row's scale.
 /// Branch-free, so that it vectorises.
+#[inline(always)]
 fn quantize_row<E: Elem, Q: QuantizedActivation>(
     row: &[E],
     keep: &[f32],
@@ -125,31 +148,133 @@ fn quantize_row<E: Elem, Q: QuantizedActivation>(
     zero: i32,
     out: &mut [Q],
 ) -> f32 {
-    let amax = row
-        .iter()
-        .zip(keep)
-        .fold(0f32, |a, (v, w)| a.max(v.f().abs() * w));
+    let amax = kept_amax(row, keep);
     let s = if amax > 0.0 { amax / max } else { 1.0 };
     let inv = 1.0 / s;
     for ((o, &v), &w) in out.iter_mut().zip(row).zip(keep) {
         // |v·inv| ≤ max by the scale's choice; the clamp only guards rounding.
-        *o = Q::from_i32(round_even((v.f() * inv * w).clamp(-max, max)) as i32 + zero);
+        *o = Q::from_i32(round_even_i32((v.f() * inv * w).clamp(-max, max)) + zero);
     }
     s
 }
 
+/// [`quantize_row`] into u8.
+type QuantizeRow<E> = fn(&[E], &[f32], f32, i32, &mut [u8]) -> f32;
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn quantize_row_avx2<E: Elem>(
+    r: &[E],
+    keep: &[f32],
+    max: f32,
+    zero: i32,
+    o: &mut [u8],
+) -> f32 {
+    quantize_row(r, keep, max, zero, o)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn quantize_row_avx512<E: Elem>(
+    r: &[E],
+    keep: &[f32],
+    max: f32,
+    zero: i32,
+    o: &mut [u8],
+) -> f32 {
+    quantize_row(r, keep, max, zero, o)
+}
+
 /// Every row of `x` (`[rows, k]`) quantized by [`quantize_row`] to |q| ≤ `act_max`, shifted by `act_max + 1`
-/// into u8 (oneDNN's `u8·s8`), in parallel; with each row's scale.
+/// into u8 (oneDNN's `u8·s8`), in parallel; with each row's scale. Built again for AVX2 and AVX-512: the
+/// portable (SSE2) build converts and packs one element at a time, and was this pass's whole cost.
 fn quantize_rows<E: Elem>(x: &[E], k: usize, keep: &[f32], act_max: i32) -> (Vec<u8>, Vec<f32>) {
     let rows = x.len() / k.max(1);
     let mut xq = vec![0u8; rows * k];
     let mut row_scale = vec![0f32; rows];
     let m = act_max as f32;
+    // SAFETY (the AVX2 and AVX-512 builds): chosen only where the CPU has the features they were compiled for.
+    let row = pick_kernel!(QuantizeRow<E>; quantize_row::<E, u8>,
+        |r, w, m, z, o| unsafe { quantize_row_avx2(r, w, m, z, o) },
+        |r, w, m, z, o| unsafe { quantize_row_avx512(r, w, m, z, o) });
     xq.par_chunks_mut(k.max(1))
         .zip(row_scale.par_iter_mut())
         .zip(x.par_chunks(k.max(1)))
-        .for_each(|((qr, s), row)| *s = quantize_row(row, keep, m, act_max + 1, qr));
+        .for_each(|((qr, s), r)| *s = row(r, keep, m, act_max + 1, qr));
     (xq, row_scale)
+}
+
+/// One output row of gta1's own pass back to numbers: `(Σ - zp·Σq) · s_row · s[n] + b + extra` in `E`.
+#[inline(always)]
+fn dequantize_row<E: Elem>(
+    o: &mut [std::mem::MaybeUninit<E>],
+    sums: &[i32],
+    a: DequantizeArgs,
+    rs: f32,
+) {
+    for (((((o, &v), &z), &sc), &b), &e) in o
+        .iter_mut()
+        .zip(sums)
+        .zip(a.zero_sums)
+        .zip(a.scales)
+        .zip(a.bias)
+        .zip(a.extra)
+    {
+        o.write(E::from_f((v - z) as f32 * rs * sc + b + e));
+    }
+}
+
+/// The per-channel operands of [`dequantize_row`] and the row's outside share (`extra`).
+#[derive(Clone, Copy)]
+struct DequantizeArgs<'a> {
+    zero_sums: &'a [i32],
+    scales: &'a [f32],
+    bias: &'a [f32],
+    extra: &'a [f32],
+}
+
+type DequantizeRow<E> = fn(&mut [std::mem::MaybeUninit<E>], &[i32], DequantizeArgs, f32);
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn dequantize_row_avx2<E: Elem>(
+    o: &mut [std::mem::MaybeUninit<E>],
+    sums: &[i32],
+    a: DequantizeArgs,
+    rs: f32,
+) {
+    dequantize_row(o, sums, a, rs)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn dequantize_row_avx512<E: Elem>(
+    o: &mut [std::mem::MaybeUninit<E>],
+    sums: &[i32],
+    a: DequantizeArgs,
+    rs: f32,
+) {
+    dequantize_row(o, sums, a, rs)
+}
+
+/// Each channel's largest magnitude so far (`m`) raised by one row `r`.
+#[inline(always)]
+fn column_max<E: Elem>(m: &mut [f32], r: &[E]) {
+    for (m, v) in m.iter_mut().zip(r) {
+        *m = m.max(v.f().abs());
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn column_max_avx2<E: Elem>(m: &mut [f32], r: &[E]) {
+    column_max(m, r)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn column_max_avx512<E: Elem>(m: &mut [f32], r: &[E]) {
+    column_max(m, r)
 }
 
 /// The integer types activations are quantized to.
@@ -517,6 +642,11 @@ impl Int8Linear {
                 zeros.as_slice()
             }
         };
+        // SAFETY (the AVX2 and AVX-512 builds): chosen only where the CPU has the features they were compiled
+        // for.
+        let row = pick_kernel!(DequantizeRow<E>; dequantize_row::<E>,
+            |o, s, a, rs| unsafe { dequantize_row_avx2(o, s, a, rs) },
+            |o, s, a, rs| unsafe { dequantize_row_avx512(o, s, a, rs) });
         let mut y: Vec<E> = Vec::with_capacity(rows * n);
         y.spare_capacity_mut()[..rows * n]
             .par_chunks_mut(n.max(1))
@@ -527,16 +657,13 @@ impl Int8Linear {
                 || vec![0f32; n],
                 |extra, (((yr, sr), xr), &rs)| {
                     outside.row(xr, extra);
-                    for (((((o, &v), &z), &sc), &b), &e) in yr
-                        .iter_mut()
-                        .zip(sr)
-                        .zip(zero_sums)
-                        .zip(&self.scales)
-                        .zip(bias)
-                        .zip(extra.iter())
-                    {
-                        o.write(E::from_f((v - z) as f32 * rs * sc + b + e));
-                    }
+                    let args = DequantizeArgs {
+                        zero_sums,
+                        scales: &self.scales,
+                        bias,
+                        extra,
+                    };
+                    row(yr, sr, args, rs);
                 },
             );
         // SAFETY: every row of `y` was written above.
@@ -823,14 +950,16 @@ fn outlier_channels<E: Elem>(x: &[E], rows: usize, k: usize, skip: &[usize]) -> 
     if k < 16 || rows == 0 {
         return vec![];
     }
+    // SAFETY (the AVX2 and AVX-512 builds): chosen only where the CPU has the features they were compiled for.
+    let raise = pick_kernel!(fn(&mut [f32], &[E]); column_max::<E>,
+        |m, r| unsafe { column_max_avx2(m, r) },
+        |m, r| unsafe { column_max_avx512(m, r) });
     let colmax = x
         .par_chunks(k)
         .fold(
             || vec![0f32; k],
             |mut m, r| {
-                for (m, v) in m.iter_mut().zip(r) {
-                    *m = m.max(v.f().abs());
-                }
+                raise(&mut m, r);
                 m
             },
         )
@@ -1229,16 +1358,112 @@ mod tests {
         }
     }
 
+    /// The AVX2 and AVX-512 builds of the activation passes (quantization, column maxima, gta1's pass back
+    /// to numbers) give the portable build's results bit for bit, in f32 and bf16, over row lengths that
+    /// leave every vector tail, with ties, zeros and channels left out.
+    #[test]
+    fn every_build_of_the_activation_passes_is_the_portable_one() {
+        fn check<E: Elem + std::fmt::Debug + PartialEq>() {
+            for len in [1usize, 7, 16, 33, 100, 1280] {
+                let x: Vec<E> = (0..len)
+                    .map(|i| {
+                        let v = ((i * 37 % 101) as f32 - 50.0) * 0.0625; // multiples of 1/16: ties
+                        E::from_f(if i % 13 == 0 { 0.0 } else { v })
+                    })
+                    .collect();
+                let keep: Vec<f32> = (0..len)
+                    .map(|i| if i % 11 == 3 { 0.0 } else { 1.0 })
+                    .collect();
+                let sums: Vec<i32> = (0..len)
+                    .map(|i| (i as i32 * 7919) % 40_000 - 20_000)
+                    .collect();
+                let zero_sums: Vec<i32> = (0..len).map(|i| (i as i32 * 31) % 500).collect();
+                let scales: Vec<f32> = (0..len).map(|i| 1e-3 * (1 + i % 5) as f32).collect();
+                let bias: Vec<f32> = (0..len).map(|i| (i % 3) as f32 - 1.0).collect();
+                let extra: Vec<f32> = (0..len).map(|i| (i % 7) as f32 * 0.25).collect();
+                let args = DequantizeArgs {
+                    zero_sums: &zero_sums,
+                    scales: &scales,
+                    bias: &bias,
+                    extra: &extra,
+                };
+                let quantized = |f: &dyn Fn(&mut [u8]) -> f32| {
+                    let mut q = vec![0u8; len];
+                    let s = f(&mut q);
+                    (q, s)
+                };
+                let numbers = |f: &dyn Fn(&mut [std::mem::MaybeUninit<E>])| {
+                    let mut o = vec![std::mem::MaybeUninit::new(E::from_f(0.0)); len];
+                    f(&mut o);
+                    // SAFETY: every element was initialised above.
+                    o.iter()
+                        .map(|v| unsafe { v.assume_init() })
+                        .collect::<Vec<E>>()
+                };
+                let maxima = |f: &dyn Fn(&mut [f32])| {
+                    let mut m = vec![0.5f32; len];
+                    f(&mut m);
+                    m
+                };
+                let want = (
+                    quantized(&|q| quantize_row(&x, &keep, 63.0, 64, q)),
+                    numbers(&|o| dequantize_row(o, &sums, args, 0.37)),
+                    maxima(&|m| column_max(m, &x)),
+                );
+                #[cfg(target_arch = "x86_64")]
+                {
+                    // SAFETY: each build runs only where the CPU has the features it was compiled for.
+                    if crate::kernels::has_avx2_fma() {
+                        let got = unsafe {
+                            (
+                                quantized(&|q| quantize_row_avx2(&x, &keep, 63.0, 64, q)),
+                                numbers(&|o| dequantize_row_avx2(o, &sums, args, 0.37)),
+                                maxima(&|m| column_max_avx2(m, &x)),
+                            )
+                        };
+                        assert_eq!(got, want, "AVX2, {len}");
+                    }
+                    if crate::kernels::has_avx512() {
+                        let got = unsafe {
+                            (
+                                quantized(&|q| quantize_row_avx512(&x, &keep, 63.0, 64, q)),
+                                numbers(&|o| dequantize_row_avx512(o, &sums, args, 0.37)),
+                                maxima(&|m| column_max_avx512(m, &x)),
+                            )
+                        };
+                        assert_eq!(got, want, "AVX-512, {len}");
+                    }
+                }
+                let _ = want;
+            }
+        }
+        check::<f32>();
+        check::<half::bf16>();
+    }
+
     #[test]
     fn rounding_is_to_nearest_even_over_the_activation_range() {
         let mut x = -130.0f32;
         while x <= 130.0 {
-            assert_eq!(round_even(x), x.round_ties_even(), "{x}");
+            assert_eq!(round_even_i32(x), x.round_ties_even() as i32, "{x}");
             x += 0.125;
         }
-        assert_eq!(round_even(2.5), 2.0);
-        assert_eq!(round_even(-0.5), 0.0);
-        assert_eq!(round_even(63.4999), 63.0);
+        assert_eq!(round_even_i32(2.5), 2);
+        assert_eq!(round_even_i32(-0.5), 0);
+        assert_eq!(round_even_i32(-2.5), -2);
+        assert_eq!(round_even_i32(63.4999), 63);
+        assert_eq!(round_even_i32(-127.0), -127);
+        // The largest row magnitude in any order of its channels.
+        let row: Vec<f32> = (0..37)
+            .map(|i| ((i * 17 % 37) as f32 - 18.0) * 0.5)
+            .collect();
+        let keep: Vec<f32> = (0..37).map(|i| if i == 36 { 0.0 } else { 1.0 }).collect();
+        assert_eq!(kept_amax(&row, &keep), 9.0);
+        assert_eq!(kept_amax(&row[..36], &keep[..36]), 9.0);
+        assert_eq!(
+            kept_amax(&row[..5], &keep[..5]),
+            9.0f32.min(row[..5].iter().fold(0f32, |a, v| a.max(v.abs())))
+        );
     }
 
     /// The lookup of an int8 embedding table: each row within half a step of its own scale, ids checked.

@@ -64,13 +64,39 @@ pub(crate) fn has_avx512() -> bool {
     }
 }
 
-/// `$avx512` where the CPU has AVX-512F, else `$portable`, as a `$kernel` fn pointer: the run-time choice of
-/// every element-wise kernel, made once per call. Off x86-64 `$avx512` is not compiled at all.
+/// Whether the CPU has AVX2 and FMA (every x86-64 CPU gta1 is measured on but the oldest).
+pub(crate) fn has_avx2_fma() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// `$avx512` where the CPU has AVX-512F, else `$avx2` (when given) where it has AVX2 and FMA, else
+/// `$portable`, as a `$kernel` fn pointer: the run-time choice of every element-wise kernel, made once per
+/// call. Off x86-64 only `$portable` is compiled.
 macro_rules! pick_kernel {
     ($kernel:ty; $portable:expr, $avx512:expr) => {{
         #[cfg(target_arch = "x86_64")]
         let kernel: $kernel = if $crate::kernels::has_avx512() {
             $avx512
+        } else {
+            $portable
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let kernel: $kernel = $portable;
+        kernel
+    }};
+    ($kernel:ty; $portable:expr, $avx2:expr, $avx512:expr) => {{
+        #[cfg(target_arch = "x86_64")]
+        let kernel: $kernel = if $crate::kernels::has_avx512() {
+            $avx512
+        } else if $crate::kernels::has_avx2_fma() {
+            $avx2
         } else {
             $portable
         };

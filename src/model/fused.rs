@@ -48,6 +48,12 @@ fn rms_row<T: Elem>(r: &[T], w: &[T], o: &mut [T], eps: f32) {
 }
 
 #[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn rms_row_avx2<T: Elem>(r: &[T], w: &[T], o: &mut [T], eps: f32) {
+    rms_row(r, w, o, eps)
+}
+
+#[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
 unsafe fn rms_row_avx512<T: Elem>(r: &[T], w: &[T], o: &mut [T], eps: f32) {
     rms_row(r, w, o, eps)
@@ -55,10 +61,10 @@ unsafe fn rms_row_avx512<T: Elem>(r: &[T], w: &[T], o: &mut [T], eps: f32) {
 
 fn rms_rows<T: Elem>(x: &[T], w: &[T], n: usize, eps: f32, dims: &[usize]) -> Result<Tensor> {
     let mut out: Vec<T> = vec![T::from_f(0.0); x.len()];
-    let row = pick_kernel!(fn(&[T], &[T], &mut [T], f32); rms_row::<T>, |r, w, o, eps| {
-        // SAFETY: chosen only where the CPU has the features the function was compiled for.
-        unsafe { rms_row_avx512(r, w, o, eps) }
-    });
+    // SAFETY (the AVX2 and AVX-512 builds): chosen only where the CPU has the features they were compiled for.
+    let row = pick_kernel!(fn(&[T], &[T], &mut [T], f32); rms_row::<T>,
+        |r, w, o, eps| unsafe { rms_row_avx2(r, w, o, eps) },
+        |r, w, o, eps| unsafe { rms_row_avx512(r, w, o, eps) });
     out.par_chunks_mut(n)
         .zip(x.par_chunks(n))
         .for_each(|(o, r)| row(r, w, o, eps));
@@ -70,6 +76,12 @@ fn add_slices<T: Elem>(a: &[T], b: &[T], o: &mut [T]) {
     for ((o, a), b) in o.iter_mut().zip(a).zip(b) {
         *o = T::from_f(a.f() + b.f());
     }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn add_slices_avx2<T: Elem>(a: &[T], b: &[T], o: &mut [T]) {
+    add_slices(a, b, o)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -89,10 +101,11 @@ pub fn add(a: &Tensor, b: &Tensor) -> Option<Result<Tensor>> {
         with_slice::<T, _>(a, |xa| {
             with_slice::<T, _>(b, |xb| {
                 let mut out: Vec<T> = vec![T::from_f(0.0); xa.len()];
-                let add = pick_kernel!(fn(&[T], &[T], &mut [T]); add_slices::<T>, |x, y, o| {
-                    // SAFETY: chosen only where the CPU has the features the function was compiled for.
-                    unsafe { add_slices_avx512(x, y, o) }
-                });
+                // SAFETY (the AVX2 and AVX-512 builds): chosen only where the CPU has the features they
+                // were compiled for.
+                let add = pick_kernel!(fn(&[T], &[T], &mut [T]); add_slices::<T>,
+                    |x, y, o| unsafe { add_slices_avx2(x, y, o) },
+                    |x, y, o| unsafe { add_slices_avx512(x, y, o) });
                 const BLOCK: usize = 1 << 16;
                 out.par_chunks_mut(BLOCK)
                     .zip(xa.par_chunks(BLOCK).zip(xb.par_chunks(BLOCK)))
@@ -171,6 +184,13 @@ fn silu_mul_rows<T: Elem>(gu: &[T], out: &mut [T], inter: usize) {
     }
 }
 
+/// The portable [`silu_mul_rows`] compiled for AVX2 with FMA (the same results: no fused operation is written).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn silu_mul_rows_avx2<T: Elem>(gu: &[T], out: &mut [T], inter: usize) {
+    silu_mul_rows(gu, out, inter)
+}
+
 /// [`silu_mul_rows`] with AVX-512 intrinsics: the exponential with fused multiply-adds, one division for the
 /// sigmoid of either sign, the activation rounded to the model dtype before the product as the reference does.
 ///
@@ -241,24 +261,24 @@ pub fn silu_mul(gu: &Tensor, inter: usize) -> Option<Result<Tensor>> {
             Tensor::from_vec(out, dims, &Device::Cpu)
         })
     }
-    // SAFETY (the AVX-512 kernels): chosen only where the CPU has AVX-512F; `go` passes whole rows of the
-    // fused product and of the output.
+    // SAFETY (the AVX2 and AVX-512 kernels): chosen only where the CPU has AVX2 and FMA, AVX-512F; `go`
+    // passes whole rows of the fused product and of the output.
     match gu.dtype() {
         DType::F32 => go::<f32>(
             gu,
             inter,
             &dims,
-            pick_kernel!(SiluRows<f32>; silu_mul_rows::<f32>, |s, o, n| unsafe {
-                silu_mul_rows_avx512(s, o, n)
-            }),
+            pick_kernel!(SiluRows<f32>; silu_mul_rows::<f32>,
+                |s, o, n| unsafe { silu_mul_rows_avx2(s, o, n) },
+                |s, o, n| unsafe { silu_mul_rows_avx512(s, o, n) }),
         ),
         DType::BF16 => go::<half::bf16>(
             gu,
             inter,
             &dims,
-            pick_kernel!(SiluRows<half::bf16>; silu_mul_rows::<half::bf16>, |s, o, n| unsafe {
-                silu_mul_rows_avx512(s, o, n)
-            }),
+            pick_kernel!(SiluRows<half::bf16>; silu_mul_rows::<half::bf16>,
+                |s, o, n| unsafe { silu_mul_rows_avx2(s, o, n) },
+                |s, o, n| unsafe { silu_mul_rows_avx512(s, o, n) }),
         ),
         DType::F16 => go::<half::f16>(gu, inter, &dims, silu_mul_rows::<half::f16>),
         _ => None,
@@ -285,6 +305,19 @@ fn rotary_token<T: Elem>(row: &[T], ct: &[f32], st: &[f32], qo: &mut [T], ko: &m
             }
         }
     }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn rotary_token_avx2<T: Elem>(
+    row: &[T],
+    ct: &[f32],
+    st: &[f32],
+    qo: &mut [T],
+    ko: &mut [T],
+    h: usize,
+) {
+    rotary_token(row, ct, st, qo, ko, h)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -326,11 +359,11 @@ pub fn rotary_qk(qkv: &Tensor, cos: &Tensor, sin: &Tensor) -> Option<Result<(Ten
                     let half = d / 2;
                     let mut q: Vec<T> = vec![T::from_f(0.0); n * h * d];
                     let mut k: Vec<T> = vec![T::from_f(0.0); n * h * d];
-                    let token: RotaryToken<T> =
-                        pick_kernel!(RotaryToken<T>; rotary_token::<T>, |x, c, s, q, k, h| {
-                            // SAFETY: chosen only where the CPU has the features the function was compiled for.
-                            unsafe { rotary_token_avx512(x, c, s, q, k, h) }
-                        });
+                    // SAFETY (the AVX2 and AVX-512 builds): chosen only where the CPU has the features
+                    // they were compiled for.
+                    let token: RotaryToken<T> = pick_kernel!(RotaryToken<T>; rotary_token::<T>,
+                        |x, c, s, q, k, h| unsafe { rotary_token_avx2(x, c, s, q, k, h) },
+                        |x, c, s, q, k, h| unsafe { rotary_token_avx512(x, c, s, q, k, h) });
                     q.par_chunks_mut(h * d)
                         .zip(k.par_chunks_mut(h * d))
                         .enumerate()
@@ -494,14 +527,12 @@ mod tests {
         );
     }
 
-    /// The portable builds of the row kernels give the same bits as the AVX-512 builds the public functions take
-    /// on this CPU (the compiler never contracts into fused multiply-adds, so vectorising changes nothing).
+    /// The portable builds of the row kernels give the same bits as the AVX2 and AVX-512 builds the public
+    /// functions take on this CPU (the compiler never contracts into fused multiply-adds, so vectorising
+    /// changes nothing); the SiLU·up kernel's AVX2 build too (its AVX-512 one is hand-written: below).
     #[test]
     #[cfg(target_arch = "x86_64")]
-    fn portable_and_avx512_builds_agree_bit_for_bit() {
-        if !has_avx512() {
-            return;
-        }
+    fn portable_and_vector_builds_agree_bit_for_bit() {
         let bits = |v: &[half::bf16]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         let vals = |n: usize, seed: u64| -> Vec<half::bf16> {
             rand(&[n], seed)
@@ -510,29 +541,53 @@ mod tests {
                 .to_vec1()
                 .unwrap()
         };
-        let (x, w) = (vals(1283, 1), vals(1283, 2));
-        let (mut a, mut b) = (x.clone(), x.clone());
-        rms_row(&x, &w, &mut a, 1e-6);
-        unsafe { rms_row_avx512(&x, &w, &mut b, 1e-6) };
-        assert_eq!(bits(&a), bits(&b));
-        let y = vals(1283, 3);
-        add_slices(&x, &y, &mut a);
-        unsafe { add_slices_avx512(&x, &y, &mut b) };
-        assert_eq!(bits(&a), bits(&b));
-        let (h, d) = (3, 10);
-        let row = vals(3 * h * d, 4);
-        let ang: Vec<f32> = (0..d / 2).map(|i| i as f32 * 0.37).collect();
-        let (c, s): (Vec<f32>, Vec<f32>) = ang.iter().map(|a| (a.cos(), a.sin())).unzip();
-        let z = half::bf16::ZERO;
-        let (mut q1, mut k1, mut q2, mut k2) = (
-            vec![z; h * d],
-            vec![z; h * d],
-            vec![z; h * d],
-            vec![z; h * d],
-        );
-        rotary_token(&row, &c, &s, &mut q1, &mut k1, h);
-        unsafe { rotary_token_avx512(&row, &c, &s, &mut q2, &mut k2, h) };
-        assert_eq!((bits(&q1), bits(&k1)), (bits(&q2), bits(&k2)));
+        type Rms = unsafe fn(&[half::bf16], &[half::bf16], &mut [half::bf16], f32);
+        type Add = unsafe fn(&[half::bf16], &[half::bf16], &mut [half::bf16]);
+        type Rot =
+            unsafe fn(&[half::bf16], &[f32], &[f32], &mut [half::bf16], &mut [half::bf16], usize);
+        let mut builds: Vec<(&str, Rms, Add, Rot)> = vec![];
+        if crate::kernels::has_avx2_fma() {
+            builds.push(("AVX2", rms_row_avx2, add_slices_avx2, rotary_token_avx2));
+            let gu = vals(2 * 1283, 5);
+            let z = half::bf16::ZERO;
+            let (mut a, mut b) = (vec![z; 1283], vec![z; 1283]);
+            silu_mul_rows(&gu, &mut a, 1283);
+            unsafe { silu_mul_rows_avx2(&gu, &mut b, 1283) };
+            assert_eq!(bits(&a), bits(&b), "SiLU·up, AVX2");
+        }
+        if has_avx512() {
+            builds.push((
+                "AVX-512",
+                rms_row_avx512,
+                add_slices_avx512,
+                rotary_token_avx512,
+            ));
+        }
+        for (name, rms, add, rot) in builds {
+            let (x, w) = (vals(1283, 1), vals(1283, 2));
+            let (mut a, mut b) = (x.clone(), x.clone());
+            rms_row(&x, &w, &mut a, 1e-6);
+            unsafe { rms(&x, &w, &mut b, 1e-6) };
+            assert_eq!(bits(&a), bits(&b), "{name}");
+            let y = vals(1283, 3);
+            add_slices(&x, &y, &mut a);
+            unsafe { add(&x, &y, &mut b) };
+            assert_eq!(bits(&a), bits(&b), "{name}");
+            let (h, d) = (3, 10);
+            let row = vals(3 * h * d, 4);
+            let ang: Vec<f32> = (0..d / 2).map(|i| i as f32 * 0.37).collect();
+            let (c, s): (Vec<f32>, Vec<f32>) = ang.iter().map(|a| (a.cos(), a.sin())).unzip();
+            let z = half::bf16::ZERO;
+            let (mut q1, mut k1, mut q2, mut k2) = (
+                vec![z; h * d],
+                vec![z; h * d],
+                vec![z; h * d],
+                vec![z; h * d],
+            );
+            rotary_token(&row, &c, &s, &mut q1, &mut k1, h);
+            unsafe { rot(&row, &c, &s, &mut q2, &mut k2, h) };
+            assert_eq!((bits(&q1), bits(&k1)), (bits(&q2), bits(&k2)), "{name}");
+        }
     }
 
     /// The AVX-512 SiLU·up kernel against the portable loop, over magnitudes from 0 to 100 of both signs: f32
