@@ -1,5 +1,5 @@
 //! The CPU kernels' shared pieces, below both `model` and `backend`: the element types they compute in
-//! ([`Elem`]), the run-time choice between portable and AVX-512 builds ([`pick_kernel!`], [`has_avx512`]), the
+//! ([`Elem`]), the run-time choice between portable, AVX2 and AVX-512 builds ([`pick_kernel!`], [`has_avx512`]), the
 //! exponential ([`exp`]), and widening half-precision tensors to f32 ([`widen`]). Device and kernel choices
 //! live here and in `backend`; the model files only call them.
 
