@@ -60,8 +60,8 @@ impl Products {
     /// unquantized where the norm has outlier gains (any [`ExactInputs`]). Those gains make q and k large
     /// along a few channels, so the softmax over their products is sharp and multiplies every error of q and
     /// k, and int8's (several times bf16's, in the other channels) then changes which keys win; keeping this
-    /// one product unquantized is what brought int8 to the bf16 yardstick on such a checkpoint (measured:
-    /// docs/performance.md, int8). Without such gains it stays int8.
+    /// one product unquantized is what brought int8's greedy tokens to the bf16 yardstick's on such a
+    /// checkpoint (measured: docs/performance.md, int8). Without such gains it stays int8.
     pub fn attention_input(self, norm: &RmsNorm) -> Result<Self> {
         let products = self.reading(norm, 1)?;
         if products.quantize == Quantize::Int8 && !products.exact_inputs.is_empty() {
