@@ -11,7 +11,7 @@
 //! to a perturbation of that size, the yardstick for the int8 figures (on candle where oneDNN has no bf16
 //! products on this CPU).
 //! `--reference FILE` reads the unquantized run from FILE, or runs it and writes it there when FILE does not
-//! exist: several comparisons against one reference run it once.
+//! exist: several comparisons against one reference run it once (a FILE holds one model, image and --steps).
 //! The two models are loaded one after the other (never both in memory).
 
 use candle_core::{DType, Tensor};
@@ -144,8 +144,20 @@ impl Run {
 
     fn read(path: &std::path::Path) -> Self {
         let b = std::fs::read(path).unwrap();
-        let word = |i: usize| u32::from_le_bytes(b[i * 4..i * 4 + 4].try_into().unwrap());
+        let short = || {
+            format!(
+                "{} is not a reference written by this bench",
+                path.display()
+            )
+        };
+        let word = |i: usize| {
+            let w = b
+                .get(i * 4..i * 4 + 4)
+                .unwrap_or_else(|| panic!("{}", short()));
+            u32::from_le_bytes(w.try_into().unwrap())
+        };
         let (n, vocab) = (word(0) as usize, word(1) as usize);
+        assert!(b.len() >= (2 + n + n * vocab) * 4, "{}", short());
         let tokens = (0..n).map(|i| word(2 + i)).collect();
         let logits = (0..n)
             .map(|r| {
