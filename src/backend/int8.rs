@@ -490,12 +490,7 @@ impl Int8Linear {
     pub fn implementation(&self, rows: usize) -> String {
         match &self.products {
             Products::OneDnn { products, .. } => {
-                let epi = Int8Epilogue {
-                    dst: DType::F32,
-                    bias: self.bias.is_some(),
-                    prefilled: false,
-                    gelu: self.gelu,
-                };
+                let epi = self.epilogue_with(DType::F32, false);
                 if rows > DOT_MAX_ROWS && products.epilogue_in_kernel() && products.supports(epi) {
                     products
                         .scaled_implementation(rows, epi)
@@ -606,10 +601,15 @@ impl Int8Linear {
 
     /// What oneDNN's epilogue does for this layer on activations of type `E` prepared as `a`.
     fn epilogue<E: Elem>(&self, a: &Prepared) -> Int8Epilogue {
+        self.epilogue_with(E::DTYPE, !a.outside.is_empty())
+    }
+
+    /// This layer's epilogue writing `dst`, with the f32 channels' share `prefilled` in the output or not.
+    fn epilogue_with(&self, dst: DType, prefilled: bool) -> Int8Epilogue {
         Int8Epilogue {
-            dst: E::DTYPE,
+            dst,
             bias: self.bias.is_some(),
-            prefilled: !a.outside.is_empty(),
+            prefilled,
             gelu: self.gelu,
         }
     }

@@ -107,19 +107,35 @@ macro_rules! pick_kernel {
 }
 pub(crate) use pick_kernel;
 
-/// Runs `f` on the contiguous CPU data of `t` as `T` (the storage stays locked for reading meanwhile).
+/// Runs `f` on the contiguous CPU data of `t` as `T` (the storage stays locked for reading meanwhile); None
+/// where `t` is not contiguous, not on the CPU or not of type `T`, for callers that then take another path.
+pub(crate) fn try_with_cpu_slice<T: candle_core::WithDType, R>(
+    t: &Tensor,
+    f: impl FnOnce(&[T]) -> Result<R>,
+) -> Option<Result<R>> {
+    let (storage, layout) = t.storage_and_layout();
+    let (a, b) = layout.contiguous_offsets()?;
+    let Storage::Cpu(cpu) = &*storage else {
+        return None;
+    };
+    let slice: &[T] = T::cpu_storage_as_slice(cpu).ok()?;
+    Some(f(&slice[a..b]))
+}
+
+/// [`try_with_cpu_slice`] for callers that have no other path: anything else is an error.
 pub(crate) fn with_cpu_slice<T: candle_core::WithDType, R>(
     t: &Tensor,
     f: impl FnOnce(&[T]) -> Result<R>,
 ) -> Result<R> {
-    let (storage, layout) = t.storage_and_layout();
-    let Some((a, b)) = layout.contiguous_offsets() else {
-        candle_core::bail!("widening needs contiguous tensors");
-    };
-    let Storage::Cpu(cpu) = &*storage else {
-        candle_core::bail!("widening runs on the CPU");
-    };
-    f(&T::cpu_storage_as_slice(cpu)?[a..b])
+    try_with_cpu_slice(t, f).unwrap_or_else(|| {
+        candle_core::bail!(
+            "this kernel reads contiguous {:?} data on the CPU, not a {:?} tensor on {:?} (contiguous: {})",
+            T::DTYPE,
+            t.dtype(),
+            t.device().location(),
+            t.is_contiguous()
+        )
+    })
 }
 
 /// A bf16 or f16 tensor widened to a contiguous f32 one, in parallel (exact: every half value is an f32).

@@ -6,7 +6,7 @@
 
 use crate::kernels::exp::exp_nonpositive;
 use crate::kernels::{pick_kernel, Elem};
-use candle_core::{DType, Device, Result, Storage, Tensor};
+use candle_core::{DType, Device, Result, Tensor};
 use rayon::prelude::*;
 
 /// The contiguous CPU data of `t` as `T`, or None (other devices and layouts, and the device path, use the
@@ -15,13 +15,7 @@ fn with_slice<T: Elem, R>(t: &Tensor, f: impl FnOnce(&[T]) -> Result<R>) -> Opti
     if crate::backend::device::device_path(t.device()) {
         return None;
     }
-    let (storage, layout) = t.storage_and_layout();
-    let (a, b) = layout.contiguous_offsets()?;
-    let Storage::Cpu(cpu) = &*storage else {
-        return None;
-    };
-    let slice: &[T] = T::cpu_storage_as_slice(cpu).ok()?;
-    Some(f(&slice[a..b]))
+    crate::kernels::try_with_cpu_slice(t, f)
 }
 
 /// One row of RMSNorm in transformers' order: normalise in f32, cast to the input dtype, then multiply by the
