@@ -20,7 +20,7 @@
 use super::onednn::{Int8Epilogue, Int8Products, Int8Scales, OneDnn};
 use super::widening::{rows_from_channels, DOT_MAX_ROWS, TILE_ELEMENTS};
 use super::Backend;
-use crate::kernels::{pick_kernel, with_cpu_slice, Elem};
+use crate::kernels::{pick_kernel, vector_builds, with_cpu_slice, Elem};
 use candle_core::{DType, Device, Result, Storage, Tensor, WithDType};
 use rayon::prelude::*;
 
@@ -161,29 +161,8 @@ fn quantize_row<E: Elem, Q: QuantizedActivation>(
 /// [`quantize_row`] into u8.
 type QuantizeRow<E> = fn(&[E], &[f32], f32, i32, &mut [u8]) -> f32;
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn quantize_row_avx2<E: Elem>(
-    r: &[E],
-    keep: &[f32],
-    max: f32,
-    zero: i32,
-    o: &mut [u8],
-) -> f32 {
-    quantize_row(r, keep, max, zero, o)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn quantize_row_avx512<E: Elem>(
-    r: &[E],
-    keep: &[f32],
-    max: f32,
-    zero: i32,
-    o: &mut [u8],
-) -> f32 {
-    quantize_row(r, keep, max, zero, o)
-}
+vector_builds!(quantize_row => quantize_row_avx2, quantize_row_avx512;
+    <E: Elem>(r: &[E], keep: &[f32], max: f32, zero: i32, o: &mut [u8]) -> f32);
 
 /// Every row of `x` (`[rows, k]`) quantized by [`quantize_row`] to |q| ≤ `act_max`, shifted by `act_max + 1`
 /// into u8 (oneDNN's `u8·s8`), in parallel; with each row's scale. Built again for AVX2 and AVX-512: the
@@ -235,27 +214,8 @@ struct DequantizeArgs<'a> {
 
 type DequantizeRow<E> = fn(&mut [std::mem::MaybeUninit<E>], &[i32], DequantizeArgs, f32);
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn dequantize_row_avx2<E: Elem>(
-    o: &mut [std::mem::MaybeUninit<E>],
-    sums: &[i32],
-    a: DequantizeArgs,
-    rs: f32,
-) {
-    dequantize_row(o, sums, a, rs)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn dequantize_row_avx512<E: Elem>(
-    o: &mut [std::mem::MaybeUninit<E>],
-    sums: &[i32],
-    a: DequantizeArgs,
-    rs: f32,
-) {
-    dequantize_row(o, sums, a, rs)
-}
+vector_builds!(dequantize_row => dequantize_row_avx2, dequantize_row_avx512;
+    <E: Elem>(o: &mut [std::mem::MaybeUninit<E>], sums: &[i32], a: DequantizeArgs, rs: f32));
 
 /// Each channel's largest magnitude so far (`m`) raised by one row `r`.
 #[inline(always)]
@@ -265,17 +225,7 @@ fn column_max<E: Elem>(m: &mut [f32], r: &[E]) {
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn column_max_avx2<E: Elem>(m: &mut [f32], r: &[E]) {
-    column_max(m, r)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn column_max_avx512<E: Elem>(m: &mut [f32], r: &[E]) {
-    column_max(m, r)
-}
+vector_builds!(column_max => column_max_avx2, column_max_avx512; <E: Elem>(m: &mut [f32], r: &[E]));
 
 /// The integer types activations are quantized to.
 trait QuantizedActivation: Copy + Send {

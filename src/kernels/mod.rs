@@ -80,17 +80,9 @@ pub(crate) fn has_avx2_fma() -> bool {
 /// `$portable`, as a `$kernel` fn pointer: the run-time choice of every element-wise kernel, made once per
 /// call. Off x86-64 only `$portable` is compiled.
 macro_rules! pick_kernel {
-    ($kernel:ty; $portable:expr, $avx512:expr) => {{
-        #[cfg(target_arch = "x86_64")]
-        let kernel: $kernel = if $crate::kernels::has_avx512() {
-            $avx512
-        } else {
-            $portable
-        };
-        #[cfg(not(target_arch = "x86_64"))]
-        let kernel: $kernel = $portable;
-        kernel
-    }};
+    ($kernel:ty; $portable:expr, $avx512:expr) => {
+        $crate::kernels::pick_kernel!($kernel; $portable, $portable, $avx512)
+    };
     ($kernel:ty; $portable:expr, $avx2:expr, $avx512:expr) => {{
         #[cfg(target_arch = "x86_64")]
         let kernel: $kernel = if $crate::kernels::has_avx512() {
@@ -106,6 +98,27 @@ macro_rules! pick_kernel {
     }};
 }
 pub(crate) use pick_kernel;
+
+/// `$avx2` and `$avx512`: the `#[inline(always)]` loop `$portable` compiled again for AVX2 with FMA and for
+/// AVX-512F (x86-64 only), for [`pick_kernel!`] to choose from. Unsafe to call where the CPU lacks those
+/// features.
+macro_rules! vector_builds {
+    ($portable:ident => $avx2:ident, $avx512:ident;
+     <$($g:ident: $bound:path),*>($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)?) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn $avx2<$($g: $bound),*>($($arg: $ty),*) $(-> $ret)? {
+            $portable($($arg),*)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx512f,avx2,fma")]
+        unsafe fn $avx512<$($g: $bound),*>($($arg: $ty),*) $(-> $ret)? {
+            $portable($($arg),*)
+        }
+    };
+}
+pub(crate) use vector_builds;
 
 /// Runs `f` on the contiguous CPU data of `t` as `T` (the storage stays locked for reading meanwhile); None
 /// where `t` is not contiguous, not on the CPU or not of type `T`, for callers that then take another path.

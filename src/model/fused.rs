@@ -5,7 +5,7 @@
 //! window block in bf16. These kernels read and write each element once.
 
 use crate::kernels::exp::exp_nonpositive;
-use crate::kernels::{pick_kernel, Elem};
+use crate::kernels::{pick_kernel, vector_builds, Elem};
 use candle_core::{DType, Device, Result, Tensor};
 use rayon::prelude::*;
 
@@ -41,17 +41,8 @@ fn rms_row<T: Elem>(r: &[T], w: &[T], o: &mut [T], eps: f32) {
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn rms_row_avx2<T: Elem>(r: &[T], w: &[T], o: &mut [T], eps: f32) {
-    rms_row(r, w, o, eps)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn rms_row_avx512<T: Elem>(r: &[T], w: &[T], o: &mut [T], eps: f32) {
-    rms_row(r, w, o, eps)
-}
+vector_builds!(rms_row => rms_row_avx2, rms_row_avx512;
+    <T: Elem>(r: &[T], w: &[T], o: &mut [T], eps: f32));
 
 fn rms_rows<T: Elem>(x: &[T], w: &[T], n: usize, eps: f32, dims: &[usize]) -> Result<Tensor> {
     let mut out: Vec<T> = vec![T::from_f(0.0); x.len()];
@@ -72,17 +63,7 @@ fn add_slices<T: Elem>(a: &[T], b: &[T], o: &mut [T]) {
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn add_slices_avx2<T: Elem>(a: &[T], b: &[T], o: &mut [T]) {
-    add_slices(a, b, o)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn add_slices_avx512<T: Elem>(a: &[T], b: &[T], o: &mut [T]) {
-    add_slices(a, b, o)
-}
+vector_builds!(add_slices => add_slices_avx2, add_slices_avx512; <T: Elem>(a: &[T], b: &[T], o: &mut [T]));
 
 /// `a + b` for two contiguous CPU tensors of one shape and dtype, computed in f32 and rounded once to their
 /// dtype (what candle's and torch's bf16 add give), in one vectorised pass: the residual adds of every block.
@@ -301,31 +282,8 @@ fn rotary_token<T: Elem>(row: &[T], ct: &[f32], st: &[f32], qo: &mut [T], ko: &m
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn rotary_token_avx2<T: Elem>(
-    row: &[T],
-    ct: &[f32],
-    st: &[f32],
-    qo: &mut [T],
-    ko: &mut [T],
-    h: usize,
-) {
-    rotary_token(row, ct, st, qo, ko, h)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn rotary_token_avx512<T: Elem>(
-    row: &[T],
-    ct: &[f32],
-    st: &[f32],
-    qo: &mut [T],
-    ko: &mut [T],
-    h: usize,
-) {
-    rotary_token(row, ct, st, qo, ko, h)
-}
+vector_builds!(rotary_token => rotary_token_avx2, rotary_token_avx512;
+    <T: Elem>(row: &[T], ct: &[f32], st: &[f32], qo: &mut [T], ko: &mut [T], h: usize));
 
 /// Rotate-half rotary (spec §3.2) of the q and k parts of a vision `qkv` product `[N, 3, H, D]`, computed in f32
 /// from `cos`/`sin` `[N, D/2]` (f32) and written once in `qkv`'s dtype as two `[N, H, D]` tensors: the reference
