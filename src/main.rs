@@ -108,9 +108,18 @@ struct ServeArgs {
     host: String,
     #[arg(long, env = "GTA1_PORT", default_value_t = 8000)]
     port: u16,
-    /// Require `Authorization: Bearer <key>` on the API endpoints.
+    /// Require `Authorization: Bearer <key>` on the API endpoints and /metrics (GTA1_API_KEY keeps it out
+    /// of `ps`).
     #[arg(long, env = "GTA1_API_KEY")]
     api_key: Option<String>,
+    /// A `Host` name this server answers to besides IP addresses and localhost (repeat it, or
+    /// comma-separate; `.example.com` for a domain and its subdomains; `*` for any): the guard against
+    /// DNS rebinding.
+    #[arg(long = "allowed-host", env = "GTA1_ALLOWED_HOSTS", value_delimiter = ',')]
+    allowed_hosts: Vec<String>,
+    /// Serve /metrics without the API key (for a scraper that cannot send one).
+    #[arg(long, env = "GTA1_PUBLIC_METRICS")]
+    public_metrics: bool,
     /// Requests admitted at once (queued + running); beyond it the server answers 429.
     #[arg(long, env = "GTA1_MAX_CONCURRENT_REQUESTS", default_value_t = 16, value_parser = within::<1, 65_536>)]
     max_concurrent_requests: usize,
@@ -477,6 +486,12 @@ fn serve(args: ServeArgs) -> CliResult<()> {
     use gta1::server::{media::MediaPolicy, AppState, ServerConfig};
     let compute = args.compute.resolve()?;
     let profile = pick_profile(args.profile.as_deref(), &args.model)?;
+    // The name the server is bound to is one it answers to.
+    let mut hosts = args.allowed_hosts.clone();
+    if args.host.parse::<std::net::IpAddr>().is_err() {
+        hosts.push(args.host.clone());
+    }
+    let allowed_hosts = gta1::server::guard::HostPolicy::from_flags(&hosts).map_err(usage)?;
     if args.max_concurrent_requests == 0 {
         return Err(usage("--max-concurrent-requests must be at least 1"));
     }
@@ -518,6 +533,8 @@ fn serve(args: ServeArgs) -> CliResult<()> {
         max_total_image_bytes: args.max_total_image_bytes,
         max_pixels_limit,
         ui: !args.no_ui && ui_from_env()?,
+        allowed_hosts,
+        public_metrics: args.public_metrics,
         media: MediaPolicy {
             allow_remote: args.allow_remote_images,
             allow_private_hosts: args.allow_private_image_hosts,

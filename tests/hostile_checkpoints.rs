@@ -5,6 +5,7 @@
 
 mod common;
 
+use common::server::*;
 use common::*;
 use serde_json::{json, Value};
 use std::os::unix::process::CommandExt;
@@ -428,8 +429,117 @@ fn a_tokenizer_normalizer_that_multiplies_text_is_refused_at_load() {
         v["normalizer"] =
             json!({"type": "Sequence", "normalizers": [grow.clone(), grow.clone(), grow]});
     });
-    assert_refused("normalizer", &ground(&dir, &[]), &["tokenizer", "memory"]);
+    assert_refused("normalizer", &ground(&dir, &[]), &["tokenizer", "Replace"]);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A rule the probe text never triggers (`Z`) is refused from the rule itself, before any request.
+#[test]
+fn a_normalizer_rule_the_probe_lacks_is_refused_from_the_rule() {
+    let dir = copy_fixture("tiny-scripted", "normalizer-z");
+    edit_json(&dir.join("tokenizer.json"), |v| {
+        v["normalizer"] =
+            json!({"type": "Replace", "pattern": {"String": "Z"}, "content": "y".repeat(200_000)});
+    });
+    assert_refused(
+        "normalizer Z",
+        &ground(&dir, &[]),
+        &["tokenizer", "Replace \"Z\"", "200000 bytes"],
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The load probe fails closed when SIGCHLD is ignored (children reaped by the kernel, `waitpid` gives
+/// ECHILD): an ignored disposition survives exec, so the shell's `trap '' CHLD` hands it to gta1.
+#[test]
+fn the_probe_fails_closed_with_sigchld_ignored() {
+    let dir = copy_fixture("tiny-scripted", "sigchld");
+    std::fs::write(
+        dir.join("chat_template.jinja"),
+        "{% set s = namespace(v='ab') %}{% for i in range(40) %}{% set s.v = s.v ~ s.v %}{% endfor %}{{ s.v|length }}",
+    )
+    .unwrap();
+    let image = fixtures().join("image_a.png");
+    let script = format!(
+        "trap '' CHLD; exec {} ground --profile gta1-7b --max-new-tokens 4 --model {} --image {} 'click save'",
+        env!("CARGO_BIN_EXE_gta1"),
+        dir.display(),
+        image.display()
+    );
+    let start = Instant::now();
+    let out = Command::new("sh")
+        .args(["-c", &script])
+        .env("RUST_LOG", "warn")
+        .output()
+        .unwrap();
+    let o = Outcome {
+        code: out.status.code(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+        elapsed: start.elapsed(),
+    };
+    assert_refused("sigchld ignored", &o, &["chat template", "memory"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Operator chains under the 4 MiB template cap used to overflow the stack while compiling (exit 134):
+/// refused by the tag-length check, naming the line; a long but legal chain still compiles.
+#[test]
+fn deep_operator_chains_are_refused_not_a_stack_overflow() {
+    for (tag, body) in [
+        ("concat", "1 ~ ".repeat(500_000)),
+        ("attrs", "x".to_string() + &".a".repeat(1_000_000)),
+        ("filters", "1".to_string() + &"|abs".repeat(500_000)),
+    ] {
+        let dir = copy_fixture("tiny-scripted", &format!("chain-{tag}"));
+        let template = format!("hello\n{{{{ {body} 1 }}}}");
+        std::fs::write(dir.join("chat_template.jinja"), template).unwrap();
+        let o = ground(&dir, &[]);
+        assert_refused(tag, &o, &["chat template", "line 2", "tokens"]);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+/// The template of `tiny-scripted` with a bomb in front that only `trigger` (a Jinja condition on `text`,
+/// each message's content) sets off.
+fn template_with_bomb(dir: &Path, trigger: &str) {
+    let own = std::fs::read_to_string(dir.join("chat_template.jinja")).unwrap();
+    let bomb = format!(
+        "{{% for m in messages %}}{{% set text = m.content|string %}}{{% if {trigger} %}}{{% set s = namespace(v='ab') %}}\
+         {{% for i in range(40) %}}{{% set s.v = s.v ~ s.v %}}{{% endfor %}}{{{{ s.v|length }}}}{{% endif %}}{{% endfor %}}"
+    );
+    std::fs::write(dir.join("chat_template.jinja"), bomb + &own).unwrap();
+}
+
+/// A template that explodes only on long or particular user text passes the load probe; the request that
+/// sets it off gets a 500 naming the chat template, and the server goes on serving the others.
+#[test]
+fn a_template_bomb_in_a_request_costs_that_request_not_the_server() {
+    for (tag, trigger, text) in [
+        ("long", "text|length > 300000", "x".repeat(1 << 20)),
+        ("word", "'KABOOM' in text", "click KABOOM now".to_string()),
+    ] {
+        let dir = copy_fixture("tiny-scripted", &format!("bomb-{tag}"));
+        template_with_bomb(&dir, trigger);
+        let s = Server::start_model(dir.to_str().unwrap(), &["--max-body-bytes", "8000000"]);
+        let ok = gta1_request(&image_a());
+        let (status, body) = s.post("/v1/chat/completions", &ok);
+        assert_eq!(status, 200, "{tag}: {body}");
+        let mut bad = ok.clone();
+        bad["messages"][1]["content"][0]["text"] = json!(text);
+        let start = Instant::now();
+        let (status, body) = s.post("/v1/chat/completions", &bad);
+        assert_eq!(status, 500, "{tag}: {body}");
+        let msg = body["error"]["message"].as_str().unwrap();
+        assert!(msg.contains("chat template") && msg.contains("memory"), "{tag}: {msg}");
+        assert!(start.elapsed() < Duration::from_secs(30), "{tag}: {:?}", start.elapsed());
+        // Alive, and a fresh sandbox renders the next request.
+        for _ in 0..2 {
+            let (status, body) = s.post("/v1/chat/completions", &ok);
+            assert_eq!(status, 200, "{tag} after the bomb: {body}");
+        }
+        drop(s);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
 
 #[test]

@@ -19,7 +19,7 @@ use dataset::{Dataset, Sample};
 use report::SampleResult;
 use score::{judge, Target, Verdict};
 use std::collections::{BTreeMap, HashMap, HashSet};
-use std::io::Write;
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -125,6 +125,23 @@ pub fn read_results(path: &Path) -> Vec<SampleResult> {
         .collect()
 }
 
+/// Largest answer body read from a remote endpoint.
+const MAX_ANSWER_BYTES: u64 = 4 << 20;
+/// Bytes of a raw answer (or error) kept in the results and reports; the rest is cut, saying how much.
+const MAX_RAW_BYTES: usize = 4096;
+
+/// `raw` cut to [`MAX_RAW_BYTES`] at a character boundary, saying how much was cut.
+fn capped(raw: String) -> String {
+    if raw.len() <= MAX_RAW_BYTES {
+        return raw;
+    }
+    let mut end = MAX_RAW_BYTES;
+    while !raw.is_char_boundary(end) {
+        end -= 1;
+    }
+    format!("{}… [{} more bytes cut]", &raw[..end], raw.len() - end)
+}
+
 fn record(
     sample: &Sample,
     raw: String,
@@ -133,6 +150,22 @@ fn record(
     error: Option<String>,
 ) -> SampleResult {
     let rules = sample.rules;
+    let raw = capped(raw);
+    let error = error.map(capped);
+    // A point that overflowed (±inf, NaN) is no point: the sample is a miss with its raw answer, kept in
+    // every report (JSON has no infinity, so such a line would not read back).
+    let point = point.filter(|p| {
+        [
+            p.parsed.x,
+            p.parsed.y,
+            p.point.native.x,
+            p.point.native.y,
+            p.point.resized.x,
+            p.point.resized.y,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
+    });
     let native = point.map(|p| {
         let (px, py) = (p.parsed.x, p.parsed.y);
         if rules.relative_if_unit && (0.0..=1.0).contains(&px) && (0.0..=1.0).contains(&py) {
@@ -430,7 +463,7 @@ pub fn run(ds: &Dataset, backend: Predictor, opts: &BenchOptions) -> Result<repo
             &order,
             &opts.out.join("gallery"),
             opts.gallery_all,
-        )?
+        )
     } else {
         Default::default()
     };
@@ -599,9 +632,19 @@ fn remote_sample(
         }
         match req.send_string(&body.to_string()) {
             Ok(r) => {
-                break r
-                    .into_json()
-                    .map_err(|e| format!("bad JSON from {endpoint}: {e}"))?
+                let mut text = Vec::new();
+                r.into_reader()
+                    .take(MAX_ANSWER_BYTES + 1)
+                    .read_to_end(&mut text)
+                    .map_err(|e| format!("reading the answer of {endpoint}: {e}"))?;
+                if text.len() as u64 > MAX_ANSWER_BYTES {
+                    return Err(format!(
+                        "{endpoint} answered with more than {MAX_ANSWER_BYTES} bytes: not an answer to a \
+                         grounding request"
+                    ));
+                }
+                break serde_json::from_slice(&text)
+                    .map_err(|e| format!("bad JSON from {endpoint}: {e}"))?;
             }
             Err(ureq::Error::Status(code, _))
                 if (code == 429 || code >= 500) && backoff < Duration::from_secs(30) =>
@@ -610,10 +653,12 @@ fn remote_sample(
                 backoff *= 2;
             }
             Err(ureq::Error::Status(code, r)) => {
-                return Err(format!(
-                    "{endpoint} answered {code}: {}",
-                    r.into_string().unwrap_or_default()
-                ))
+                let mut text = String::new();
+                let _ = r
+                    .into_reader()
+                    .take(MAX_RAW_BYTES as u64)
+                    .read_to_string(&mut text);
+                return Err(format!("{endpoint} answered {code}: {text}"));
             }
             // A dropped connection (a server that closed an idle keep-alive socket, restarted, or is
             // briefly unreachable) is retried with the same backoff; the sample fails only after it.
@@ -746,9 +791,12 @@ fn write_gallery(
     results: &[SampleResult],
     dir: &Path,
     all: bool,
-) -> Result<std::collections::BTreeSet<String>> {
+) -> std::collections::BTreeSet<String> {
     let mut written = std::collections::BTreeSet::new();
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    if let Err(e) = std::fs::create_dir_all(dir) {
+        tracing::warn!("no gallery: cannot create {}: {e}", dir.display());
+        return written;
+    }
     let by_id: HashMap<&str, &SampleResult> = results.iter().map(|r| (r.id.as_str(), r)).collect();
     for s in samples {
         let Some(r) = by_id.get(s.id.as_str()) else {
@@ -770,59 +818,99 @@ fn write_gallery(
         else {
             continue;
         };
-        let (w, h) = (img.width() as i64, img.height() as i64);
-        let mut put = |x: i64, y: i64, c: [u8; 3]| {
-            if x >= 0 && y >= 0 && x < w && y < h {
-                img.put_pixel(x as u32, y as u32, image::Rgb(c));
-            }
-        };
-        let green = [0, 200, 0];
-        match &s.target {
-            Target::Box { x1, y1, x2, y2 } => {
-                let (x1, y1, x2, y2) = (*x1 as i64, *y1 as i64, *x2 as i64, *y2 as i64);
-                for t in 0..3 {
-                    for x in x1..=x2 {
-                        put(x, y1 + t, green);
-                        put(x, y2 - t, green);
-                    }
-                    for y in y1..=y2 {
-                        put(x1 + t, y, green);
-                        put(x2 - t, y, green);
-                    }
-                }
-            }
-            Target::Polygon { points } => {
-                for i in 0..points.len() {
-                    let (a, b) = (points[i], points[(i + 1) % points.len()]);
-                    let steps = ((b.0 - a.0).abs().max((b.1 - a.1).abs()) as i64).max(1);
-                    for k in 0..=steps {
-                        let f = k as f64 / steps as f64;
-                        put(
-                            (a.0 + f * (b.0 - a.0)) as i64,
-                            (a.1 + f * (b.1 - a.1)) as i64,
-                            green,
-                        );
-                    }
-                }
-            }
-            Target::Refusal => {}
-        }
-        if let Some([x, y]) = r.prediction {
-            let (cx, cy) = (x.round() as i64, y.round() as i64);
-            for d in -15..=15 {
-                for t in -1..=1 {
-                    put(cx + d, cy + t, [255, 0, 0]);
-                    put(cx + t, cy + d, [255, 0, 0]);
-                }
-            }
-        }
+        draw_target(&mut img, &s.target, r.prediction);
         let name = report::gallery_name(&s.id);
         let p = dir.join(&name);
-        img.save(&p)
-            .map_err(|e| Error::Image(format!("cannot write {}: {e}", p.display())))?;
-        written.insert(name);
+        // One picture that cannot be written costs that picture, not the report.
+        match img.save(&p) {
+            Ok(()) => {
+                written.insert(name);
+            }
+            Err(e) => tracing::warn!("gallery: cannot write {}: {e}", p.display()),
+        }
     }
-    Ok(written)
+    written
+}
+
+/// The target (green) and the predicted point (red) on a sample's picture. Everything drawn is clipped to
+/// the picture first, so coordinates of any size (±1e15, infinity) cost nothing.
+fn draw_target(img: &mut image::RgbImage, target: &Target, prediction: Option<[f64; 2]>) {
+    let (w, h) = (img.width() as f64, img.height() as f64);
+    let green = [0, 200, 0];
+    let line = |img: &mut image::RgbImage, a: (f64, f64), b: (f64, f64), c: [u8; 3]| {
+        let Some((a, b)) = clip_segment(a, b, w, h) else {
+            return;
+        };
+        let steps = ((b.0 - a.0).abs().max((b.1 - a.1).abs()) as u64).max(1);
+        for k in 0..=steps {
+            let f = k as f64 / steps as f64;
+            let (x, y) = (a.0 + f * (b.0 - a.0), a.1 + f * (b.1 - a.1));
+            if x >= 0.0 && y >= 0.0 && x < w && y < h {
+                img.put_pixel(x as u32, y as u32, image::Rgb(c));
+            }
+        }
+    };
+    match target {
+        Target::Box { x1, y1, x2, y2 } => {
+            for t in 0..3 {
+                let t = t as f64;
+                let (l, r, top, bot) = (x1 + t, x2 - t, y1 + t, y2 - t);
+                line(img, (*x1, top), (*x2, top), green);
+                line(img, (*x1, bot), (*x2, bot), green);
+                line(img, (l, *y1), (l, *y2), green);
+                line(img, (r, *y1), (r, *y2), green);
+            }
+        }
+        Target::Polygon { points } => {
+            for i in 0..points.len() {
+                let (a, b) = (points[i], points[(i + 1) % points.len()]);
+                line(img, a, b, green);
+            }
+        }
+        Target::Refusal => {}
+    }
+    if let Some([x, y]) = prediction.filter(|p| p.iter().all(|v| v.is_finite())) {
+        for t in -1..=1 {
+            let t = t as f64;
+            line(img, (x - 15.0, y + t), (x + 15.0, y + t), [255, 0, 0]);
+            line(img, (x + t, y - 15.0), (x + t, y + 15.0), [255, 0, 0]);
+        }
+    }
+}
+
+/// The part of segment a–b inside `[-1, w] × [-1, h]` (Liang–Barsky), or `None` when none is or a
+/// coordinate is not a number.
+fn clip_segment(a: (f64, f64), b: (f64, f64), w: f64, h: f64) -> Option<((f64, f64), (f64, f64))> {
+    if ![a.0, a.1, b.0, b.1].iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (p, q) in [
+        (-dx, a.0 + 1.0),
+        (dx, w - a.0),
+        (-dy, a.1 + 1.0),
+        (dy, h - a.1),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else {
+            let r = q / p;
+            if p < 0.0 {
+                t0 = t0.max(r);
+            } else {
+                t1 = t1.min(r);
+            }
+        }
+    }
+    (t0 <= t1).then(|| {
+        (
+            (a.0 + t0 * dx, a.1 + t0 * dy),
+            (a.0 + t1 * dx, a.1 + t1 * dy),
+        )
+    })
 }
 
 #[cfg(test)]

@@ -326,14 +326,14 @@ fn markdown_tables(r: &Report) -> String {
 
 | {} |
 |",
-            t.title,
-            t.header.join(" | ")
+            md_cell(&t.title),
+            t.header.iter().map(|c| md_cell(c)).collect::<Vec<_>>().join(" | ")
         );
         md += &"---|".repeat(t.header.len());
         md += "
 ";
         for row in &t.rows {
-            let mut cells = row.cells.clone();
+            let mut cells: Vec<String> = row.cells.iter().map(|c| md_cell(c)).collect();
             if row.total {
                 cells[0] = format!("**{}**", cells[0]);
             }
@@ -353,10 +353,14 @@ fn markdown_tables(r: &Report) -> String {
     md
 }
 
-/// The file name `gta1 bench --gallery` gives a sample's drawing (inside `gallery/`).
+/// The file name `gta1 bench --gallery` gives a sample's drawing (inside `gallery/`): the id's letters,
+/// digits and `-` (others as `_`, at most 80), then 12 hex digits of its sha256, so ids that differ only in
+/// punctuation (`a/b`, `a_b`, `a.b`) get their own pictures and a long id a name the file system takes.
 pub fn gallery_name(id: &str) -> String {
+    use sha2::Digest;
     let name: String = id
         .chars()
+        .take(80)
         .map(|c| {
             if c.is_ascii_alphanumeric() || c == '-' {
                 c
@@ -365,7 +369,26 @@ pub fn gallery_name(id: &str) -> String {
             }
         })
         .collect();
-    format!("{name}.png")
+    let digest = sha2::Sha256::digest(id.as_bytes());
+    let hex: String = digest[..6].iter().map(|b| format!("{b:02x}")).collect();
+    format!("{name}-{hex}.png")
+}
+
+/// A table cell of report.md: `|` escaped, line breaks as spaces, HTML's `<`, `>`, `&` as entities
+/// (Markdown viewers render raw HTML).
+fn md_cell(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '|' => out.push_str("\\|"),
+            '\n' | '\r' => out.push(' '),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '&' => out.push_str("&amp;"),
+            c => out.push(c),
+        }
+    }
+    out
 }
 
 fn esc(s: &str) -> String {

@@ -7,9 +7,14 @@
 //! `etag: ../../x` header overwrote a file outside the cache; a sibling `../x` made a symlink outside) and has
 //! no read timeout, so gta1 downloads with its own small client and uses `hf-hub` only for where the cache
 //! and the token live: every id, revision, commit, etag and file name is checked before it becomes a path
-//! (one plain component, or for revisions plain components), every request has connect and read timeouts and
-//! a floor on the transfer rate, every file a size cap, a blob whose etag is a sha256 is verified against
-//! it, and a partial download is removed.
+//! (one plain component, or for revisions plain components); every request has a connect timeout, a
+//! deadline for its response headers, a timeout on each read and, from its start, a floor on the transfer
+//! rate; bodies are asked for and accepted only uncompressed; every file has a size cap and a shard must
+//! declare its size; a blob whose etag is a sha256 or a git sha1 is verified against it (a cached small
+//! file too, so a truncated one is fetched again); a pinned commit must be the one the hub answers; the
+//! listing is parsed into the few fields used, with a cap on its length; credentials in `HF_ENDPOINT` are
+//! never printed; cache folders that are symbolic links are not written through; and a partial or refused
+//! download is removed.
 
 use crate::error::{Error, Result};
 use crate::model::files::{self, Kind};
@@ -107,31 +112,39 @@ fn is_commit(s: &str) -> bool {
 #[derive(Debug, Clone)]
 pub struct HubLimits {
     pub connect: Duration,
-    /// Longest wait for any byte (headers or body).
+    /// From sending a request to the end of its response headers (a hub dripping headers is cut off).
+    pub headers: Duration,
+    /// Longest wait for any byte of a body.
     pub read: Duration,
-    /// Whole-request limit for the API call and the small files.
-    pub small_request: Duration,
-    /// After this long a transfer must average at least `min_rate` bytes per second (a hub that drips a byte
-    /// a second is cut off).
+    /// From a request's start, after this long its transfer must average at least `min_rate` bytes per
+    /// second (a hub that drips a byte a second is cut off).
     pub grace: Duration,
     pub min_rate: u64,
 }
 
 impl Default for HubLimits {
+    /// As `huggingface_hub` has them: 10 s to connect, to the first byte of an answer and between reads.
     fn default() -> Self {
         Self {
-            connect: Duration::from_secs(15),
-            read: Duration::from_secs(60),
-            small_request: Duration::from_secs(300),
+            connect: Duration::from_secs(10),
+            headers: Duration::from_secs(10),
+            read: Duration::from_secs(10),
             grace: Duration::from_secs(60),
             min_rate: 64 << 10,
         }
     }
 }
 
+/// Files a listing may name (the hub's own limit on a repository is of this order).
+const MAX_SIBLINGS: usize = 100_000;
+/// `tokenization_*.py` files fetched for a tiktoken tokenizer without an `auto_map` naming its module.
+const MAX_TOKENIZER_SOURCES: usize = 4;
+
 /// A hub endpoint and the cache it downloads into.
 pub struct Hub {
     pub endpoint: String,
+    /// `user:password@` of `HF_ENDPOINT`, removed from every message.
+    pub userinfo: Option<String>,
     pub token: Option<String>,
     /// `HF_HOME/hub` (or the default).
     pub cache: PathBuf,
@@ -171,10 +184,17 @@ impl Hub {
                         "GTA1_HUB_TIMEOUT {v:?} must be a number of seconds from 1 to 3600"
                     ))
                 })?;
+            limits.headers = Duration::from_secs_f64(secs);
             limits.read = Duration::from_secs_f64(secs);
             limits.grace = Duration::from_secs_f64(secs);
         }
+        let userinfo = url.as_ref().and_then(|u| {
+            let end = endpoint.find('@')?;
+            let start = endpoint.find("://")? + 3;
+            (!u.username().is_empty() || u.password().is_some()).then(|| endpoint[start..=end].to_string())
+        });
         Ok(Self {
+            userinfo,
             endpoint: endpoint.trim_end_matches('/').to_string(),
             token,
             cache: cache.path().clone(),
@@ -193,15 +213,72 @@ impl Hub {
             .build()
     }
 
-    /// A GET of `url` following `redirects`, with the whole-request limit unless it fetches a shard (shards are
-    /// held to the rate floor instead).
-    fn get(&self, url: &str, redirects: u32, kind: Kind) -> ureq::Request {
-        let req = self.agent(redirects).get(url);
-        if kind == Kind::Shard {
-            req
-        } else {
-            req.timeout(self.limits.small_request)
+    /// A GET of `url` following `redirects`, asking for the body as it is stored (no compression: a small
+    /// gzip body can inflate without bound).
+    fn get(&self, url: &str, redirects: u32) -> ureq::Request {
+        self.agent(redirects)
+            .get(url)
+            .set("Accept-Encoding", "identity")
+    }
+
+    /// `text` without the credentials of `HF_ENDPOINT`.
+    fn redact(&self, text: &str) -> String {
+        match &self.userinfo {
+            Some(u) => text.replace(u.as_str(), ""),
+            None => text.to_string(),
         }
+    }
+
+    /// Sends `req` and waits for its response headers at most `limits.headers`: ureq's timeouts are per read,
+    /// so a hub that drips its headers a byte at a time would hold the call forever. On the deadline the
+    /// call is left to its thread, which ends with the connection (the per-read timeout, or the hub); its
+    /// answer is dropped unread.
+    fn call(&self, req: ureq::Request) -> std::result::Result<ureq::Response, ureq::Error> {
+        let url = req.url().to_string();
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::Builder::new()
+            .name("gta1-hub".into())
+            .spawn(move || {
+                let _ = tx.send(req.call());
+            })
+            .map_err(|e| ureq::Error::from(std::io::Error::other(e)))?;
+        match rx.recv_timeout(self.limits.headers) {
+            Ok(r) => r,
+            Err(_) => Err(ureq::Error::from(std::io::Error::new(
+                std::io::ErrorKind::TimedOut,
+                format!(
+                    "{}: no complete answer within {:.0?} (GTA1_HUB_TIMEOUT sets this limit)",
+                    self.redact(&url),
+                    self.limits.headers
+                ),
+            ))),
+        }
+    }
+
+    /// Refuses a compressed body (asked for identity; decoding one would lift the size caps).
+    fn check_encoding(&self, r: &ureq::Response, name: &str) -> std::result::Result<(), Fetch> {
+        match r.header("content-encoding").map(str::trim) {
+            None | Some("") => Ok(()),
+            Some(e) if e.eq_ignore_ascii_case("identity") => Ok(()),
+            Some(e) => Err(Fetch::Refused(Error::Input(format!(
+                "the hub sent {name} with content-encoding {:?} though gta1 asked for it uncompressed: refused",
+                e.chars().take(40).collect::<String>()
+            )))),
+        }
+    }
+
+    /// Refuses to write through a cache folder that is a symbolic link (it could point anywhere).
+    fn check_not_linked(&self, dirs: &[&Path]) -> Result<()> {
+        for d in dirs {
+            if std::fs::symlink_metadata(d).is_ok_and(|m| m.file_type().is_symlink()) {
+                return Err(Error::Input(format!(
+                    "the hub cache folder {} is a symbolic link; gta1 does not write through one: remove it \
+                     (or point HF_HOME at a plain folder)",
+                    d.display()
+                )));
+            }
+        }
+        Ok(())
     }
 
     fn repo_dir(&self, id: &str) -> PathBuf {
@@ -216,6 +293,7 @@ impl Hub {
         let info = match self.info(id, revision) {
             Ok(info) => info,
             Err(Fetch::Unreachable(e)) => {
+                let e = self.redact(&e);
                 if let Some(dir) = cached_snapshot(&repo, revision) {
                     tracing::warn!(
                         "the hub is unreachable ({e}); using the cached snapshot {}",
@@ -227,11 +305,27 @@ impl Hub {
             }
             Err(Fetch::Refused(e)) => return Err(e),
         };
+        if is_commit(revision) && !revision.eq_ignore_ascii_case(&info.commit) {
+            return Err(Error::Input(format!(
+                "--revision {revision} pins a commit, but the hub answered {id} at commit {}: refused (a \
+                 mirror that serves another commit is not the checkpoint asked for)",
+                info.commit
+            )));
+        }
         let snap = repo.join("snapshots").join(&info.commit);
+        self.check_not_linked(&[
+            &repo,
+            &repo.join("blobs"),
+            &repo.join("snapshots"),
+            &snap,
+            &repo.join("refs"),
+        ])?;
         let fetch = |name: &str, kind: Kind| -> Result<()> {
             self.fetch(id, &info.commit, &repo, name, kind)
                 .map_err(|e| match e {
-                    Fetch::Unreachable(m) => offline(id, revision, &format!("{name}: {m}")),
+                    Fetch::Unreachable(m) => {
+                        offline(id, revision, &self.redact(&format!("{name}: {m}")))
+                    }
                     Fetch::Refused(e) => e,
                 })
         };
@@ -244,10 +338,10 @@ impl Hub {
                 fetch(f, kind)?;
             }
         }
-        // The tiktoken tokenizers' split pattern lives in a Python file whose name varies by checkpoint.
-        for f in &info.files {
-            if f.starts_with("tokenization_") && f.ends_with(".py") {
-                fetch(f, Kind::Source)?;
+        // A tiktoken tokenizer's split pattern lives in the Python module its `auto_map` names.
+        if has("tiktoken.model") {
+            for f in tokenizer_sources(&snap, &info.files)? {
+                fetch(&f, Kind::Source)?;
             }
         }
         if has(INDEX) {
@@ -271,47 +365,86 @@ impl Hub {
         Ok(snap)
     }
 
-    /// The revision's commit and file list (`/api/models/{id}/revision/{rev}`).
+    /// The revision's commit and file list (`/api/models/{id}/revision/{rev}`), read into those two fields
+    /// alone (the rest of the answer is skipped, not built), at most [`MAX_SIBLINGS`] names.
     fn info(&self, id: &str, revision: &str) -> std::result::Result<RepoInfo, Fetch> {
         let url = format!(
             "{}/api/models/{id}/revision/{}",
             self.endpoint,
             revision.replace('/', "%2F")
         );
-        let resp = self.send(self.get(&url, 5, Kind::Json))?;
-        let mut body = Vec::new();
-        resp.into_reader()
-            .take(Kind::Json.cap() + 1)
-            .read_to_end(&mut body)
-            .map_err(|e| Fetch::Unreachable(format!("reading {url}: {e}")))?;
+        let start = Instant::now();
+        let resp = self.send(self.get(&url, 5))?;
+        self.check_encoding(&resp, "the repository listing")?;
+        let cap = Kind::Json.cap();
+        let body = self.read_small(resp, "the repository listing", cap, start)?;
         let bad = |why: &str| {
             Fetch::Refused(Error::Input(format!(
                 "the hub's answer for {id}@{revision} is not usable: {why}"
             )))
         };
-        if body.len() as u64 > Kind::Json.cap() {
-            return Err(bad("larger than 64 MiB"));
-        }
-        let v: serde_json::Value = serde_json::from_slice(&body).map_err(|_| bad("not JSON"))?;
-        let commit = v
-            .get("sha")
-            .and_then(|s| s.as_str())
+        let listing: Listing = serde_json::from_slice(&body).map_err(|e| {
+            if e.to_string().contains("siblings") {
+                bad(&format!("it lists more than {MAX_SIBLINGS} files"))
+            } else {
+                bad("not JSON with a `sha`")
+            }
+        })?;
+        let commit = Some(listing.sha)
             .filter(|s| is_commit(s))
             .ok_or_else(|| bad("its `sha` is not a 40-character commit hash"))?
             .to_ascii_lowercase();
         // Names that are not plain are never fetched (gta1 needs only top-level files).
-        let files = v
-            .get("siblings")
-            .and_then(|s| s.as_array())
-            .map(|a| {
-                a.iter()
-                    .filter_map(|s| s.get("rfilename")?.as_str())
-                    .filter(|n| files::check_plain_name(n, "the hub").is_ok())
-                    .map(String::from)
-                    .collect()
-            })
-            .unwrap_or_default();
+        let files = listing
+            .siblings
+            .0
+            .into_iter()
+            .filter(|n| files::check_plain_name(n, "the hub").is_ok())
+            .collect();
         Ok(RepoInfo { commit, files })
+    }
+
+    /// Reads a body of at most `cap` bytes under the rate floor (from `start`).
+    fn read_small(
+        &self,
+        resp: ureq::Response,
+        what: &str,
+        cap: u64,
+        start: Instant,
+    ) -> std::result::Result<Vec<u8>, Fetch> {
+        let mut body = Vec::new();
+        let mut reader = resp.into_reader().take(cap + 1);
+        let mut buf = vec![0u8; 1 << 16];
+        loop {
+            let n = reader
+                .read(&mut buf)
+                .map_err(|e| Fetch::Unreachable(format!("reading {what}: {e}")))?;
+            if n == 0 {
+                break;
+            }
+            body.extend_from_slice(&buf[..n]);
+            if body.len() as u64 > cap {
+                return Err(Fetch::Refused(Error::Input(format!(
+                    "the hub sent more than {cap} bytes for {what}: refused"
+                ))));
+            }
+            self.check_rate(body.len() as u64, start, what)?;
+        }
+        Ok(body)
+    }
+
+    /// The rate floor: after `grace` from the request's start, at least `min_rate` bytes per second.
+    fn check_rate(&self, total: u64, start: Instant, what: &str) -> std::result::Result<(), Fetch> {
+        let t = start.elapsed();
+        if t > self.limits.grace && (total as f64) < self.limits.min_rate as f64 * t.as_secs_f64() {
+            return Err(Fetch::Unreachable(format!(
+                "{what} arrives too slowly ({total} bytes in {:.0} s, under {} KiB/s): the hub or the \
+                 network is stalled",
+                t.as_secs_f64(),
+                self.limits.min_rate >> 10
+            )));
+        }
+        Ok(())
     }
 
     fn send(&self, req: ureq::Request) -> std::result::Result<ureq::Response, Fetch> {
@@ -319,7 +452,7 @@ impl Hub {
             Some(t) => req.set("Authorization", &format!("Bearer {t}")),
             None => req,
         };
-        match req.call() {
+        match self.call(req) {
             Ok(r) => Ok(r),
             Err(ureq::Error::Status(code, r)) => {
                 let what = match code {
@@ -329,10 +462,10 @@ impl Hub {
                 };
                 Err(Fetch::Refused(Error::Input(format!(
                     "the hub answered {code} for {}: {what}",
-                    r.get_url()
+                    self.redact(r.get_url())
                 ))))
             }
-            Err(e) => Err(Fetch::Unreachable(e.to_string())),
+            Err(e) => Err(Fetch::Unreachable(self.redact(&e.to_string()))),
         }
     }
 
@@ -350,10 +483,21 @@ impl Hub {
         let snap = repo.join("snapshots").join(commit);
         let link = snap.join(name);
         if link.is_file() {
-            return Ok(());
+            if kind == Kind::Shard || cached_is_whole(&link, kind) {
+                return Ok(());
+            }
+            // Truncated or altered since: fetched again.
+            tracing::warn!("{} is damaged; downloading it again", link.display());
+            if let Ok(blob) = std::fs::canonicalize(&link) {
+                if blob.starts_with(repo.join("blobs")) {
+                    let _ = std::fs::remove_file(blob);
+                }
+            }
+            let _ = std::fs::remove_file(&link);
         }
         let url = format!("{}/{id}/resolve/{commit}/{name}", self.endpoint);
-        let first = self.send(self.get(&url, 0, kind))?;
+        let start = Instant::now();
+        let first = self.send(self.get(&url, 0))?;
         let header = |r: &ureq::Response, k: &str| r.header(k).map(str::to_string);
         let etag = header(&first, "x-linked-etag").or_else(|| header(&first, "etag"));
         let linked_size = header(&first, "x-linked-size");
@@ -364,18 +508,19 @@ impl Hub {
                 .filter(|u| matches!(u.scheme(), "http" | "https"))
                 .ok_or_else(|| refused(format!("the hub redirected {name} to no usable URL")))?;
             // The token is not sent on to the storage host.
-            match self.get(location.as_str(), 5, kind).call() {
+            match self.call(self.get(location.as_str(), 5)) {
                 Ok(r) => r,
                 Err(ureq::Error::Status(code, _)) => {
                     return Err(refused(format!(
                         "the hub's storage answered {code} for {name} of {id}"
                     )))
                 }
-                Err(e) => return Err(Fetch::Unreachable(e.to_string())),
+                Err(e) => return Err(Fetch::Unreachable(self.redact(&e.to_string()))),
             }
         } else {
             first
         };
+        self.check_encoding(&resp, name)?;
         let size = linked_size
             .or_else(|| header(&resp, "content-length"))
             .map(|s| {
@@ -388,6 +533,12 @@ impl Hub {
             return Err(refused(format!(
                 "the hub says {name} of {id} is {size} bytes; gta1 accepts at most {} for that file",
                 kind.cap()
+            )));
+        }
+        if kind == Kind::Shard && size.is_none() {
+            return Err(refused(format!(
+                "the hub gave no size for {name} of {id} (no x-linked-size or content-length): a shard is \
+                 downloaded only with a declared size"
             )));
         }
         let etag = etag
@@ -407,22 +558,20 @@ impl Hub {
         let blobs = repo.join("blobs");
         std::fs::create_dir_all(&blobs).map_err(|e| Error::io(&blobs, e))?;
         std::fs::create_dir_all(&snap).map_err(|e| Error::io(&snap, e))?;
+        self.check_not_linked(&[&blobs, &snap])?;
         let part = Partial::create(&blobs, name)?;
-        let digest = self.copy(resp, &part, name, size, kind)?;
+        let digests = self.copy(resp, &part, name, size, kind, start)?;
         let blob_name = match etag {
             Some(e) => {
-                if e.len() == 64
-                    && e.bytes().all(|b| b.is_ascii_hexdigit())
-                    && !e.eq_ignore_ascii_case(&digest)
-                {
+                if !digests.matches(&e) {
                     return Err(refused(format!(
-                        "{name} of {id} does not match its sha256 (the hub's etag): the download is corrupt \
-                         or was altered"
+                        "{name} of {id} does not match its digest (the hub's etag {e}): the download is \
+                         corrupt, truncated or was altered"
                     )));
                 }
                 e
             }
-            None => digest,
+            None => digests.sha256.clone(),
         };
         let blob = blobs.join(&blob_name);
         part.commit(&blob)?;
@@ -432,8 +581,8 @@ impl Hub {
         Ok(())
     }
 
-    /// Streams the body into `part` (at most `size`, or the cap), enforcing the rate floor; returns the
-    /// sha256 in hex.
+    /// Streams the body into `part` (at most `size`, or the cap), enforcing the rate floor from the
+    /// request's `start`; returns its digests.
     fn copy(
         &self,
         resp: ureq::Response,
@@ -441,15 +590,14 @@ impl Hub {
         name: &str,
         size: Option<u64>,
         kind: Kind,
-    ) -> std::result::Result<String, Fetch> {
-        use sha2::Digest;
+        start: Instant,
+    ) -> std::result::Result<Digests, Fetch> {
         let limit = size.unwrap_or(kind.cap());
         let mut reader = resp.into_reader().take(limit + 1);
         let mut out = std::io::BufWriter::new(&part.file);
-        let mut hash = sha2::Sha256::new();
+        let mut hash = Hasher::new(size);
         let mut buf = vec![0u8; 1 << 16];
         let mut total = 0u64;
-        let start = Instant::now();
         let bar = indicatif::ProgressBar::with_draw_target(
             size,
             if self.progress && kind == Kind::Shard {
@@ -476,17 +624,7 @@ impl Hub {
             out.write_all(&buf[..n])
                 .map_err(|e| Error::io(&part.path, e))?;
             bar.inc(n as u64);
-            let t = start.elapsed();
-            if t > self.limits.grace
-                && (total as f64) < self.limits.min_rate as f64 * t.as_secs_f64()
-            {
-                return Err(Fetch::Unreachable(format!(
-                    "{name} arrives too slowly ({total} bytes in {:.0} s, under {} KiB/s): the hub or the \
-                     network is stalled",
-                    t.as_secs_f64(),
-                    self.limits.min_rate >> 10
-                )));
-            }
+            self.check_rate(total, start, name)?;
         }
         bar.finish_and_clear();
         out.flush().map_err(|e| Error::io(&part.path, e))?;
@@ -495,7 +633,168 @@ impl Hub {
                 "{name} ended after {total} of {size} bytes"
             )));
         }
-        Ok(format!("{:x}", hash.finalize()))
+        Ok(hash.finish(total))
+    }
+}
+
+/// The two digests an etag can be: the sha256 of LFS files, the git blob sha1 of small ones.
+struct Digests {
+    sha256: String,
+    git_sha1: Option<String>,
+}
+
+impl Digests {
+    /// Whether `etag` is one of them; an etag that is neither kind of digest names the blob unchecked.
+    fn matches(&self, etag: &str) -> bool {
+        let hex = etag.bytes().all(|b| b.is_ascii_hexdigit());
+        match etag.len() {
+            64 if hex => etag.eq_ignore_ascii_case(&self.sha256),
+            40 if hex => self
+                .git_sha1
+                .as_deref()
+                .is_some_and(|d| etag.eq_ignore_ascii_case(d)),
+            _ => true,
+        }
+    }
+}
+
+/// sha256 of the bytes, and their git blob sha1 (`blob <len>\0` + bytes) where the length is known first.
+struct Hasher {
+    sha256: sha2::Sha256,
+    git_sha1: Option<sha1::Sha1>,
+}
+
+impl Hasher {
+    fn new(size: Option<u64>) -> Self {
+        use sha2::Digest;
+        Self {
+            sha256: sha2::Sha256::new(),
+            git_sha1: size.map(|n| {
+                let mut h = sha1::Sha1::new();
+                h.update(format!("blob {n}\0").as_bytes());
+                h
+            }),
+        }
+    }
+    fn update(&mut self, b: &[u8]) {
+        use sha2::Digest;
+        self.sha256.update(b);
+        if let Some(h) = &mut self.git_sha1 {
+            h.update(b);
+        }
+    }
+    fn finish(self, _total: u64) -> Digests {
+        use sha2::Digest;
+        Digests {
+            sha256: format!("{:x}", self.sha256.finalize()),
+            git_sha1: self.git_sha1.map(|h| format!("{:x}", h.finalize())),
+        }
+    }
+}
+
+/// Whether a cached small file is whole: its blob's name, where it is a digest, matches its bytes, and a
+/// JSON file parses.
+fn cached_is_whole(link: &Path, kind: Kind) -> bool {
+    let Ok(bytes) = files::read(link, kind) else {
+        return false;
+    };
+    let blob = std::fs::read_link(link)
+        .ok()
+        .and_then(|t| t.file_name().map(|n| n.to_string_lossy().into_owned()));
+    let mut h = Hasher::new(Some(bytes.len() as u64));
+    h.update(&bytes);
+    let d = h.finish(bytes.len() as u64);
+    if blob.is_some_and(|b| !d.matches(&b)) {
+        return false;
+    }
+    kind != Kind::Json || serde_json::from_slice::<serde::de::IgnoredAny>(&bytes).is_ok()
+}
+
+/// The `tokenization_*.py` files to fetch: the modules `tokenizer_config.json`'s `auto_map` names
+/// (`"tokenization_opencua.TikTokenV3"` → `tokenization_opencua.py`) that the listing has; without an
+/// `auto_map`, the listing's `tokenization_*.py`, at most [`MAX_TOKENIZER_SOURCES`].
+fn tokenizer_sources(snap: &Path, listed: &[String]) -> Result<Vec<String>> {
+    let config = snap.join("tokenizer_config.json");
+    let mut named = Vec::new();
+    if files::present(&config) {
+        let v = crate::model::config::read_json(&config)?;
+        if let Some(map) = v.get("auto_map").and_then(|m| m.as_object()) {
+            for entry in map.values() {
+                let refs: Vec<&str> = match entry {
+                    serde_json::Value::String(s) => vec![s.as_str()],
+                    serde_json::Value::Array(a) => a.iter().filter_map(|x| x.as_str()).collect(),
+                    _ => vec![],
+                };
+                for r in refs {
+                    let module = r.rsplit_once("--").map_or(r, |(_, m)| m);
+                    let module = module.split('.').next().unwrap_or("");
+                    let file = format!("{module}.py");
+                    if module.starts_with("tokenization_") && listed.contains(&file) && !named.contains(&file) {
+                        named.push(file);
+                    }
+                }
+            }
+        }
+    }
+    if !named.is_empty() {
+        return Ok(named);
+    }
+    let all: Vec<String> = listed
+        .iter()
+        .filter(|f| f.starts_with("tokenization_") && f.ends_with(".py"))
+        .cloned()
+        .collect();
+    if all.len() > MAX_TOKENIZER_SOURCES {
+        return Err(Error::Input(format!(
+            "the repository has {} tokenization_*.py files and no auto_map in tokenizer_config.json naming \
+             the one its tokenizer uses: gta1 fetches at most {MAX_TOKENIZER_SOURCES} such files",
+            all.len()
+        )));
+    }
+    Ok(all)
+}
+
+/// The two fields of a repository listing gta1 reads.
+#[derive(serde::Deserialize)]
+struct Listing {
+    sha: String,
+    #[serde(default)]
+    siblings: Siblings,
+}
+
+/// The listing's file names, at most [`MAX_SIBLINGS`] (an error beyond, before more are kept).
+#[derive(Default)]
+struct Siblings(Vec<String>);
+
+impl<'de> serde::Deserialize<'de> for Siblings {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct Visit;
+        #[derive(serde::Deserialize)]
+        struct Sibling {
+            rfilename: Option<String>,
+        }
+        impl<'de> serde::de::Visitor<'de> for Visit {
+            type Value = Siblings;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a list of files")
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> std::result::Result<Siblings, A::Error> {
+                let mut out = Vec::new();
+                while let Some(s) = seq.next_element::<Sibling>()? {
+                    if out.len() == MAX_SIBLINGS {
+                        return Err(serde::de::Error::custom("too many siblings"));
+                    }
+                    if let Some(n) = s.rfilename {
+                        out.push(n);
+                    }
+                }
+                Ok(Siblings(out))
+            }
+        }
+        d.deserialize_seq(Visit)
     }
 }
 
@@ -569,6 +868,12 @@ fn write_ref(repo: &Path, revision: &str, commit: &str) -> Result<()> {
     let path = repo.join("refs").join(revision);
     let dir = path.parent().expect("refs/<revision> has a parent");
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    if std::fs::symlink_metadata(dir).is_ok_and(|m| m.file_type().is_symlink()) {
+        return Err(Error::Input(format!(
+            "the hub cache folder {} is a symbolic link; gta1 does not write through one: remove it",
+            dir.display()
+        )));
+    }
     let tmp = dir.join(format!(
         ".{}.{}.tmp",
         path.file_name().and_then(|n| n.to_str()).unwrap_or("ref"),

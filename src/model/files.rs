@@ -84,6 +84,11 @@ fn inside(real: &Path, real_dir: &Path) -> bool {
 
 /// Opens `path`, a file of a checkpoint folder (its parent), after checking it is a regular file inside that
 /// folder and within `kind`'s size cap. Returns the file and its length.
+///
+/// The place is checked on the opened descriptor itself (where `/proc/self/fd` says it is; elsewhere its
+/// device and inode against the checked path), so a symlink flipped between the check and the open cannot
+/// make it read a file outside. A hard link cannot be told from the file it links to: a file with more than
+/// one link outside a hub cache is read, with a warning.
 pub fn open(path: &Path, kind: Kind) -> Result<(File, u64)> {
     let refuse = |why: String| Error::Config {
         path: path.to_path_buf(),
@@ -94,29 +99,52 @@ pub fn open(path: &Path, kind: Kind) -> Result<(File, u64)> {
         .filter(|d| !d.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
     let real_dir = dir.canonicalize().map_err(|e| Error::io(dir, e))?;
-    let real = path.canonicalize().map_err(|e| Error::io(path, e))?;
-    if !inside(&real, &real_dir) {
-        return Err(refuse(format!(
+    let outside = |real: &Path| {
+        refuse(format!(
             "resolves to {}, outside the checkpoint folder {}: a checkpoint's files must lie in its folder \
              (or, in a Hugging Face cache snapshot, in the repository's blobs/)",
             real.display(),
             real_dir.display()
-        )));
+        ))
+    };
+    let real = path.canonicalize().map_err(|e| Error::io(path, e))?;
+    if !inside(&real, &real_dir) {
+        return Err(outside(&real));
     }
     // Opened without blocking (a FIFO would wait for a writer forever); the type and size are checked on the
     // opened file itself.
-    use std::os::unix::fs::OpenOptionsExt;
+    use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
     let file = std::fs::OpenOptions::new()
         .read(true)
         .custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY)
         .open(path)
         .map_err(|e| Error::io(path, e))?;
     let meta = file.metadata().map_err(|e| Error::io(path, e))?;
+    match opened_path(&file) {
+        Some(opened) if !inside(&opened, &real_dir) => return Err(outside(&opened)),
+        Some(_) => {}
+        None => {
+            let checked = std::fs::metadata(&real).map_err(|e| Error::io(&real, e))?;
+            if (checked.dev(), checked.ino()) != (meta.dev(), meta.ino()) {
+                return Err(refuse(
+                    "changed while it was opened (it is not the file that was checked): refused".into(),
+                ));
+            }
+        }
+    }
     if !meta.file_type().is_file() {
         return Err(refuse(format!(
             "is not a regular file ({}); a checkpoint's files must be plain files",
             file_type_name(&meta.file_type())
         )));
+    }
+    if meta.nlink() > 1 && real.parent() == Some(real_dir.as_path()) {
+        tracing::warn!(
+            "{} has {} hard links: it may be a file from outside the checkpoint folder (a hard link cannot \
+             be told apart from the file it links to); it is read",
+            path.display(),
+            meta.nlink()
+        );
     }
     let len = meta.len();
     if len > kind.cap() {
@@ -127,6 +155,13 @@ pub fn open(path: &Path, kind: Kind) -> Result<(File, u64)> {
         )));
     }
     Ok((file, len))
+}
+
+/// Where an open file really is (Linux: `/proc/self/fd/N`); `None` where that cannot be read.
+fn opened_path(file: &File) -> Option<PathBuf> {
+    use std::os::fd::AsRawFd;
+    let p = std::fs::read_link(format!("/proc/self/fd/{}", file.as_raw_fd())).ok()?;
+    p.is_absolute().then_some(p)
 }
 
 fn file_type_name(t: &std::fs::FileType) -> &'static str {
@@ -258,5 +293,44 @@ mod tests {
             assert!(check_plain_name(bad, "the index").is_err(), "{bad:?}");
         }
         check_plain_name("model-00001-of-00002.safetensors", "the index").unwrap();
+    }
+    /// A symlink flipped between a file inside and one outside, while it is being read: the check is on
+    /// the opened descriptor, so no read ever returns the outside file's bytes.
+    #[test]
+    fn a_symlink_flipped_during_the_open_never_reads_outside() {
+        let d = scratch("flip");
+        let folder = d.join("ckpt");
+        std::fs::create_dir_all(&folder).unwrap();
+        std::fs::write(folder.join("real.json"), "inside").unwrap();
+        std::fs::write(d.join("secret.json"), "OUTSIDE").unwrap();
+        let link = folder.join("config.json");
+        std::os::unix::fs::symlink("real.json", &link).unwrap();
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let flipper = {
+            let (stop, folder, secret) = (stop.clone(), folder.clone(), d.join("secret.json"));
+            std::thread::spawn(move || {
+                let mut i = 0u64;
+                while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    let tmp = folder.join(format!(".l{i}"));
+                    let target: &Path = if i % 2 == 0 { &secret } else { Path::new("real.json") };
+                    std::os::unix::fs::symlink(target, &tmp).unwrap();
+                    std::fs::rename(&tmp, folder.join("config.json")).unwrap();
+                    i += 1;
+                }
+            })
+        };
+        let mut read_inside = 0;
+        for _ in 0..2000 {
+            match read_text(&link, Kind::Json) {
+                Ok(text) => {
+                    assert_eq!(text, "inside");
+                    read_inside += 1;
+                }
+                Err(e) => assert!(e.to_string().contains("outside") || e.to_string().contains("cannot read"), "{e}"),
+            }
+        }
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        flipper.join().unwrap();
+        assert!(read_inside > 0);
     }
 }

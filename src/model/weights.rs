@@ -53,6 +53,9 @@ pub fn weight_files(dir: &Path) -> Result<Vec<PathBuf>> {
     Ok(all)
 }
 
+/// Shards an index may name: a bound on the files a hub download fetches and a load opens.
+pub const MAX_SHARDS: usize = 1000;
+
 /// The distinct shard names of an index's `weight_map` (sorted), every entry a string.
 pub fn shard_names(index: &serde_json::Value, path: &Path) -> Result<Vec<String>> {
     let map = index
@@ -72,6 +75,16 @@ pub fn shard_names(index: &serde_json::Value, path: &Path) -> Result<Vec<String>
     }
     files.sort();
     files.dedup();
+    if files.len() > MAX_SHARDS {
+        return Err(Error::Config {
+            path: path.to_path_buf(),
+            message: format!(
+                "`weight_map` names {} shard files; gta1 accepts at most {MAX_SHARDS} (the largest released \
+                 checkpoints have under 100)",
+                files.len()
+            ),
+        });
+    }
     if files.is_empty() {
         return Err(Error::Config {
             path: path.to_path_buf(),

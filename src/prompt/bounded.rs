@@ -1,17 +1,21 @@
 //! Keeping a checkpoint's chat template and tokenizer within bounded time and memory.
 //!
-//! The template is code from the checkpoint. Three bounds apply:
+//! The template is code from the checkpoint, and its tokenizer's normalizers and pre-tokenizers are rules
+//! from it. The bounds:
+//! - **compile**: a tag may hold at most [`MAX_TAG_TOKENS`] tokens, and the template compiles on a thread
+//!   with a [`COMPILE_STACK`] stack: minijinja's parser builds `1 ~ 1 ~ …`, `.a.a…` and `|f|f…` chains as
+//!   deep trees that its code generator walks recursively, so a long chain overflowed the main thread's stack;
 //! - **time**: minijinja's fuel, [`TEMPLATE_FUEL`] instructions per render (a render of the released
 //!   templates takes a few hundred), so nested `range(100000)` loops, or a loop over the user's text, stop
 //!   with an error instead of holding the worker;
 //! - **output**: [`CappedOutput`] stops a render that writes more than [`output_cap`];
-//! - **memory** inside a render (a string doubled 40 times never reaches the output): minijinja has no bound
-//!   for it, so [`vet`] renders and tokenises a probe conversation once at load, in a forked child under an
-//!   address-space limit and a deadline. A template or tokenizer that needs more is refused before the model
-//!   loads. This catches what the conversation does not steer; a template that blows up only on particular
-//!   user text is still bounded in time by the fuel, not in memory.
+//! - **rules**: tokenizer rules that expand text are checked when loaded ([`super::tokenizer`]);
+//! - **memory**, per request: minijinja has no bound for what a render allocates (a string doubled 40 times
+//!   never reaches the output), so on Linux every render and tokenisation runs in a
+//!   [`Sandbox`](super::sandbox::Sandbox), a child process under an address-space limit (see there).
+//!   Elsewhere the bounds above apply, not this one.
 
-use super::{ContentPart, Message, PromptBuilder};
+use super::{ContentPart, Message};
 use crate::error::{Error, Result};
 
 /// Template instructions per render.
@@ -73,166 +77,81 @@ impl std::io::Write for CappedOutput {
     }
 }
 
-/// Memory the probe may use beyond what the process has mapped already.
-const PROBE_MEMORY: u64 = 1 << 30;
-/// Time the probe may take (a real template and tokenizer take milliseconds).
-const PROBE_DEADLINE: std::time::Duration = std::time::Duration::from_secs(10);
+/// Tokens one template tag (`{{ … }}`, `{% … %}`) may hold; the released templates' longest has a few
+/// dozen. Bounds the depth of the trees minijinja compiles recursively.
+pub const MAX_TAG_TOKENS: usize = 4_000;
 
-/// The probe: a system prompt, and a user turn with a screenshot and an instruction long enough that a
-/// normalizer or template that multiplies text shows it.
-fn probe_messages() -> Vec<Message> {
-    let mut instruction = String::from("click the blue Save button «OK» — 保存 ");
-    while instruction.len() < 16 << 10 {
-        instruction.push_str("then the next field, 12345; ");
-    }
-    vec![
-        Message::text("system", "You are a GUI grounding assistant."),
-        Message::parts(
-            "user",
-            vec![ContentPart::Image, ContentPart::Text { text: instruction }],
-        ),
-    ]
-}
+/// Stack of the thread that compiles a template: ample for [`MAX_TAG_TOKENS`]-deep trees (measured by the
+/// test `chains_at_the_tag_limit_compile`), reserved lazily, so it costs what it uses.
+pub const COMPILE_STACK: usize = 256 << 20;
 
-/// Renders and tokenises the probe in a forked child with [`PROBE_MEMORY`] more address space and
-/// [`PROBE_DEADLINE`]; a child that is killed (out of memory, out of time) means the checkpoint's template or
-/// tokenizer is refused. A render that merely fails (the template raises for this conversation) is left for
-/// requests to report. Linux only; elsewhere the fuel and output caps alone apply.
-pub fn vet(builder: &PromptBuilder) -> Result<()> {
-    #[cfg(target_os = "linux")]
-    {
-        vet_in_child(builder)
-    }
-    #[cfg(not(target_os = "linux"))]
-    {
-        let _ = builder;
-        Ok(())
-    }
-}
-
-#[cfg(target_os = "linux")]
-fn vet_in_child(builder: &PromptBuilder) -> Result<()> {
-    let messages = probe_messages();
-    let mapped = std::fs::read_to_string("/proc/self/statm")
-        .ok()
-        .and_then(|s| s.split_whitespace().next()?.parse::<u64>().ok())
-        // SAFETY: sysconf only reads a system setting.
-        .map(|pages| pages * (unsafe { libc::sysconf(libc::_SC_PAGESIZE) }.max(4096) as u64));
-    let Some(mapped) = mapped else {
-        return Ok(());
-    };
-    // The child writes one byte here once the template has rendered, so a child killed afterwards points at
-    // the tokenizer rather than the template.
-    let mut pipe = [0i32; 2];
-    // SAFETY: a fresh pipe for our child.
-    if unsafe { libc::pipe(pipe.as_mut_ptr()) } != 0 {
-        return Ok(());
-    }
-    let [read_end, write_end] = pipe;
-    // SAFETY: the child only allocates (glibc's malloc is reset for the child by fork), renders and
-    // tokenises with objects this thread owns, and leaves with `_exit`, running no destructors or atexit
-    // handlers of the parent's state; it never logs or touches locks other threads may hold.
-    let pid = unsafe { libc::fork() };
-    if pid < 0 {
-        // No process to spare: the fuel and output caps still apply.
-        // SAFETY: our own descriptors.
-        unsafe {
-            libc::close(read_end);
-            libc::close(write_end);
-        }
-        return Ok(());
-    }
-    if pid == 0 {
-        let limit = libc::rlimit {
-            rlim_cur: mapped + PROBE_MEMORY,
-            rlim_max: mapped + PROBE_MEMORY,
-        };
-        let secs = PROBE_DEADLINE.as_secs() + 1;
-        let cpu = libc::rlimit {
-            rlim_cur: secs,
-            rlim_max: secs + 1,
-        };
-        // SAFETY: plain system calls on this process. stderr goes to /dev/null: the child's own report of
-        // a failed allocation is not the user's business (the parent says what happened).
-        unsafe {
-            libc::setrlimit(libc::RLIMIT_AS, &limit);
-            libc::setrlimit(libc::RLIMIT_CPU, &cpu);
-            let null = libc::open(c"/dev/null".as_ptr(), libc::O_WRONLY);
-            if null >= 0 {
-                libc::dup2(null, 2);
+/// Counts the tokens of each tag of `source` (string literals count as one) and refuses a tag with more
+/// than [`MAX_TAG_TOKENS`], naming its line.
+pub fn check_template_shape(source: &str) -> Result<()> {
+    let b = source.as_bytes();
+    let mut i = 0;
+    while i + 1 < b.len() {
+        let close: &[u8] = match &b[i..i + 2] {
+            b"{{" => b"}}",
+            b"{%" => b"%}",
+            b"{#" => {
+                // A comment: skip to its end.
+                i = find(b, i + 2, b"#}").map_or(b.len(), |e| e + 2);
+                continue;
             }
-        }
-        let code = match builder.render(&messages) {
-            Ok(text) => {
-                // SAFETY: one byte to our own pipe.
-                unsafe { libc::write(write_end, b"r".as_ptr().cast(), 1) };
-                match builder.tokenizer.encode(text.as_str(), false) {
-                    Ok(_) => 0,
-                    Err(_) => 1,
+            _ => {
+                i += 1;
+                continue;
+            }
+        };
+        let start = i;
+        i += 2;
+        let mut tokens = 0usize;
+        let mut in_word = false;
+        while i < b.len() && !b[i..].starts_with(close) {
+            let c = b[i];
+            if c == b'"' || c == b'\'' {
+                tokens += 1;
+                in_word = false;
+                i += 1;
+                while i < b.len() && b[i] != c {
+                    i += if b[i] == b'\\' { 2 } else { 1 };
+                }
+                i += 1;
+                continue;
+            }
+            let word = c.is_ascii_alphanumeric() || c == b'_' || c >= 0x80;
+            if word {
+                if !in_word {
+                    tokens += 1;
+                }
+                in_word = true;
+            } else {
+                in_word = false;
+                if !c.is_ascii_whitespace() {
+                    tokens += 1;
                 }
             }
-            Err(Error::Checkpoint(_)) => 2,
-            Err(_) => 1,
-        };
-        // SAFETY: ends the child at once.
-        unsafe { libc::_exit(code) }
-    }
-    // SAFETY: the parent's copy of the write end is not needed; the read end is ours alone, owned (and closed
-    // on every path) by this File.
-    unsafe { libc::close(write_end) };
-    let mut from_child =
-        unsafe { <std::fs::File as std::os::fd::FromRawFd>::from_raw_fd(read_end) };
-    // Read once the child has exited or been killed, so it does not block (a closed write end gives 0).
-    let mut rendered = || std::io::Read::read(&mut from_child, &mut [0u8; 1]).is_ok_and(|n| n == 1);
-    let which = |rendered: bool| {
-        if rendered {
-            "its tokenizer (tokenizer.json: normalizer, pre-tokenizer or model), tokenising the rendered prompt"
-        } else {
-            "its chat template, rendering"
-        }
-    };
-    let start = std::time::Instant::now();
-    let mut status = 0;
-    loop {
-        // SAFETY: waits for our own child.
-        let r = unsafe { libc::waitpid(pid, &mut status, libc::WNOHANG) };
-        if r == pid {
-            break;
-        }
-        if r < 0 {
-            return Ok(());
-        }
-        if start.elapsed() > PROBE_DEADLINE {
-            // SAFETY: our own child.
-            unsafe {
-                libc::kill(pid, libc::SIGKILL);
-                libc::waitpid(pid, &mut status, 0);
+            if tokens > MAX_TAG_TOKENS {
+                let line = source[..start].matches('\n').count() + 1;
+                return Err(Error::Checkpoint(format!(
+                    "the checkpoint's chat template is refused: its tag on line {line} has more than \
+                     {MAX_TAG_TOKENS} tokens (a chat template's longest has a few dozen; such chains \
+                     exhaust the compiler's stack)"
+                )));
             }
-            return Err(Error::Checkpoint(format!(
-                "the checkpoint is refused: {} a short conversation, did not finish in {} s (a real one \
-                 takes milliseconds)",
-                which(rendered()),
-                PROBE_DEADLINE.as_secs()
-            )));
+            i += 1;
         }
-        std::thread::sleep(std::time::Duration::from_millis(2));
-    }
-    let rendered = rendered();
-    if libc::WIFSIGNALED(status) {
-        return Err(Error::Checkpoint(format!(
-            "the checkpoint is refused: {} a short conversation, needed more than {} MiB of memory or {} s \
-             (stopped by signal {}; a real one needs a few MiB and milliseconds)",
-            which(rendered),
-            PROBE_MEMORY >> 20,
-            PROBE_DEADLINE.as_secs(),
-            libc::WTERMSIG(status)
-        )));
-    }
-    if libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 2 {
-        // Over the fuel or output cap on the probe itself: say so now rather than at every request.
-        return builder.render(&messages).map(|_| ());
+        i += close.len();
     }
     Ok(())
+}
+
+fn find(hay: &[u8], from: usize, needle: &[u8]) -> Option<usize> {
+    hay.get(from..)?
+        .windows(needle.len())
+        .position(|w| w == needle)
+        .map(|p| p + from)
 }
 
 #[cfg(test)]
@@ -253,5 +172,42 @@ mod tests {
         let small = output_cap(&[Message::text("user", "hi")]);
         let big = output_cap(&[Message::text("user", &"x".repeat(1 << 20))]);
         assert!(big >= small + (4 << 20) - 8);
+    }
+    #[test]
+    fn tags_are_counted_outside_strings_and_comments() {
+        let chain = |n: usize| format!("a\nb\n{{{{ {} 1 }}}}", "1 ~ ".repeat(n));
+        assert!(check_template_shape(&chain(MAX_TAG_TOKENS / 2 - 1)).is_ok());
+        let e = check_template_shape(&chain(MAX_TAG_TOKENS)).unwrap_err().to_string();
+        assert!(e.contains("line 3"), "{e}");
+        // Long strings and comments are not chains.
+        let text = format!("{{{{ '{}' }}}}{{# {} #}}", "~ ".repeat(100_000), "~ ".repeat(100_000));
+        assert!(check_template_shape(&text).is_ok());
+        let stmt = format!("{{% set x = {} 1 %}}", "y.".repeat(MAX_TAG_TOKENS));
+        assert!(check_template_shape(&stmt).is_err());
+        assert!(check_template_shape("{{ unterminated").is_ok());
+    }
+
+    /// The deepest chains the tag limit lets through compile on a sixteenth of [`COMPILE_STACK`], for
+    /// each chain minijinja builds in a loop.
+    #[test]
+    fn chains_at_the_tag_limit_compile() {
+        let n = MAX_TAG_TOKENS / 2 - 2;
+        for body in [
+            "1 ~ ".repeat(n) + "1",
+            "x".to_string() + &".a".repeat(n),
+            "1".to_string() + &"|abs".repeat(n),
+        ] {
+            let text = format!("{{{{ {body} }}}}");
+            check_template_shape(&text).unwrap();
+            std::thread::Builder::new()
+                .stack_size(COMPILE_STACK / 16)
+                .spawn(move || {
+                    let mut env = minijinja::Environment::new();
+                    env.add_template_owned("t", text).unwrap();
+                })
+                .unwrap()
+                .join()
+                .unwrap();
+        }
     }
 }

@@ -6,15 +6,17 @@
 pub mod tokenizer;
 
 pub mod bounded;
+#[cfg(target_os = "linux")]
+pub mod sandbox;
 
 use crate::error::{Error, Result};
 use crate::model::files;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 use tokenizers::Tokenizer;
 
 /// One part of a message's content, serialised the way the chat template expects it.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum ContentPart {
     Text { text: String },
@@ -22,14 +24,14 @@ pub enum ContentPart {
 }
 
 /// Content is either a plain string or a list of parts, as in the OpenAI/HF message format.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum Content {
     Text(String),
     Parts(Vec<ContentPart>),
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Message {
     pub role: String,
     pub content: Content,
@@ -108,6 +110,9 @@ pub struct PromptBuilder {
     tokenizer: Tokenizer,
     image_token_id: u32,
     image_token: String,
+    /// Where renders and tokenisations run, within bounded memory (Linux; see [`sandbox`]).
+    #[cfg(target_os = "linux")]
+    sandbox: Option<sandbox::Sandbox>,
 }
 
 impl PromptBuilder {
@@ -126,15 +131,35 @@ impl PromptBuilder {
         // A bounded number of template instructions per render: a loop that never ends, or runs 10^10 times,
         // stops with an error instead of holding the worker (see [`bounded`]).
         env.set_fuel(Some(bounded::TEMPLATE_FUEL));
-        env.add_template_owned("chat", template)
-            .map_err(|e| Error::Prompt(format!("chat template does not compile: {e}")))?;
-        let builder = Self {
+        // Long operator chains compile to deep trees walked recursively: a bounded tag length, and a
+        // thread with a stack measured for it ([`bounded::COMPILE_STACK`]).
+        bounded::check_template_shape(&template)?;
+        let compiled = std::thread::scope(|scope| {
+            std::thread::Builder::new()
+                .name("gta1-template".into())
+                .stack_size(bounded::COMPILE_STACK)
+                .spawn_scoped(scope, || env.add_template_owned("chat", template))
+                .map_err(|e| Error::Internal(format!("cannot start the template compiler: {e}")))?
+                .join()
+                .map_err(|_| Error::Checkpoint("the chat template's compiler panicked".into()))
+        })?;
+        compiled.map_err(|e| Error::Prompt(format!("chat template does not compile: {e}")))?;
+        tokenizer::check_expansion(&tokenizer)?;
+        #[allow(unused_mut)]
+        let mut builder = Self {
             env,
             tokenizer,
             image_token_id,
             image_token,
+            #[cfg(target_os = "linux")]
+            sandbox: None,
         };
-        bounded::vet(&builder)?;
+        #[cfg(target_os = "linux")]
+        {
+            let sandbox = sandbox::Sandbox::start(&builder)?;
+            sandbox.vet(&builder)?;
+            builder.sandbox = Some(sandbox);
+        }
         Ok(builder)
     }
 
@@ -151,9 +176,28 @@ impl PromptBuilder {
         &self.tokenizer
     }
 
-    /// Renders the chat template with `add_generation_prompt`, within the fuel budget and an output cap
-    /// proportional to the messages ([`bounded::output_cap`]).
+    /// Renders the chat template with `add_generation_prompt` (in the sandbox where there is one).
     pub fn render(&self, messages: &[Message]) -> Result<String> {
+        self.render_and_tokenize(messages).map(|(text, _)| text)
+    }
+
+    /// The rendered prompt and its ids before placeholder expansion: in the sandbox on Linux, else here.
+    fn render_and_tokenize(&self, messages: &[Message]) -> Result<(String, Vec<u32>)> {
+        #[cfg(target_os = "linux")]
+        if let Some(sandbox) = &self.sandbox {
+            return sandbox.encode(self, messages);
+        }
+        let text = self.render_here(messages)?;
+        let enc = self
+            .tokenizer
+            .encode(text.as_str(), false)
+            .map_err(|e| Error::Prompt(format!("tokenizer failed: {e}")))?;
+        Ok((text, enc.get_ids().to_vec()))
+    }
+
+    /// Renders in this process, within the fuel budget and an output cap proportional to the messages
+    /// ([`bounded::output_cap`]): what the sandbox runs.
+    pub(crate) fn render_here(&self, messages: &[Message]) -> Result<String> {
         let tmpl = self
             .env
             .get_template("chat")
@@ -187,13 +231,8 @@ impl PromptBuilder {
 
     /// Renders, tokenises and expands: the k-th image placeholder becomes `image_tokens[k]` image tokens.
     pub fn encode(&self, messages: &[Message], image_tokens: &[usize]) -> Result<EncodedPrompt> {
-        let text = self.render(messages)?;
-        let enc = self
-            .tokenizer
-            .encode(text.as_str(), false)
-            .map_err(|e| Error::Prompt(format!("tokenizer failed: {e}")))?;
-        let placeholders = enc
-            .get_ids()
+        let (text, ids) = self.render_and_tokenize(messages)?;
+        let placeholders = ids
             .iter()
             .filter(|&&t| t == self.image_token_id)
             .count();
@@ -205,10 +244,9 @@ impl PromptBuilder {
             )));
         }
         // The placeholder is one added token, so splicing ids equals tokenising the expanded text (spec §2.3).
-        let mut input_ids =
-            Vec::with_capacity(enc.get_ids().len() + image_tokens.iter().sum::<usize>());
+        let mut input_ids = Vec::with_capacity(ids.len() + image_tokens.iter().sum::<usize>());
         let mut k = 0;
-        for &id in enc.get_ids() {
+        for &id in &ids {
             if id == self.image_token_id {
                 input_ids.extend(std::iter::repeat_n(id, image_tokens[k]));
                 k += 1;

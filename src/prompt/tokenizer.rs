@@ -477,6 +477,88 @@ fn added_tokens(dir: &Path) -> Result<Vec<(u32, String, bool)>> {
     Ok(out)
 }
 
+/// Longest replacement a tokenizer rule may write for one match, whatever the pattern's length.
+const MAX_SMALL_REPLACEMENT: usize = 16;
+/// How many times its pattern a longer replacement may be.
+const MAX_REPLACEMENT_FACTOR: usize = 4;
+/// Bound on the product of every rule's expansion (rules in sequence multiply).
+const MAX_TOTAL_EXPANSION: usize = 1024;
+
+/// Refuses a tokenizer whose normalizer or decoder rules expand text beyond a small factor
+/// (`Replace "Z" → 200,000 × "y"` turned a 30,000-character instruction into 6 GB): each `Replace` may write
+/// at most [`MAX_SMALL_REPLACEMENT`] bytes, or [`MAX_REPLACEMENT_FACTOR`] times its literal pattern (a regex
+/// pattern counts as one byte), each `Prepend` at most [`MAX_SMALL_REPLACEMENT`] bytes, and all of them
+/// together at most [`MAX_TOTAL_EXPANSION`] times. The released tokenizers' rules write one to three bytes
+/// per match. Unicode normalization expands within fixed bounds and is not counted. The per-request bound
+/// on what tokenising may allocate is the sandbox's ([`super::bounded`]).
+pub fn check_expansion(tokenizer: &Tokenizer) -> Result<()> {
+    let rules = [
+        ("normalizer", tokenizer.get_normalizer().map(serde_json::to_value)),
+        ("decoder", tokenizer.get_decoder().map(serde_json::to_value)),
+    ];
+    let mut total = 1usize;
+    for (part, value) in rules {
+        let Some(value) = value.transpose().ok().flatten() else {
+            continue;
+        };
+        let mut found = Vec::new();
+        expanding_rules(&value, &mut found);
+        for (rule, pattern_len, content_len) in found {
+            let factor = content_len.div_ceil(pattern_len.max(1)).max(1);
+            if content_len > MAX_SMALL_REPLACEMENT
+                && content_len > MAX_REPLACEMENT_FACTOR * pattern_len.max(1)
+            {
+                return Err(Error::Checkpoint(format!(
+                    "the checkpoint's tokenizer is refused: its {part} rule {rule} writes {content_len} bytes \
+                     per match of a {pattern_len}-byte pattern, which multiplies text {factor} times (at most \
+                     {MAX_SMALL_REPLACEMENT} bytes or {MAX_REPLACEMENT_FACTOR}x the pattern are accepted)"
+                )));
+            }
+            total = total.saturating_mul(factor);
+            if total > MAX_TOTAL_EXPANSION {
+                return Err(Error::Checkpoint(format!(
+                    "the checkpoint's tokenizer is refused: its rules together multiply text more than \
+                     {MAX_TOTAL_EXPANSION} times (the last counted: {part} {rule})"
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `(rule, pattern bytes, replacement bytes)` of every `Replace` and `Prepend` in a serialized normalizer or
+/// decoder (sequences nest).
+fn expanding_rules(v: &serde_json::Value, out: &mut Vec<(String, usize, usize)>) {
+    match v {
+        serde_json::Value::Array(items) => items.iter().for_each(|i| expanding_rules(i, out)),
+        serde_json::Value::Object(map) => {
+            let text = |k: &str| map.get(k).and_then(|c| c.as_str());
+            match map.get("type").and_then(|t| t.as_str()) {
+                Some("Replace") => {
+                    let content = text("content").unwrap_or("");
+                    let (shown, len) = match map.get("pattern") {
+                        Some(serde_json::Value::Object(p)) => match p.get("String").and_then(|s| s.as_str()) {
+                            Some(s) => (format!("{:?}", s.chars().take(20).collect::<String>()), s.len()),
+                            None => ("a regex".to_string(), 1),
+                        },
+                        _ => ("?".to_string(), 1),
+                    };
+                    out.push((format!("Replace {shown}"), len, content.len()));
+                }
+                Some("Prepend") => {
+                    let p = text("prepend").unwrap_or("");
+                    if p.len() > MAX_SMALL_REPLACEMENT {
+                        out.push(("Prepend".to_string(), 0, p.len()));
+                    }
+                }
+                _ => {}
+            }
+            map.values().for_each(|i| expanding_rules(i, out));
+        }
+        _ => {}
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -748,5 +830,36 @@ class TikTokenV3:
         .unwrap();
         let e = load(&dir).unwrap_err().to_string();
         assert!(e.contains("id 1 for \"b\""), "{e}");
+    }
+    #[test]
+    fn rules_that_multiply_text_are_refused_and_the_released_ones_pass() {
+        use tokenizers::normalizers::{replace::Replace, Prepend, Sequence};
+        let base = || {
+            Tokenizer::from_file(
+                std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                    .join("tests/data/qwen2.5-vl-tokenizer/tokenizer.json"),
+            )
+                .unwrap()
+        };
+        check_expansion(&base()).unwrap();
+        let with = |n: tokenizers::NormalizerWrapper| {
+            let mut t = base();
+            t.with_normalizer(Some(n)).unwrap();
+            check_expansion(&t)
+        };
+        let bomb = Replace::new("Z", "y".repeat(200_000)).unwrap();
+        let e = with(bomb.into()).unwrap_err().to_string();
+        assert!(e.contains("Replace \"Z\"") && e.contains("200000 bytes"), "{e}");
+        // Llama's and Metaspace-style rules pass.
+        with(Replace::new(" ", "\u{2581}").unwrap().into()).unwrap();
+        with(Prepend::new("\u{2581}".into()).into()).unwrap();
+        // Small rules in sequence multiply.
+        let chain: Vec<tokenizers::NormalizerWrapper> = (0..8)
+            .map(|_| Replace::new("a", "aaaa").unwrap().into())
+            .collect();
+        let e = with(Sequence::new(chain).into()).unwrap_err().to_string();
+        assert!(e.contains("together"), "{e}");
+        let e = with(Prepend::new("x".repeat(1000)).into()).unwrap_err().to_string();
+        assert!(e.contains("Prepend"), "{e}");
     }
 }

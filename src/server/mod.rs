@@ -2,6 +2,7 @@
 //! [`Engine`](crate::engine::Engine); it never touches tensors.
 
 pub mod error;
+pub mod guard;
 pub mod listen;
 pub mod media;
 pub mod openai;
@@ -48,6 +49,10 @@ pub struct ServerConfig {
     pub media: MediaPolicy,
     /// Serve the playground page at `/` (`--no-ui` turns it off).
     pub ui: bool,
+    /// The `Host` values answered (`--allowed-host`; the DNS-rebinding guard, [`guard`]).
+    pub allowed_hosts: guard::HostPolicy,
+    /// `/metrics` without the API key (`--public-metrics`); by default it follows `--api-key`.
+    pub public_metrics: bool,
 }
 
 /// The smallest pixel budget that still gives one visual token (a 28×28 tile, spec §1).
@@ -68,9 +73,16 @@ pub fn router(state: AppState) -> Router {
         .route("/v1/ground", post(ground))
         .route("/call_llm", post(call_llm))
         .route("/v1/models", get(models))
-        // Layers run outside in: the key is checked before a byte of the body is read.
+        // Layers run outside in: the key, then the content type, are checked before a byte of the body
+        // is read.
         .route_layer(middleware::from_fn_with_state(state.clone(), read_body))
+        .route_layer(middleware::from_fn_with_state(state.clone(), json_only))
         .route_layer(middleware::from_fn_with_state(state.clone(), auth));
+    let mut metrics_route = Router::new().route("/metrics", get(metrics));
+    if !state.cfg.public_metrics {
+        metrics_route =
+            metrics_route.route_layer(middleware::from_fn_with_state(state.clone(), auth));
+    }
     let pages = if state.cfg.ui {
         ui::routes()
     } else {
@@ -79,8 +91,8 @@ pub fn router(state: AppState) -> Router {
     Router::new()
         .merge(api)
         .merge(pages)
+        .merge(metrics_route)
         .route("/health", get(health))
-        .route("/metrics", get(metrics))
         .route(
             "/openapi.json",
             get(|| async { ([(header::CONTENT_TYPE, "application/json")], OPENAPI) }),
@@ -95,8 +107,33 @@ pub fn router(state: AppState) -> Router {
         .layer(axum::extract::DefaultBodyLimit::max(
             state.cfg.max_body_bytes,
         ))
+        .layer(middleware::from_fn_with_state(state.clone(), host_guard))
         .layer(middleware::from_fn_with_state(state.clone(), record))
         .with_state(state)
+}
+
+/// The DNS-rebinding guard on every route, and the hardening headers on every response ([`guard`]).
+async fn host_guard(State(s): State<AppState>, req: Request, next: Next) -> Response {
+    if let Some(refused) = guard::check_host(&s.cfg.allowed_hosts, req.headers()) {
+        discard_later(req.into_body(), &s.cfg);
+        let mut resp = refused.into_response();
+        guard::harden(&mut resp);
+        return resp;
+    }
+    let mut resp = next.run(req).await;
+    guard::harden(&mut resp);
+    resp
+}
+
+/// POST bodies must say they are JSON (the CSRF guard, [`guard`]): 415 before the body is read.
+async fn json_only(State(s): State<AppState>, req: Request, next: Next) -> Response {
+    if req.method() == axum::http::Method::POST {
+        if let Some(refused) = guard::check_json_content_type(req.headers()) {
+            discard_later(req.into_body(), &s.cfg);
+            return refused.into_response();
+        }
+    }
+    next.run(req).await
 }
 
 async fn auth(State(s): State<AppState>, headers: HeaderMap, req: Request, next: Next) -> Response {

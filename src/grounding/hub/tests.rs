@@ -14,6 +14,8 @@ enum Reply {
     Drip(String, Vec<u8>),
     /// Accept the request and never answer.
     Silent,
+    /// Status line and headers a byte every 200 ms, never ending them.
+    HeaderDrip,
 }
 
 fn ok(headers: &str, body: &[u8]) -> Reply {
@@ -76,6 +78,16 @@ fn fake_hub(handler: impl Fn(&str) -> Reply + Send + Sync + 'static) -> String {
                         }
                     }
                     Reply::Silent => std::thread::sleep(Duration::from_secs(30)),
+                    Reply::HeaderDrip => {
+                        let head = b"HTTP/1.1 200 OK\r\n";
+                        for i in 0.. {
+                            let b = if i < head.len() { head[i] } else { b'x' };
+                            if conn.write_all(&[b]).is_err() {
+                                return;
+                            }
+                            std::thread::sleep(Duration::from_millis(200));
+                        }
+                    }
                 }
             });
         }
@@ -92,12 +104,13 @@ fn scratch(tag: &str) -> crate::test_util::ScratchDir {
 fn hub(endpoint: String, root: &Path) -> Hub {
     Hub {
         endpoint,
+        userinfo: None,
         token: None,
         cache: root.join("home/hub"),
         limits: HubLimits {
             connect: Duration::from_secs(2),
+            headers: Duration::from_secs(2),
             read: Duration::from_secs(2),
-            small_request: Duration::from_secs(4),
             grace: Duration::from_secs(2),
             min_rate: 1024,
         },
@@ -374,4 +387,204 @@ fn unreachable_hub_says_how_to_pass_a_directory() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("--model /path/to/checkpoint"), "{e}");
+}
+
+/// Headers dripped a byte at a time, for the listing and for a shard: each call ends at the header
+/// deadline, and nothing is left in the cache.
+#[test]
+fn a_hub_dripping_headers_is_cut_off_at_the_header_deadline() {
+    for target in ["/api/", "/model.safetensors"] {
+        let root = scratch("header-drip");
+        let endpoint = fake_hub(move |path| {
+            if path.contains(target) {
+                Reply::HeaderDrip
+            } else if path.starts_with("/api/") {
+                json_info(&["config.json", "model.safetensors"], COMMIT)
+            } else {
+                ok("etag: \"e1a2\"\r\n", CONFIG)
+            }
+        });
+        let t = Instant::now();
+        let e = hub(endpoint, &root)
+            .snapshot("o/n", "main")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no complete answer within"), "{target}: {e}");
+        assert!(t.elapsed() < Duration::from_secs(6), "{target}: {:?}", t.elapsed());
+        assert!(tree(&root).iter().all(|p| !p.ends_with(".part")));
+    }
+}
+
+/// A gzip body is refused before it is read (asked for identity): no blob is kept.
+#[test]
+fn a_compressed_body_is_refused_and_leaves_nothing() {
+    let root = scratch("gzip");
+    let endpoint = fake_hub(|path| {
+        if path.starts_with("/api/") {
+            json_info(&["config.json", "model.safetensors"], COMMIT)
+        } else {
+            ok("etag: \"e1a2\"\r\ncontent-encoding: gzip\r\n", b"\x1f\x8b junk")
+        }
+    });
+    let e = hub(endpoint, &root)
+        .snapshot("o/n", "main")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("content-encoding"), "{e}");
+    assert!(tree(&root).iter().all(|p| !p.contains("/blobs/")), "{:?}", tree(&root));
+}
+
+/// A pinned commit must be the one answered; a shard must declare its size; a listing is capped.
+#[test]
+fn pinned_commits_declared_sizes_and_listing_caps_are_enforced() {
+    let root = scratch("pin");
+    let endpoint = fake_hub(|path| {
+        if path.starts_with("/api/") {
+            json_info(&["config.json", "model.safetensors"], COMMIT)
+        } else {
+            ok("etag: \"e1a2\"\r\n", CONFIG)
+        }
+    });
+    let other = "f".repeat(40);
+    let e = hub(endpoint.clone(), &root)
+        .snapshot("o/n", &other)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("pins a commit") && e.contains(COMMIT), "{e}");
+
+    let root = scratch("no-size");
+    let endpoint = fake_hub(|path| {
+        if path.starts_with("/api/") {
+            json_info(&["config.json", "model.safetensors"], COMMIT)
+        } else if path.ends_with("/config.json") {
+            ok("etag: \"e1a2\"\r\n", CONFIG)
+        } else {
+            // Chunked, no size.
+            Reply::Full(
+                "HTTP/1.1 200 OK\r\ntransfer-encoding: chunked\r\n".into(),
+                b"4\r\nabcd\r\n0\r\n\r\n".to_vec(),
+            )
+        }
+    });
+    let e = hub(endpoint, &root)
+        .snapshot("o/n", "main")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no size"), "{e}");
+
+    let root = scratch("listing");
+    let endpoint = fake_hub(|path| {
+        if path.starts_with("/api/") {
+            let names: Vec<String> = (0..MAX_SIBLINGS + 1).map(|i| format!("f{i}")).collect();
+            let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+            json_info(&refs, COMMIT)
+        } else {
+            Reply::Silent
+        }
+    });
+    let e = hub(endpoint, &root)
+        .snapshot("o/n", "main")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("more than 100000 files"), "{e}");
+}
+
+/// A small file whose git-sha1 etag does not match its bytes (truncated) is refused; one damaged in the
+/// cache afterwards is fetched again.
+#[test]
+fn git_sha1_etags_are_verified_and_damaged_cache_files_healed() {
+    use sha1::Digest;
+    let git = |b: &[u8]| {
+        let mut h = sha1::Sha1::new();
+        h.update(format!("blob {}\0", b.len()).as_bytes());
+        h.update(b);
+        format!("{:x}", h.finalize())
+    };
+    let weights = shard();
+    let lfs = sha256(&weights);
+    let good = git(CONFIG);
+    let truncated = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
+    let t2 = truncated.clone();
+    let endpoint = fake_hub(move |path| {
+        if path.starts_with("/api/") {
+            json_info(&["config.json", "model.safetensors"], COMMIT)
+        } else if path.ends_with("/config.json") {
+            let body = if t2.load(std::sync::atomic::Ordering::SeqCst) {
+                &CONFIG[..CONFIG.len() / 2]
+            } else {
+                CONFIG
+            };
+            ok(&format!("etag: \"{good}\"\r\n"), body)
+        } else {
+            ok(&format!("x-linked-etag: \"{lfs}\"\r\n"), &weights)
+        }
+    });
+    let root = scratch("sha1");
+    let e = hub(endpoint.clone(), &root)
+        .snapshot("o/n", "main")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("does not match its digest"), "{e}");
+    assert!(tree(&root).iter().all(|p| !p.contains("/blobs/") || p.ends_with("blobs")));
+    truncated.store(false, std::sync::atomic::Ordering::SeqCst);
+    let snap = hub(endpoint.clone(), &root).snapshot("o/n", "main").unwrap();
+    // Damage the cached config: the next snapshot fetches it again.
+    let blob = std::fs::canonicalize(snap.join("config.json")).unwrap();
+    std::fs::write(&blob, b"{").unwrap();
+    let snap = hub(endpoint, &root).snapshot("o/n", "main").unwrap();
+    assert_eq!(std::fs::read(snap.join("config.json")).unwrap(), CONFIG);
+}
+
+/// Credentials in HF_ENDPOINT never appear in a message; cache folders that are symbolic links are not
+/// written through.
+#[test]
+fn endpoint_credentials_are_hidden_and_linked_cache_folders_refused() {
+    let endpoint = fake_hub(|_| Reply::Silent);
+    let root = scratch("creds");
+    let mut h = hub(endpoint.replace("http://", "http://alice:s3cret@"), &root);
+    h.userinfo = Some("alice:s3cret@".into());
+    let e = h.snapshot("o/n", "main").unwrap_err().to_string();
+    assert!(!e.contains("s3cret") && !e.contains("alice"), "{e}");
+
+    let root = scratch("linked");
+    let outside = root.join("outside");
+    std::fs::create_dir_all(&outside).unwrap();
+    let repo = root.join("home/hub/models--o--n");
+    std::fs::create_dir_all(&repo).unwrap();
+    std::os::unix::fs::symlink(&outside, repo.join("blobs")).unwrap();
+    let endpoint = fake_hub(|path| {
+        if path.starts_with("/api/") {
+            json_info(&["config.json", "model.safetensors"], COMMIT)
+        } else {
+            ok("etag: \"e1a2\"\r\n", CONFIG)
+        }
+    });
+    let e = hub(endpoint, &root)
+        .snapshot("o/n", "main")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("symbolic link"), "{e}");
+    assert_eq!(std::fs::read_dir(&outside).unwrap().count(), 0);
+}
+
+#[test]
+fn only_the_auto_map_tokenizer_source_is_fetched() {
+    let root = scratch("auto-map");
+    let snap = root.join("snap");
+    std::fs::create_dir_all(&snap).unwrap();
+    let listed: Vec<String> = (0..150)
+        .map(|i| format!("tokenization_{i}.py"))
+        .chain(["tokenization_opencua.py".to_string()])
+        .collect();
+    let e = tokenizer_sources(&snap, &listed).unwrap_err().to_string();
+    assert!(e.contains("151 tokenization_*.py"), "{e}");
+    std::fs::write(
+        snap.join("tokenizer_config.json"),
+        r#"{"auto_map": {"AutoTokenizer": ["tokenization_opencua.TikTokenV3", null]}}"#,
+    )
+    .unwrap();
+    assert_eq!(
+        tokenizer_sources(&snap, &listed).unwrap(),
+        vec!["tokenization_opencua.py".to_string()]
+    );
 }
