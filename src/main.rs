@@ -115,7 +115,11 @@ struct ServeArgs {
     /// A `Host` name this server answers to besides IP addresses and localhost (repeat it, or
     /// comma-separate; `.example.com` for a domain and its subdomains; `*` for any): the guard against
     /// DNS rebinding.
-    #[arg(long = "allowed-host", env = "GTA1_ALLOWED_HOSTS", value_delimiter = ',')]
+    #[arg(
+        long = "allowed-host",
+        env = "GTA1_ALLOWED_HOSTS",
+        value_delimiter = ','
+    )]
     allowed_hosts: Vec<String>,
     /// Serve /metrics without the API key (for a scraper that cannot send one).
     #[arg(long, env = "GTA1_PUBLIC_METRICS")]

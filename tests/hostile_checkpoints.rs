@@ -530,8 +530,15 @@ fn a_template_bomb_in_a_request_costs_that_request_not_the_server() {
         let (status, body) = s.post("/v1/chat/completions", &bad);
         assert_eq!(status, 500, "{tag}: {body}");
         let msg = body["error"]["message"].as_str().unwrap();
-        assert!(msg.contains("chat template") && msg.contains("memory"), "{tag}: {msg}");
-        assert!(start.elapsed() < Duration::from_secs(30), "{tag}: {:?}", start.elapsed());
+        assert!(
+            msg.contains("chat template") && msg.contains("memory"),
+            "{tag}: {msg}"
+        );
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "{tag}: {:?}",
+            start.elapsed()
+        );
         // Alive, and a fresh sandbox renders the next request.
         for _ in 0..2 {
             let (status, body) = s.post("/v1/chat/completions", &ok);

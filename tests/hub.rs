@@ -9,6 +9,7 @@ use std::io::{Read, Write};
 use std::net::TcpListener;
 use std::path::Path;
 use std::process::Command;
+use std::time::Duration;
 
 const COMMIT: &str = "89abcdef0123456789abcdef0123456789abcdef";
 
@@ -159,4 +160,135 @@ fn a_hub_id_downloads_into_the_standard_cache_and_works_offline_after() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("--model /path/to/checkpoint"), "{e}");
     let _ = std::fs::remove_dir_all(&home);
+}
+
+/// A hub that stalls in each way it can (never answering, dripping its headers, dripping a body), for the
+/// listing and for a file: the CLI exits 2 within 45 s with `GTA1_HUB_TIMEOUT=3` (the bound), and
+/// within 90 s with the defaults, leaving no partial file in the cache.
+#[test]
+fn every_hub_stall_ends_the_cli_in_bounded_time() {
+    #[derive(Clone, Copy, Debug)]
+    enum Stall {
+        Silent,
+        HeaderDrip,
+        BodyDrip,
+    }
+    let stalled = |stall: Stall, on_listing: bool| {
+        let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+        let endpoint = format!("http://{}", listener.local_addr().unwrap());
+        std::thread::spawn(move || {
+            for conn in listener.incoming() {
+                let Ok(mut conn) = conn else { continue };
+                std::thread::spawn(move || {
+                    let mut req = Vec::new();
+                    let mut b = [0u8; 1];
+                    while !req.ends_with(b"\r\n\r\n") {
+                        if conn.read(&mut b).unwrap_or(0) == 0 {
+                            return;
+                        }
+                        req.push(b[0]);
+                    }
+                    let listing = String::from_utf8_lossy(&req).contains("/api/models/");
+                    if listing && !on_listing {
+                        let body = serde_json::json!({"sha": COMMIT, "siblings": [{"rfilename": "config.json"}, {"rfilename": "model.safetensors"}]}).to_string();
+                        let _ = conn.write_all(
+                            format!("HTTP/1.1 200 OK\r\ncontent-length: {}\r\nconnection: close\r\n\r\n{body}", body.len())
+                                .as_bytes(),
+                        );
+                        return;
+                    }
+                    let drip = |conn: &mut std::net::TcpStream, bytes: &[u8]| {
+                        for b in bytes.iter().chain(std::iter::repeat(&b'x')) {
+                            if conn.write_all(&[*b]).is_err() {
+                                return;
+                            }
+                            std::thread::sleep(Duration::from_millis(500));
+                        }
+                    };
+                    match stall {
+                        Stall::Silent => std::thread::sleep(Duration::from_secs(120)),
+                        Stall::HeaderDrip => drip(&mut conn, b"HTTP/1.1 200 OK\r\n"),
+                        Stall::BodyDrip => {
+                            let _ = conn.write_all(
+                                b"HTTP/1.1 200 OK\r\ncontent-length: 100000\r\netag: \"e1\"\r\n\r\n",
+                            );
+                            drip(&mut conn, b"{");
+                        }
+                    }
+                });
+            }
+        });
+        endpoint
+    };
+    let mut cases = vec![];
+    for (timeout, bound) in [(Some("3"), 45), (None, 90)] {
+        for stall in [Stall::Silent, Stall::HeaderDrip, Stall::BodyDrip] {
+            for on_listing in [true, false] {
+                // The defaults are timed on the file requests alone (the listing's stall is the same).
+                if timeout.is_some() || !on_listing {
+                    cases.push((timeout, bound, stall, on_listing));
+                }
+            }
+        }
+    }
+    // In parallel: the default deadlines take a minute each.
+    std::thread::scope(|scope| {
+        for (timeout, bound, stall, on_listing) in cases {
+            let stalled = &stalled;
+            scope.spawn(move || {
+                let home = std::env::temp_dir().join(format!(
+                    "gta1-hub-stall-{}-{stall:?}-{on_listing}-{}",
+                    std::process::id(),
+                    timeout.is_some()
+                ));
+                let _ = std::fs::remove_dir_all(&home);
+                let endpoint = stalled(stall, on_listing);
+                let mut cmd = Command::new(env!("CARGO_BIN_EXE_gta1"));
+                cmd.args(["ground", "--model", "o/tiny", "--profile", "gta1-7b"])
+                    .arg("--image")
+                    .arg(fixtures().join("image_a.png"))
+                    .arg("click")
+                    .env("HF_ENDPOINT", &endpoint)
+                    .env("HF_HOME", &home)
+                    .env_remove("HF_TOKEN")
+                    .env_remove("GTA1_HUB_TIMEOUT")
+                    .env("RUST_LOG", "warn");
+                if let Some(t) = timeout {
+                    cmd.env("GTA1_HUB_TIMEOUT", t);
+                }
+                let start = std::time::Instant::now();
+                let out = cmd.output().unwrap();
+                let took = start.elapsed();
+                let what = format!(
+                    "{stall:?} on {} (GTA1_HUB_TIMEOUT {timeout:?})",
+                    if on_listing { "the listing" } else { "a file" }
+                );
+                assert_eq!(
+                    out.status.code(),
+                    Some(2),
+                    "{what}: {}",
+                    String::from_utf8_lossy(&out.stderr)
+                );
+                assert!(took < Duration::from_secs(bound), "{what}: took {took:?}");
+                eprintln!("{what}: exit 2 after {took:.1?}");
+                let leftovers: Vec<_> = walk(&home)
+                    .into_iter()
+                    .filter(|p| p.ends_with(".part"))
+                    .collect();
+                assert!(leftovers.is_empty(), "{what}: {leftovers:?}");
+                let _ = std::fs::remove_dir_all(&home);
+            });
+        }
+    });
+}
+
+fn walk(d: &Path) -> Vec<String> {
+    let mut out = vec![];
+    for e in std::fs::read_dir(d).into_iter().flatten().flatten() {
+        out.push(e.path().display().to_string());
+        if e.file_type().unwrap().is_dir() {
+            out.extend(walk(&e.path()));
+        }
+    }
+    out
 }

@@ -327,7 +327,11 @@ fn markdown_tables(r: &Report) -> String {
 | {} |
 |",
             md_cell(&t.title),
-            t.header.iter().map(|c| md_cell(c)).collect::<Vec<_>>().join(" | ")
+            t.header
+                .iter()
+                .map(|c| md_cell(c))
+                .collect::<Vec<_>>()
+                .join(" | ")
         );
         md += &"---|".repeat(t.header.len());
         md += "

@@ -191,7 +191,8 @@ impl Hub {
         let userinfo = url.as_ref().and_then(|u| {
             let end = endpoint.find('@')?;
             let start = endpoint.find("://")? + 3;
-            (!u.username().is_empty() || u.password().is_some()).then(|| endpoint[start..=end].to_string())
+            (!u.username().is_empty() || u.password().is_some())
+                .then(|| endpoint[start..=end].to_string())
         });
         Ok(Self {
             userinfo,
@@ -729,7 +730,10 @@ fn tokenizer_sources(snap: &Path, listed: &[String]) -> Result<Vec<String>> {
                     let module = r.rsplit_once("--").map_or(r, |(_, m)| m);
                     let module = module.split('.').next().unwrap_or("");
                     let file = format!("{module}.py");
-                    if module.starts_with("tokenization_") && listed.contains(&file) && !named.contains(&file) {
+                    if module.starts_with("tokenization_")
+                        && listed.contains(&file)
+                        && !named.contains(&file)
+                    {
                         named.push(file);
                     }
                 }

@@ -127,7 +127,8 @@ pub fn open(path: &Path, kind: Kind) -> Result<(File, u64)> {
             let checked = std::fs::metadata(&real).map_err(|e| Error::io(&real, e))?;
             if (checked.dev(), checked.ino()) != (meta.dev(), meta.ino()) {
                 return Err(refuse(
-                    "changed while it was opened (it is not the file that was checked): refused".into(),
+                    "changed while it was opened (it is not the file that was checked): refused"
+                        .into(),
                 ));
             }
         }
@@ -312,7 +313,11 @@ mod tests {
                 let mut i = 0u64;
                 while !stop.load(std::sync::atomic::Ordering::Relaxed) {
                     let tmp = folder.join(format!(".l{i}"));
-                    let target: &Path = if i % 2 == 0 { &secret } else { Path::new("real.json") };
+                    let target: &Path = if i % 2 == 0 {
+                        &secret
+                    } else {
+                        Path::new("real.json")
+                    };
                     std::os::unix::fs::symlink(target, &tmp).unwrap();
                     std::fs::rename(&tmp, folder.join("config.json")).unwrap();
                     i += 1;
@@ -326,7 +331,10 @@ mod tests {
                     assert_eq!(text, "inside");
                     read_inside += 1;
                 }
-                Err(e) => assert!(e.to_string().contains("outside") || e.to_string().contains("cannot read"), "{e}"),
+                Err(e) => assert!(
+                    e.to_string().contains("outside") || e.to_string().contains("cannot read"),
+                    "{e}"
+                ),
             }
         }
         stop.store(true, std::sync::atomic::Ordering::Relaxed);

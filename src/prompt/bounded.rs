@@ -177,10 +177,16 @@ mod tests {
     fn tags_are_counted_outside_strings_and_comments() {
         let chain = |n: usize| format!("a\nb\n{{{{ {} 1 }}}}", "1 ~ ".repeat(n));
         assert!(check_template_shape(&chain(MAX_TAG_TOKENS / 2 - 1)).is_ok());
-        let e = check_template_shape(&chain(MAX_TAG_TOKENS)).unwrap_err().to_string();
+        let e = check_template_shape(&chain(MAX_TAG_TOKENS))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("line 3"), "{e}");
         // Long strings and comments are not chains.
-        let text = format!("{{{{ '{}' }}}}{{# {} #}}", "~ ".repeat(100_000), "~ ".repeat(100_000));
+        let text = format!(
+            "{{{{ '{}' }}}}{{# {} #}}",
+            "~ ".repeat(100_000),
+            "~ ".repeat(100_000)
+        );
         assert!(check_template_shape(&text).is_ok());
         let stmt = format!("{{% set x = {} 1 %}}", "y.".repeat(MAX_TAG_TOKENS));
         assert!(check_template_shape(&stmt).is_err());

@@ -232,10 +232,7 @@ impl PromptBuilder {
     /// Renders, tokenises and expands: the k-th image placeholder becomes `image_tokens[k]` image tokens.
     pub fn encode(&self, messages: &[Message], image_tokens: &[usize]) -> Result<EncodedPrompt> {
         let (text, ids) = self.render_and_tokenize(messages)?;
-        let placeholders = ids
-            .iter()
-            .filter(|&&t| t == self.image_token_id)
-            .count();
+        let placeholders = ids.iter().filter(|&&t| t == self.image_token_id).count();
         if placeholders != image_tokens.len() {
             return Err(Error::Input(format!(
                 "the rendered prompt has {placeholders} image placeholders ({}) but {} images were given",

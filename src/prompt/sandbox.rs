@@ -335,4 +335,3 @@ fn child_main(
     // SAFETY: ends the child at once.
     unsafe { libc::_exit(0) }
 }
-

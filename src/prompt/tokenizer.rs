@@ -493,7 +493,10 @@ const MAX_TOTAL_EXPANSION: usize = 1024;
 /// on what tokenising may allocate is the sandbox's ([`super::bounded`]).
 pub fn check_expansion(tokenizer: &Tokenizer) -> Result<()> {
     let rules = [
-        ("normalizer", tokenizer.get_normalizer().map(serde_json::to_value)),
+        (
+            "normalizer",
+            tokenizer.get_normalizer().map(serde_json::to_value),
+        ),
         ("decoder", tokenizer.get_decoder().map(serde_json::to_value)),
     ];
     let mut total = 1usize;
@@ -537,10 +540,15 @@ fn expanding_rules(v: &serde_json::Value, out: &mut Vec<(String, usize, usize)>)
                 Some("Replace") => {
                     let content = text("content").unwrap_or("");
                     let (shown, len) = match map.get("pattern") {
-                        Some(serde_json::Value::Object(p)) => match p.get("String").and_then(|s| s.as_str()) {
-                            Some(s) => (format!("{:?}", s.chars().take(20).collect::<String>()), s.len()),
-                            None => ("a regex".to_string(), 1),
-                        },
+                        Some(serde_json::Value::Object(p)) => {
+                            match p.get("String").and_then(|s| s.as_str()) {
+                                Some(s) => (
+                                    format!("{:?}", s.chars().take(20).collect::<String>()),
+                                    s.len(),
+                                ),
+                                None => ("a regex".to_string(), 1),
+                            }
+                        }
                         _ => ("?".to_string(), 1),
                     };
                     out.push((format!("Replace {shown}"), len, content.len()));
@@ -839,7 +847,7 @@ class TikTokenV3:
                 std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
                     .join("tests/data/qwen2.5-vl-tokenizer/tokenizer.json"),
             )
-                .unwrap()
+            .unwrap()
         };
         check_expansion(&base()).unwrap();
         let with = |n: tokenizers::NormalizerWrapper| {
@@ -849,7 +857,10 @@ class TikTokenV3:
         };
         let bomb = Replace::new("Z", "y".repeat(200_000)).unwrap();
         let e = with(bomb.into()).unwrap_err().to_string();
-        assert!(e.contains("Replace \"Z\"") && e.contains("200000 bytes"), "{e}");
+        assert!(
+            e.contains("Replace \"Z\"") && e.contains("200000 bytes"),
+            "{e}"
+        );
         // Llama's and Metaspace-style rules pass.
         with(Replace::new(" ", "\u{2581}").unwrap().into()).unwrap();
         with(Prepend::new("\u{2581}".into()).into()).unwrap();
@@ -859,7 +870,9 @@ class TikTokenV3:
             .collect();
         let e = with(Sequence::new(chain).into()).unwrap_err().to_string();
         assert!(e.contains("together"), "{e}");
-        let e = with(Prepend::new("x".repeat(1000)).into()).unwrap_err().to_string();
+        let e = with(Prepend::new("x".repeat(1000)).into())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("Prepend"), "{e}");
     }
 }

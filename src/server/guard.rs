@@ -72,10 +72,12 @@ impl HostPolicy {
         if name.ends_with(".localhost") {
             return true;
         }
-        self.names.iter().any(|allowed| match allowed.strip_prefix('.') {
-            Some(domain) => name == domain || name.ends_with(allowed.as_str()),
-            None => name == *allowed,
-        })
+        self.names
+            .iter()
+            .any(|allowed| match allowed.strip_prefix('.') {
+                Some(domain) => name == domain || name.ends_with(allowed.as_str()),
+                None => name == *allowed,
+            })
     }
 }
 
@@ -133,7 +135,13 @@ pub fn check_json_content_type(headers: &HeaderMap) -> Option<ApiError> {
         .get(header::CONTENT_TYPE)
         .map(|v| v.to_str().unwrap_or("?"));
     let essence = given
-        .map(|v| v.split(';').next().unwrap_or("").trim().to_ascii_lowercase())
+        .map(|v| {
+            v.split(';')
+                .next()
+                .unwrap_or("")
+                .trim()
+                .to_ascii_lowercase()
+        })
         .unwrap_or_default();
     let json = essence == "application/json"
         || essence

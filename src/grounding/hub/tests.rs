@@ -410,7 +410,11 @@ fn a_hub_dripping_headers_is_cut_off_at_the_header_deadline() {
             .unwrap_err()
             .to_string();
         assert!(e.contains("no complete answer within"), "{target}: {e}");
-        assert!(t.elapsed() < Duration::from_secs(6), "{target}: {:?}", t.elapsed());
+        assert!(
+            t.elapsed() < Duration::from_secs(6),
+            "{target}: {:?}",
+            t.elapsed()
+        );
         assert!(tree(&root).iter().all(|p| !p.ends_with(".part")));
     }
 }
@@ -423,7 +427,10 @@ fn a_compressed_body_is_refused_and_leaves_nothing() {
         if path.starts_with("/api/") {
             json_info(&["config.json", "model.safetensors"], COMMIT)
         } else {
-            ok("etag: \"e1a2\"\r\ncontent-encoding: gzip\r\n", b"\x1f\x8b junk")
+            ok(
+                "etag: \"e1a2\"\r\ncontent-encoding: gzip\r\n",
+                b"\x1f\x8b junk",
+            )
         }
     });
     let e = hub(endpoint, &root)
@@ -431,7 +438,11 @@ fn a_compressed_body_is_refused_and_leaves_nothing() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("content-encoding"), "{e}");
-    assert!(tree(&root).iter().all(|p| !p.contains("/blobs/")), "{:?}", tree(&root));
+    assert!(
+        tree(&root).iter().all(|p| !p.contains("/blobs/")),
+        "{:?}",
+        tree(&root)
+    );
 }
 
 /// A pinned commit must be the one answered; a shard must declare its size; a listing is capped.
@@ -525,9 +536,13 @@ fn git_sha1_etags_are_verified_and_damaged_cache_files_healed() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("does not match its digest"), "{e}");
-    assert!(tree(&root).iter().all(|p| !p.contains("/blobs/") || p.ends_with("blobs")));
+    assert!(tree(&root)
+        .iter()
+        .all(|p| !p.contains("/blobs/") || p.ends_with("blobs")));
     truncated.store(false, std::sync::atomic::Ordering::SeqCst);
-    let snap = hub(endpoint.clone(), &root).snapshot("o/n", "main").unwrap();
+    let snap = hub(endpoint.clone(), &root)
+        .snapshot("o/n", "main")
+        .unwrap();
     // Damage the cached config: the next snapshot fetches it again.
     let blob = std::fs::canonicalize(snap.join("config.json")).unwrap();
     std::fs::write(&blob, b"{").unwrap();
