@@ -159,3 +159,31 @@ fn the_page_can_be_turned_off() {
         }
     }
 }
+
+/// DNS rebinding (`tests/browser/rebinding.py`): under a name that resolves to 127.0.0.1 the page is
+/// refused with the 403 that names `--allowed-host`; with the guard off (`--allowed-host '*'`) the same page
+/// reads an answer.
+#[test]
+fn a_rebinding_page_cannot_use_the_server() {
+    if let Some(why) = missing() {
+        assert!(!required(), "GTA1_REQUIRE_BROWSER=1 but {why}");
+        eprintln!("skipped: {why}");
+        return;
+    }
+    let guarded = Server::start(&[]);
+    let open = Server::start(&["--allowed-host", "*"]);
+    let out = Command::new(python())
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/browser/rebinding.py"))
+        .args(["--guarded", &guarded.base, "--open", &open.base])
+        .arg("--image")
+        .arg(fixtures().join("image_a.png"))
+        .output()
+        .unwrap();
+    let log = format!(
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out.status.success(), "{log}");
+    assert!(log.contains("all rebinding checks passed"), "{log}");
+}

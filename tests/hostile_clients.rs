@@ -17,7 +17,7 @@ fn connect(s: &Server) -> TcpStream {
 /// Request line and headers of a JSON POST with a declared length.
 fn head(path: &str, length: usize, extra: &str) -> String {
     format!(
-        "POST {path} HTTP/1.1\r\nhost: x\r\ncontent-type: application/json\r\ncontent-length: {length}\r\n{extra}\r\n"
+        "POST {path} HTTP/1.1\r\nhost: 127.0.0.1\r\ncontent-type: application/json\r\ncontent-length: {length}\r\n{extra}\r\n"
     )
 }
 
@@ -218,14 +218,14 @@ fn slow_headers_idle_connections_and_stalled_bodies_are_cut_off() {
     let s = Server::start(&["--header-read-timeout", "1", "--body-read-timeout", "1"]);
     // Slowloris: half a header, then silence.
     let mut c = connect(&s);
-    c.write_all(b"POST /v1/chat/completions HTTP/1.1\r\nhost: x\r\n")
+    c.write_all(b"POST /v1/chat/completions HTTP/1.1\r\nhost: 127.0.0.1\r\n")
         .unwrap();
     let (_, closed) = read_until_closed(&mut c, Duration::from_secs(5));
     let closed = closed.expect("slow headers kept the connection open");
     assert!(closed < Duration::from_secs(3), "{closed:?}");
     // Idle keep-alive: one request answered, then nothing.
     let mut c = connect(&s);
-    c.write_all(b"GET /health HTTP/1.1\r\nhost: x\r\n\r\n")
+    c.write_all(b"GET /health HTTP/1.1\r\nhost: 127.0.0.1\r\n\r\n")
         .unwrap();
     let (got, closed) = read_until_closed(&mut c, Duration::from_secs(5));
     assert!(got.starts_with("HTTP/1.1 200"), "{got}");

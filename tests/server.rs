@@ -466,7 +466,7 @@ fn a_client_that_disconnects_cancels_its_generation() {
         use std::io::{Read, Write};
         let mut c = std::net::TcpStream::connect(&addr).unwrap();
         let body = r.to_string();
-        write!(c, "POST /v1/chat/completions HTTP/1.1\r\nhost: x\r\ncontent-type: application/json\r\ncontent-length: {}\r\n\r\n{body}", body.len()).unwrap();
+        write!(c, "POST /v1/chat/completions HTTP/1.1\r\nhost: 127.0.0.1\r\ncontent-type: application/json\r\ncontent-length: {}\r\n\r\n{body}", body.len()).unwrap();
         let mut buf = [0u8; 2048];
         let mut got = 0;
         while got < 600 {
@@ -610,7 +610,7 @@ fn a_ground_request_whose_client_left_stops_between_instructions() {
     {
         use std::io::Write;
         let mut c = std::net::TcpStream::connect(&addr).unwrap();
-        write!(c, "POST /v1/ground HTTP/1.1\r\nhost: x\r\ncontent-type: application/json\r\ncontent-length: {}\r\n\r\n{body}", body.len()).unwrap();
+        write!(c, "POST /v1/ground HTTP/1.1\r\nhost: 127.0.0.1\r\ncontent-type: application/json\r\ncontent-length: {}\r\n\r\n{body}", body.len()).unwrap();
         c.flush().unwrap();
         // Wait until the job runs, then leave.
         let t = Instant::now();
@@ -809,4 +809,136 @@ fn jpeg_screenshots_are_served_upright() {
     assert!(h > w, "{v}");
     let x = v["results"][0]["x"].as_f64().unwrap();
     assert!((x - 12.0 * 117.0 / w).abs() < 1e-6, "{v}");
+}
+
+/// A raw HTTP/1.1 request; returns the status and the whole response text.
+fn raw(s: &Server, request: &str) -> (u16, String) {
+    use std::io::{Read, Write};
+    let addr = s.base.trim_start_matches("http://");
+    let mut c = std::net::TcpStream::connect(addr).unwrap();
+    c.set_read_timeout(Some(std::time::Duration::from_secs(60)))
+        .unwrap();
+    c.write_all(request.as_bytes()).unwrap();
+    let mut out = Vec::new();
+    let _ = c.read_to_end(&mut out);
+    let text = String::from_utf8_lossy(&out).into_owned();
+    let status = text
+        .split(' ')
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(0);
+    (status, text)
+}
+
+/// The DNS-rebinding guard: a `Host` that is not an IP address, localhost or a listed name gets a 403 that
+/// names --allowed-host, on every route; listed names and `*` are answered.
+#[test]
+fn hosts_the_server_does_not_answer_to_are_refused() {
+    let s = Server::start(&["--allowed-host", "gta1.internal,.corp.example"]);
+    let get = |host: &str, path: &str| {
+        raw(
+            &s,
+            &format!("GET {path} HTTP/1.1\r\nhost: {host}\r\nconnection: close\r\n\r\n"),
+        )
+    };
+    for path in ["/health", "/metrics", "/v1/models", "/", "/openapi.json"] {
+        let (status, text) = get("evil.example:8000", path);
+        assert_eq!(status, 403, "{path}: {text}");
+        assert!(text.contains("--allowed-host"), "{path}: {text}");
+        assert!(!text.contains("gta1_requests"), "{path}: {text}");
+    }
+    for host in [
+        "127.0.0.1:1",
+        "localhost",
+        "[::1]:8000",
+        "gta1.internal:8000",
+        "a.corp.example",
+    ] {
+        assert_eq!(get(host, "/health").0, 200, "{host}");
+    }
+    let body = gta1_request(&image_a()).to_string();
+    let (status, text) = raw(
+        &s,
+        &format!(
+            "POST /v1/chat/completions HTTP/1.1\r\nhost: rebound.example\r\ncontent-type: application/json\r\n\
+             content-length: {}\r\nconnection: close\r\n\r\n{body}",
+            body.len()
+        ),
+    );
+    assert_eq!(status, 403, "{text}");
+    let open = Server::start(&["--allowed-host", "*"]);
+    let (status, _) = raw(
+        &open,
+        "GET /health HTTP/1.1\r\nhost: anything.example\r\nconnection: close\r\n\r\n",
+    );
+    assert_eq!(status, 200);
+}
+
+/// The CSRF guard: POST bodies must say they are JSON (a cross-site form or text/plain fetch is sent
+/// without a preflight); every response says nosniff and API answers carry a deny-all CSP.
+#[test]
+fn only_json_posts_are_run_and_responses_are_hardened() {
+    let s = Server::start(&[]);
+    let body = gta1_request(&image_a()).to_string();
+    let post = |path: &str, ct: Option<&str>| {
+        let ct = ct
+            .map(|c| format!("content-type: {c}\r\n"))
+            .unwrap_or_default();
+        raw(
+            &s,
+            &format!(
+                "POST {path} HTTP/1.1\r\nhost: 127.0.0.1\r\n{ct}content-length: {}\r\nconnection: close\r\n\r\n{body}",
+                body.len()
+            ),
+        )
+    };
+    for path in ["/v1/chat/completions", "/v1/ground", "/call_llm"] {
+        for ct in [
+            Some("text/plain"),
+            Some("application/x-www-form-urlencoded"),
+            Some("multipart/form-data; boundary=x"),
+            None,
+        ] {
+            let (status, text) = post(path, ct);
+            assert_eq!(status, 415, "{path} {ct:?}: {text}");
+            assert!(text.contains("application/json"), "{path} {ct:?}: {text}");
+        }
+    }
+    let (status, text) = post(
+        "/v1/chat/completions",
+        Some("application/json; charset=utf-8"),
+    );
+    assert_eq!(status, 200, "{text}");
+    let lower = text.to_ascii_lowercase();
+    assert!(lower.contains("x-content-type-options: nosniff"), "{text}");
+    assert!(
+        lower.contains("content-security-policy: default-src 'none'"),
+        "{text}"
+    );
+    let (status, text) = raw(
+        &s,
+        "GET /nowhere HTTP/1.1\r\nhost: localhost\r\nconnection: close\r\n\r\n",
+    );
+    assert_eq!(status, 404);
+    assert!(text
+        .to_ascii_lowercase()
+        .contains("x-content-type-options: nosniff"));
+}
+
+/// `/metrics` follows --api-key unless --public-metrics; /health stays open for probes.
+#[test]
+fn metrics_follow_the_api_key_unless_public() {
+    let s = Server::start(&["--api-key", "k"]);
+    let get = |s: &Server, path: &str, auth: &str| {
+        raw(
+            s,
+            &format!("GET {path} HTTP/1.1\r\nhost: 127.0.0.1\r\n{auth}connection: close\r\n\r\n"),
+        )
+        .0
+    };
+    assert_eq!(get(&s, "/metrics", ""), 401);
+    assert_eq!(get(&s, "/metrics", "authorization: Bearer k\r\n"), 200);
+    assert_eq!(get(&s, "/health", ""), 200);
+    let p = Server::start(&["--api-key", "k", "--public-metrics"]);
+    assert_eq!(get(&p, "/metrics", ""), 200);
 }
