@@ -1066,4 +1066,80 @@ mod tests {
         );
         assert!(r.correct);
     }
+    /// A box or polygon with coordinates of any size is clipped before drawing: `[-1e15, 1000, 1e15,
+    /// 1100]` used to loop over every integer coordinate.
+    #[test]
+    fn huge_annotations_draw_at_once() {
+        let mut img = image::RgbImage::new(200, 100);
+        let t = std::time::Instant::now();
+        let huge = Target::Box {
+            x1: -1e15,
+            y1: 10.0,
+            x2: 1e15,
+            y2: 50.0,
+        };
+        draw_target(&mut img, &huge, Some([f64::INFINITY, 3.0]));
+        let poly = Target::Polygon {
+            points: vec![(-1e300, -1e300), (1e300, 50.0), (f64::NAN, 1.0)],
+        };
+        draw_target(&mut img, &poly, Some([1e18, -1e18]));
+        assert!(
+            t.elapsed() < std::time::Duration::from_secs(1),
+            "{:?}",
+            t.elapsed()
+        );
+        // The visible edge of the huge box is drawn.
+        assert_eq!(img.get_pixel(100, 10).0, [0, 200, 0]);
+        assert_eq!(
+            clip_segment((-5.0, 5.0), (500.0, 5.0), 100.0, 10.0),
+            Some(((-1.0, 5.0), (100.0, 5.0)))
+        );
+        assert_eq!(clip_segment((-5.0, 50.0), (500.0, 50.0), 100.0, 10.0), None);
+    }
+
+    /// A point that overflowed is a miss with its raw answer (JSON has no infinity: such a line would not
+    /// read back, and the sample vanished from every report); long answers are cut, saying so.
+    #[test]
+    fn overflowing_points_are_misses_that_keep_their_answer() {
+        let b = Target::Box {
+            x1: 0.0,
+            y1: 0.0,
+            x2: 10.0,
+            y2: 10.0,
+        };
+        let r = record(
+            &sample(b, AnswerRules::default()),
+            "(1e400,5)".into(),
+            pred(f64::INFINITY, 5.0, 1.0),
+            1.0,
+            None,
+        );
+        assert!(!r.correct);
+        assert_eq!(r.prediction, None);
+        assert_eq!(r.raw, "(1e400,5)");
+        let line = serde_json::to_string(&r).unwrap();
+        assert!(
+            serde_json::from_str::<SampleResult>(&line).is_ok(),
+            "{line}"
+        );
+        let long = record(
+            &sample(Target::Refusal, AnswerRules::default()),
+            "x".repeat(1 << 20),
+            None,
+            1.0,
+            None,
+        );
+        assert!(long.raw.len() < 5000 && long.raw.contains("more bytes cut"));
+    }
+
+    #[test]
+    fn gallery_names_are_unique_and_short() {
+        let names: HashSet<String> = ["a/b", "a_b", "a.b", "a b"]
+            .iter()
+            .map(|id| report::gallery_name(id))
+            .collect();
+        assert_eq!(names.len(), 4, "{names:?}");
+        let long = report::gallery_name(&"é".repeat(300));
+        assert!(long.len() < 120, "{long}");
+    }
 }

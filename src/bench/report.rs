@@ -658,4 +658,8 @@ mod tests {
             "{md}"
         );
     }
+    #[test]
+    fn markdown_cells_cannot_break_the_table() {
+        assert_eq!(md_cell("a|b\nc<script>&"), "a\\|b c&lt;script&gt;&amp;");
+    }
 }
