@@ -234,6 +234,8 @@ impl Hub {
     /// so a hub that drips its headers a byte at a time would hold the call forever. On the deadline the
     /// call is left to its thread, which ends with the connection (the per-read timeout, or the hub); its
     /// answer is dropped unread.
+    // ureq's own error type, as `Request::call` returns it.
+    #[allow(clippy::result_large_err)]
     fn call(&self, req: ureq::Request) -> std::result::Result<ureq::Response, ureq::Error> {
         let url = req.url().to_string();
         let (tx, rx) = std::sync::mpsc::channel();

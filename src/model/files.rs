@@ -313,7 +313,7 @@ mod tests {
                 let mut i = 0u64;
                 while !stop.load(std::sync::atomic::Ordering::Relaxed) {
                     let tmp = folder.join(format!(".l{i}"));
-                    let target: &Path = if i % 2 == 0 {
+                    let target: &Path = if i.is_multiple_of(2) {
                         &secret
                     } else {
                         Path::new("real.json")
