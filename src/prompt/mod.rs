@@ -182,7 +182,7 @@ impl PromptBuilder {
     }
 
     /// The rendered prompt and its ids before placeholder expansion: in the sandbox on Linux, else here.
-    fn render_and_tokenize(&self, messages: &[Message]) -> Result<(String, Vec<u32>)> {
+    pub(crate) fn render_and_tokenize(&self, messages: &[Message]) -> Result<(String, Vec<u32>)> {
         #[cfg(target_os = "linux")]
         if let Some(sandbox) = &self.sandbox {
             return sandbox.encode(self, messages);

@@ -34,6 +34,24 @@ struct Child {
     sock: std::os::unix::net::UnixStream,
 }
 
+impl Child {
+    /// Whether the child has closed its end (it is gone): a peek that reads end-of-file.
+    fn is_gone(&self) -> bool {
+        use std::os::fd::AsRawFd;
+        let mut b = [0u8; 1];
+        // SAFETY: a non-blocking peek into a local buffer on our own socket.
+        let n = unsafe {
+            libc::recv(
+                self.sock.as_raw_fd(),
+                b.as_mut_ptr().cast(),
+                1,
+                libc::MSG_PEEK | libc::MSG_DONTWAIT,
+            )
+        };
+        n == 0
+    }
+}
+
 impl Drop for Child {
     fn drop(&mut self) {
         // The child leaves on EOF; the kill covers a child stuck in a render. Reaping may fail (SIGCHLD
@@ -105,6 +123,11 @@ impl Sandbox {
         messages: &[Message],
     ) -> std::result::Result<Rendered, Failure> {
         let mut slot = self.child.lock().unwrap_or_else(|p| p.into_inner());
+        // A child that ended between requests (its parent thread exited: PR_SET_PDEATHSIG follows the
+        // thread) is replaced before this request is sent, so the request does not pay for it.
+        if slot.as_ref().is_some_and(Child::is_gone) {
+            *slot = None;
+        }
         if slot.is_none() {
             *slot = Some(spawn(builder).map_err(Failure::Said)?);
         }
@@ -334,4 +357,48 @@ fn child_main(
     }
     // SAFETY: ends the child at once.
     unsafe { libc::_exit(0) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn builder() -> PromptBuilder {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/qwen2.5-vl-tokenizer");
+        PromptBuilder::from_dir(&dir, 151_655).unwrap()
+    }
+
+    /// A builder made on a thread that has since exited (its sandbox child got PR_SET_PDEATHSIG) still
+    /// renders its first request: the gone child is replaced before the request is sent.
+    #[test]
+    fn a_builder_outlives_the_thread_that_made_it() {
+        let b = std::thread::spawn(builder).join().unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(200));
+        let m = [Message::text("user", "click the save button")];
+        let text = b.render(&m).unwrap();
+        assert!(text.contains("click the save button"), "{text}");
+    }
+
+    /// Renders in the sandbox equal renders in this process, ids included.
+    #[test]
+    fn the_sandbox_renders_as_this_process_does() {
+        let b = builder();
+        let m = [
+            Message::text("system", "You locate elements."),
+            Message::parts(
+                "user",
+                vec![
+                    ContentPart::Image,
+                    ContentPart::Text {
+                        text: "the «OK» button — 保存".into(),
+                    },
+                ],
+            ),
+        ];
+        let (text, ids) = b.render_and_tokenize(&m).unwrap();
+        assert_eq!(text, b.render_here(&m).unwrap());
+        let here = b.tokenizer.encode(text.as_str(), false).unwrap();
+        assert_eq!(ids, here.get_ids());
+    }
 }
