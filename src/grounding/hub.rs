@@ -416,24 +416,42 @@ impl Hub {
         start: Instant,
     ) -> std::result::Result<Vec<u8>, Fetch> {
         let mut body = Vec::new();
-        let mut reader = resp.into_reader().take(cap + 1);
+        self.stream_body(resp, what, cap, start, |chunk| {
+            body.extend_from_slice(chunk);
+            Ok(())
+        })?;
+        Ok(body)
+    }
+
+    /// Reads a body of at most `limit` bytes (refused beyond), handing each chunk to `sink`, under the rate
+    /// floor from the request's `start`; returns the number of bytes read.
+    fn stream_body(
+        &self,
+        resp: ureq::Response,
+        what: &str,
+        limit: u64,
+        start: Instant,
+        mut sink: impl FnMut(&[u8]) -> std::result::Result<(), Fetch>,
+    ) -> std::result::Result<u64, Fetch> {
+        let mut reader = resp.into_reader().take(limit + 1);
         let mut buf = vec![0u8; 1 << 16];
+        let mut total = 0u64;
         loop {
             let n = reader
                 .read(&mut buf)
-                .map_err(|e| Fetch::Unreachable(format!("reading {what}: {e}")))?;
+                .map_err(|e| Fetch::Unreachable(format!("{what}: {e}")))?;
             if n == 0 {
-                break;
+                return Ok(total);
             }
-            body.extend_from_slice(&buf[..n]);
-            if body.len() as u64 > cap {
+            total += n as u64;
+            if total > limit {
                 return Err(Fetch::Refused(Error::Input(format!(
-                    "the hub sent more than {cap} bytes for {what}: refused"
+                    "the hub sent more than {limit} bytes for {what}: refused"
                 ))));
             }
-            self.check_rate(body.len() as u64, start, what)?;
+            sink(&buf[..n])?;
+            self.check_rate(total, start, what)?;
         }
-        Ok(body)
     }
 
     /// The rate floor: after `grace` from the request's start, at least `min_rate` bytes per second.
@@ -563,18 +581,17 @@ impl Hub {
         std::fs::create_dir_all(&snap).map_err(|e| Error::io(&snap, e))?;
         self.check_not_linked(&[&blobs, &snap])?;
         let part = Partial::create(&blobs, name)?;
-        let digests = self.copy(resp, &part, name, size, kind, start)?;
-        let blob_name = match etag {
-            Some(e) => {
-                if !digests.matches(&e) {
-                    return Err(refused(format!(
-                        "{name} of {id} does not match its digest (the hub's etag {e}): the download is \
-                         corrupt, truncated or was altered"
-                    )));
-                }
-                e
+        let digest = BlobDigest::for_etag(etag.as_deref(), size);
+        let digest = self.copy(resp, &part, name, size, kind, start, digest)?;
+        let blob_name = match (etag, digest) {
+            (Some(e), Some(d)) if !e.eq_ignore_ascii_case(&d) => {
+                return Err(refused(format!(
+                    "{name} of {id} does not match its digest (the hub's etag {e}): the download is \
+                     corrupt, truncated or was altered"
+                )));
             }
-            None => digests.sha256.clone(),
+            (Some(e), _) => e,
+            (None, d) => d.expect("without an etag the sha256 is computed"),
         };
         let blob = blobs.join(&blob_name);
         part.commit(&blob)?;
@@ -585,7 +602,8 @@ impl Hub {
     }
 
     /// Streams the body into `part` (at most `size`, or the cap), enforcing the rate floor from the
-    /// request's `start`; returns its digests.
+    /// request's `start`, and computes `digest` over it; returns that digest.
+    #[allow(clippy::too_many_arguments)]
     fn copy(
         &self,
         resp: ureq::Response,
@@ -594,13 +612,9 @@ impl Hub {
         size: Option<u64>,
         kind: Kind,
         start: Instant,
-    ) -> std::result::Result<Digests, Fetch> {
-        let limit = size.unwrap_or(kind.cap());
-        let mut reader = resp.into_reader().take(limit + 1);
+        mut digest: BlobDigest,
+    ) -> std::result::Result<Option<String>, Fetch> {
         let mut out = std::io::BufWriter::new(&part.file);
-        let mut hash = Hasher::new(size);
-        let mut buf = vec![0u8; 1 << 16];
-        let mut total = 0u64;
         let bar = indicatif::ProgressBar::with_draw_target(
             size,
             if self.progress && kind == Kind::Shard {
@@ -610,25 +624,13 @@ impl Hub {
             },
         );
         bar.set_message(name.to_string());
-        loop {
-            let n = reader
-                .read(&mut buf)
-                .map_err(|e| Fetch::Unreachable(format!("{name}: {e}")))?;
-            if n == 0 {
-                break;
-            }
-            total += n as u64;
-            if total > limit {
-                return Err(Fetch::Refused(Error::Input(format!(
-                    "the hub sent more than {limit} bytes for {name}: refused"
-                ))));
-            }
-            hash.update(&buf[..n]);
-            out.write_all(&buf[..n])
-                .map_err(|e| Error::io(&part.path, e))?;
-            bar.inc(n as u64);
-            self.check_rate(total, start, name)?;
-        }
+        let limit = size.unwrap_or(kind.cap());
+        let total = self.stream_body(resp, name, limit, start, |chunk| {
+            digest.update(chunk);
+            out.write_all(chunk).map_err(|e| Error::io(&part.path, e))?;
+            bar.inc(chunk.len() as u64);
+            Ok(())
+        })?;
         bar.finish_and_clear();
         out.flush().map_err(|e| Error::io(&part.path, e))?;
         if let Some(size) = size.filter(|&s| s != total) {
@@ -636,62 +638,61 @@ impl Hub {
                 "{name} ended after {total} of {size} bytes"
             )));
         }
-        Ok(hash.finish(total))
+        Ok(digest.finish())
     }
 }
 
-/// The two digests an etag can be: the sha256 of LFS files, the git blob sha1 of small ones.
-struct Digests {
-    sha256: String,
-    git_sha1: Option<String>,
+/// What names and verifies a blob: the digest its etag is (an LFS file's sha256; a small file's git blob
+/// sha1, over `blob <len>\0` + the bytes), or, without an etag, the sha256 that names it. Only that one
+/// digest is computed.
+enum BlobDigest {
+    Sha256(sha2::Sha256),
+    /// `None` where the length is not known first: such a body cannot be checked and is refused.
+    GitSha1(Option<sha1::Sha1>),
+    /// An etag that is no digest names the blob unchecked.
+    Unchecked,
 }
 
-impl Digests {
-    /// Whether `etag` is one of them; an etag that is neither kind of digest names the blob unchecked.
-    fn matches(&self, etag: &str) -> bool {
-        let hex = etag.bytes().all(|b| b.is_ascii_hexdigit());
-        match etag.len() {
-            64 if hex => etag.eq_ignore_ascii_case(&self.sha256),
-            40 if hex => self
-                .git_sha1
-                .as_deref()
-                .is_some_and(|d| etag.eq_ignore_ascii_case(d)),
-            _ => true,
-        }
-    }
-}
-
-/// sha256 of the bytes, and their git blob sha1 (`blob <len>\0` + bytes) where the length is known first.
-struct Hasher {
-    sha256: sha2::Sha256,
-    git_sha1: Option<sha1::Sha1>,
-}
-
-impl Hasher {
-    fn new(size: Option<u64>) -> Self {
+impl BlobDigest {
+    fn for_etag(etag: Option<&str>, len: Option<u64>) -> Self {
         use sha2::Digest;
-        Self {
-            sha256: sha2::Sha256::new(),
-            git_sha1: size.map(|n| {
+        let hex = |e: &str, n: usize| e.len() == n && e.bytes().all(|b| b.is_ascii_hexdigit());
+        match etag {
+            None => Self::Sha256(sha2::Sha256::new()),
+            Some(e) if hex(e, 64) => Self::Sha256(sha2::Sha256::new()),
+            Some(e) if hex(e, 40) => Self::GitSha1(len.map(|n| {
                 let mut h = sha1::Sha1::new();
                 h.update(format!("blob {n}\0").as_bytes());
                 h
-            }),
+            })),
+            Some(_) => Self::Unchecked,
         }
     }
+
     fn update(&mut self, b: &[u8]) {
         use sha2::Digest;
-        self.sha256.update(b);
-        if let Some(h) = &mut self.git_sha1 {
-            h.update(b);
+        match self {
+            Self::Sha256(h) => h.update(b),
+            Self::GitSha1(Some(h)) => h.update(b),
+            Self::GitSha1(None) | Self::Unchecked => {}
         }
     }
-    fn finish(self, _total: u64) -> Digests {
+
+    /// The digest in hex (empty, matching no etag, for a git sha1 of unknown length); `None` when unchecked.
+    fn finish(self) -> Option<String> {
         use sha2::Digest;
-        Digests {
-            sha256: format!("{:x}", self.sha256.finalize()),
-            git_sha1: self.git_sha1.map(|h| format!("{:x}", h.finalize())),
+        match self {
+            Self::Sha256(h) => Some(format!("{:x}", h.finalize())),
+            Self::GitSha1(h) => Some(h.map(|h| format!("{:x}", h.finalize())).unwrap_or_default()),
+            Self::Unchecked => None,
         }
+    }
+
+    /// Whether `bytes` are what the blob name `etag` says (true for a name that is no digest).
+    fn verifies(etag: &str, bytes: &[u8]) -> bool {
+        let mut d = Self::for_etag(Some(etag), Some(bytes.len() as u64));
+        d.update(bytes);
+        d.finish().is_none_or(|d| d.eq_ignore_ascii_case(etag))
     }
 }
 
@@ -704,10 +705,7 @@ fn cached_is_whole(link: &Path, kind: Kind) -> bool {
     let blob = std::fs::read_link(link)
         .ok()
         .and_then(|t| t.file_name().map(|n| n.to_string_lossy().into_owned()));
-    let mut h = Hasher::new(Some(bytes.len() as u64));
-    h.update(&bytes);
-    let d = h.finish(bytes.len() as u64);
-    if blob.is_some_and(|b| !d.matches(&b)) {
+    if blob.is_some_and(|b| !BlobDigest::verifies(&b, &bytes)) {
         return false;
     }
     kind != Kind::Json || serde_json::from_slice::<serde::de::IgnoredAny>(&bytes).is_ok()
