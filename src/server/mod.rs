@@ -114,13 +114,13 @@ pub fn router(state: AppState) -> Router {
 
 /// The DNS-rebinding guard on every route, and the hardening headers on every response ([`guard`]).
 async fn host_guard(State(s): State<AppState>, req: Request, next: Next) -> Response {
-    if let Some(refused) = guard::check_host(&s.cfg.allowed_hosts, req.headers()) {
-        discard_later(req.into_body(), &s.cfg);
-        let mut resp = refused.into_response();
-        guard::harden(&mut resp);
-        return resp;
-    }
-    let mut resp = next.run(req).await;
+    let mut resp = match guard::check_host(&s.cfg.allowed_hosts, req.headers()) {
+        Some(refused) => {
+            discard_later(req.into_body(), &s.cfg);
+            refused.into_response()
+        }
+        None => next.run(req).await,
+    };
     guard::harden(&mut resp);
     resp
 }
