@@ -39,6 +39,40 @@ fn missing() -> Option<String> {
     })
 }
 
+/// Whether the browser tests cannot run here and are skipped (a failure instead under
+/// `GTA1_REQUIRE_BROWSER=1`).
+fn skipped() -> bool {
+    let Some(why) = missing() else {
+        return false;
+    };
+    assert!(!required(), "GTA1_REQUIRE_BROWSER=1 but {why}");
+    eprintln!("skipped: {why}");
+    true
+}
+
+/// `python tests/browser/NAME`, for the caller's arguments.
+fn script(name: &str) -> Command {
+    let mut c = Command::new(python());
+    c.arg(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/browser")
+            .join(name),
+    );
+    c
+}
+
+/// The script succeeded and printed `done`; its whole output otherwise.
+#[track_caller]
+fn assert_passed(out: &std::process::Output, done: &str) {
+    let log = format!(
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out.status.success(), "{log}");
+    assert!(log.contains(done), "{log}");
+}
+
 fn scratch(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("gta1-browser-{}-{tag}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -48,9 +82,7 @@ fn scratch(tag: &str) -> PathBuf {
 
 #[test]
 fn playground_and_report_in_chromium() {
-    if let Some(why) = missing() {
-        assert!(!required(), "GTA1_REQUIRE_BROWSER=1 but {why}");
-        eprintln!("skipped: {why}");
+    if skipped() {
         return;
     }
     let work = scratch("run");
@@ -84,8 +116,7 @@ fn playground_and_report_in_chromium() {
     std::fs::write(&not_image, b"\x89PNG\r\n\x1a\nthis is not really a png").unwrap();
     // The screenshot the README shows: written here, copied to docs/ when GTA1_UPDATE_SCREENSHOT=1.
     let shot = work.join("playground.png");
-    let out = Command::new(python())
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/browser/playground.py"))
+    let out = script("playground.py")
         .args([
             "--base",
             &open.base,
@@ -104,13 +135,7 @@ fn playground_and_report_in_chromium() {
         .arg(&shot)
         .output()
         .unwrap();
-    let log = format!(
-        "{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(out.status.success(), "{log}");
-    assert!(log.contains("all browser checks passed"), "{log}");
+    assert_passed(&out, "all browser checks passed");
     assert!(std::fs::metadata(&shot).unwrap().len() > 10_000);
     if std::env::var("GTA1_UPDATE_SCREENSHOT").is_ok_and(|v| v == "1") {
         std::fs::copy(
@@ -129,6 +154,8 @@ fn the_page_can_be_turned_off() {
     let on = Server::start(&[]);
     let r = ureq::get(&on.url("/")).call().unwrap();
     assert_eq!(r.header("content-type"), Some("text/html; charset=utf-8"));
+    // The page keeps its own policy; nosniff comes from the router, as on every response.
+    assert_eq!(r.header("x-content-type-options"), Some("nosniff"));
     let csp = r.header("content-security-policy").unwrap().to_string();
     assert!(
         csp.contains("default-src 'none'") && csp.contains("connect-src 'self'"),
@@ -165,25 +192,16 @@ fn the_page_can_be_turned_off() {
 /// reads an answer.
 #[test]
 fn a_rebinding_page_cannot_use_the_server() {
-    if let Some(why) = missing() {
-        assert!(!required(), "GTA1_REQUIRE_BROWSER=1 but {why}");
-        eprintln!("skipped: {why}");
+    if skipped() {
         return;
     }
     let guarded = Server::start(&[]);
     let open = Server::start(&["--allowed-host", "*"]);
-    let out = Command::new(python())
-        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/browser/rebinding.py"))
+    let out = script("rebinding.py")
         .args(["--guarded", &guarded.base, "--open", &open.base])
         .arg("--image")
         .arg(fixtures().join("image_a.png"))
         .output()
         .unwrap();
-    let log = format!(
-        "{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(out.status.success(), "{log}");
-    assert!(log.contains("all rebinding checks passed"), "{log}");
+    assert_passed(&out, "all rebinding checks passed");
 }

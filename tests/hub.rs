@@ -39,14 +39,7 @@ fn fake_hub(dir: &Path) -> (String, std::sync::Arc<std::sync::atomic::AtomicUsiz
         for conn in listener.incoming() {
             let Ok(mut conn) = conn else { continue };
             seen.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            let mut req = Vec::new();
-            let mut b = [0u8; 1];
-            while !req.ends_with(b"\r\n\r\n") {
-                if conn.read(&mut b).unwrap_or(0) == 0 {
-                    break;
-                }
-                req.push(b[0]);
-            }
+            let req = read_head(&mut conn).unwrap_or_default();
             let line = String::from_utf8_lossy(&req).to_string();
             let path = line.split(' ').nth(1).unwrap_or("/").to_string();
             let (head, body) = if path.starts_with("/api/models/o/tiny/revision/main") {
@@ -180,14 +173,9 @@ fn every_hub_stall_ends_the_cli_in_bounded_time() {
             for conn in listener.incoming() {
                 let Ok(mut conn) = conn else { continue };
                 std::thread::spawn(move || {
-                    let mut req = Vec::new();
-                    let mut b = [0u8; 1];
-                    while !req.ends_with(b"\r\n\r\n") {
-                        if conn.read(&mut b).unwrap_or(0) == 0 {
-                            return;
-                        }
-                        req.push(b[0]);
-                    }
+                    let Some(req) = read_head(&mut conn) else {
+                        return;
+                    };
                     let listing = String::from_utf8_lossy(&req).contains("/api/models/");
                     if listing && !on_listing {
                         let body = serde_json::json!({"sha": COMMIT, "siblings": [{"rfilename": "config.json"}, {"rfilename": "model.safetensors"}]}).to_string();
@@ -280,6 +268,19 @@ fn every_hub_stall_ends_the_cli_in_bounded_time() {
             });
         }
     });
+}
+
+/// A request's line and headers, up to the blank line; `None` when the client left before it.
+fn read_head(conn: &mut std::net::TcpStream) -> Option<Vec<u8>> {
+    let mut req = Vec::new();
+    let mut b = [0u8; 1];
+    while !req.ends_with(b"\r\n\r\n") {
+        if conn.read(&mut b).unwrap_or(0) == 0 {
+            return None;
+        }
+        req.push(b[0]);
+    }
+    Some(req)
 }
 
 fn walk(d: &Path) -> Vec<String> {

@@ -95,6 +95,18 @@ fn fake_hub(handler: impl Fn(&str) -> Reply + Send + Sync + 'static) -> String {
     format!("http://{addr}")
 }
 
+/// A hub listing `config.json` and `model.safetensors` at COMMIT, with `file(path)` answering every other
+/// request.
+fn two_file_hub(file: impl Fn(&str) -> Reply + Send + Sync + 'static) -> String {
+    fake_hub(move |path| {
+        if path.starts_with("/api/") {
+            json_info(&["config.json", "model.safetensors"], COMMIT)
+        } else {
+            file(path)
+        }
+    })
+}
+
 fn scratch(tag: &str) -> crate::test_util::ScratchDir {
     let d = crate::test_util::ScratchDir::new("gta1-hub", tag);
     std::fs::create_dir_all(d.join("home/hub")).unwrap();
@@ -292,16 +304,12 @@ fn bad_ids_and_revisions_are_refused_before_any_request() {
 #[test]
 fn lying_sizes_are_refused_and_leave_no_partial_file() {
     let root = scratch("size");
-    let endpoint = fake_hub(|path| {
-        if path.starts_with("/api/") {
-            json_info(&["config.json", "model.safetensors"], COMMIT)
-        } else {
-            // Claims 10^12 bytes, sends a few.
-            Reply::Full(
-                "HTTP/1.1 200 OK\r\netag: e1\r\ncontent-length: 1000000000000\r\n".into(),
-                b"{}".to_vec(),
-            )
-        }
+    let endpoint = two_file_hub(|_| {
+        // Claims 10^12 bytes, sends a few.
+        Reply::Full(
+            "HTTP/1.1 200 OK\r\netag: e1\r\ncontent-length: 1000000000000\r\n".into(),
+            b"{}".to_vec(),
+        )
     });
     let t = Instant::now();
     let e = hub(endpoint, &root)
@@ -313,15 +321,11 @@ fn lying_sizes_are_refused_and_leave_no_partial_file() {
     assert!(tree(&root).iter().all(|p| !p.ends_with(".part")));
     // A body longer than its declared size is cut off too, and its partial file removed.
     let root = scratch("size-long");
-    let endpoint = fake_hub(|path| {
-        if path.starts_with("/api/") {
-            json_info(&["config.json", "model.safetensors"], COMMIT)
-        } else {
-            Reply::Full(
-                "HTTP/1.1 200 OK\r\netag: e1\r\nx-linked-size: 2\r\ncontent-length: 9\r\n".into(),
-                b"123456789".to_vec(),
-            )
-        }
+    let endpoint = two_file_hub(|_| {
+        Reply::Full(
+            "HTTP/1.1 200 OK\r\netag: e1\r\nx-linked-size: 2\r\ncontent-length: 9\r\n".into(),
+            b"123456789".to_vec(),
+        )
     });
     let e = hub(endpoint, &root)
         .snapshot("o/n", "main")
@@ -344,15 +348,11 @@ fn a_silent_or_dripping_hub_times_out() {
     assert!(t.elapsed() < Duration::from_secs(10), "{:?}", t.elapsed());
 
     let root = scratch("drip");
-    let endpoint = fake_hub(|path| {
-        if path.starts_with("/api/") {
-            json_info(&["config.json", "model.safetensors"], COMMIT)
-        } else {
-            Reply::Drip(
-                "HTTP/1.1 200 OK\r\netag: e1\r\ncontent-length: 100\r\n".into(),
-                vec![b' '; 100],
-            )
-        }
+    let endpoint = two_file_hub(|_| {
+        Reply::Drip(
+            "HTTP/1.1 200 OK\r\netag: e1\r\ncontent-length: 100\r\n".into(),
+            vec![b' '; 100],
+        )
     });
     let t = Instant::now();
     let e = hub(endpoint, &root)
@@ -423,15 +423,11 @@ fn a_hub_dripping_headers_is_cut_off_at_the_header_deadline() {
 #[test]
 fn a_compressed_body_is_refused_and_leaves_nothing() {
     let root = scratch("gzip");
-    let endpoint = fake_hub(|path| {
-        if path.starts_with("/api/") {
-            json_info(&["config.json", "model.safetensors"], COMMIT)
-        } else {
-            ok(
-                "etag: \"e1a2\"\r\ncontent-encoding: gzip\r\n",
-                b"\x1f\x8b junk",
-            )
-        }
+    let endpoint = two_file_hub(|_| {
+        ok(
+            "etag: \"e1a2\"\r\ncontent-encoding: gzip\r\n",
+            b"\x1f\x8b junk",
+        )
     });
     let e = hub(endpoint, &root)
         .snapshot("o/n", "main")
@@ -449,13 +445,7 @@ fn a_compressed_body_is_refused_and_leaves_nothing() {
 #[test]
 fn pinned_commits_declared_sizes_and_listing_caps_are_enforced() {
     let root = scratch("pin");
-    let endpoint = fake_hub(|path| {
-        if path.starts_with("/api/") {
-            json_info(&["config.json", "model.safetensors"], COMMIT)
-        } else {
-            ok("etag: \"e1a2\"\r\n", CONFIG)
-        }
-    });
+    let endpoint = two_file_hub(|_| ok("etag: \"e1a2\"\r\n", CONFIG));
     let other = "f".repeat(40);
     let e = hub(endpoint.clone(), &root)
         .snapshot("o/n", &other)
@@ -464,10 +454,8 @@ fn pinned_commits_declared_sizes_and_listing_caps_are_enforced() {
     assert!(e.contains("pins a commit") && e.contains(COMMIT), "{e}");
 
     let root = scratch("no-size");
-    let endpoint = fake_hub(|path| {
-        if path.starts_with("/api/") {
-            json_info(&["config.json", "model.safetensors"], COMMIT)
-        } else if path.ends_with("/config.json") {
+    let endpoint = two_file_hub(|path| {
+        if path.ends_with("/config.json") {
             ok("etag: \"e1a2\"\r\n", CONFIG)
         } else {
             // Chunked, no size.
@@ -516,10 +504,8 @@ fn git_sha1_etags_are_verified_and_damaged_cache_files_healed() {
     let good = git(CONFIG);
     let truncated = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
     let t2 = truncated.clone();
-    let endpoint = fake_hub(move |path| {
-        if path.starts_with("/api/") {
-            json_info(&["config.json", "model.safetensors"], COMMIT)
-        } else if path.ends_with("/config.json") {
+    let endpoint = two_file_hub(move |path| {
+        if path.ends_with("/config.json") {
             let body = if t2.load(std::sync::atomic::Ordering::SeqCst) {
                 &CONFIG[..CONFIG.len() / 2]
             } else {
@@ -567,13 +553,7 @@ fn endpoint_credentials_are_hidden_and_linked_cache_folders_refused() {
     let repo = root.join("home/hub/models--o--n");
     std::fs::create_dir_all(&repo).unwrap();
     std::os::unix::fs::symlink(&outside, repo.join("blobs")).unwrap();
-    let endpoint = fake_hub(|path| {
-        if path.starts_with("/api/") {
-            json_info(&["config.json", "model.safetensors"], COMMIT)
-        } else {
-            ok("etag: \"e1a2\"\r\n", CONFIG)
-        }
-    });
+    let endpoint = two_file_hub(|_| ok("etag: \"e1a2\"\r\n", CONFIG));
     let e = hub(endpoint, &root)
         .snapshot("o/n", "main")
         .unwrap_err()
