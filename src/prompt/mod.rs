@@ -156,9 +156,7 @@ impl PromptBuilder {
         };
         #[cfg(target_os = "linux")]
         {
-            let sandbox = sandbox::Sandbox::start(&builder)?;
-            sandbox.vet(&builder)?;
-            builder.sandbox = Some(sandbox);
+            builder.sandbox = Some(sandbox::Sandbox::start(&builder)?);
         }
         Ok(builder)
     }

@@ -74,13 +74,15 @@ enum Failure {
 }
 
 impl Sandbox {
-    /// Forks the child for `builder`: when the builder is made, before the weights load, so the child is
-    /// small. Fails (refusing the checkpoint) when no child can be made.
+    /// Forks the child for `builder` (when the builder is made, before the weights load, so the child is
+    /// small) and passes the probe conversation through it. Fails, refusing the
+    /// checkpoint, when no child can be made or the probe kills it.
     pub fn start(builder: &PromptBuilder) -> Result<Self> {
-        let child = spawn(builder)?;
-        Ok(Self {
-            child: std::sync::Mutex::new(Some(child)),
-        })
+        let sandbox = Self {
+            child: std::sync::Mutex::new(None),
+        };
+        sandbox.vet(builder)?;
+        Ok(sandbox)
     }
 
     /// Renders and tokenises `messages` in the child, forking a new one if the last one died.
@@ -103,7 +105,7 @@ impl Sandbox {
     /// The load-time check: the probe conversation must go through; a child that dies on it refuses the
     /// checkpoint, and so does a template over its fuel or output cap on it. A template that merely raises
     /// for this conversation is left for requests to report.
-    pub fn vet(&self, builder: &PromptBuilder) -> Result<()> {
+    fn vet(&self, builder: &PromptBuilder) -> Result<()> {
         match self.run(builder, &probe_messages()) {
             Ok(_) | Err(Failure::Said(Error::Prompt(_))) => Ok(()),
             Err(Failure::Said(e)) => Err(e),
