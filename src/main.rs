@@ -143,6 +143,11 @@ struct ServeArgs {
     /// job is cancelled.
     #[arg(long, env = "GTA1_REQUEST_TIMEOUT", default_value_t = 600.0)]
     request_timeout: f64,
+    /// Seconds to keep serving after SIGTERM while /health answers 503 (decimals allowed; 0 = stop
+    /// accepting at once): the time a gateway or endpoint picker needs to stop sending. In-flight requests
+    /// then get --request-timeout to finish.
+    #[arg(long, env = "GTA1_DRAIN_DELAY", default_value_t = 0.0)]
+    drain_delay: f64,
     /// Seconds a client has to send a request's line and headers; also the longest an idle keep-alive
     /// connection stays open.
     #[arg(long, env = "GTA1_HEADER_READ_TIMEOUT", default_value_t = 30.0)]
@@ -486,8 +491,8 @@ fn bench(a: BenchArgs) -> CliResult<()> {
 
 fn serve(args: ServeArgs) -> CliResult<()> {
     use gta1::engine::Engine;
-    use gta1::server::listen::{ConnectionLimits, Listening};
-    use gta1::server::{media::MediaPolicy, AppState, ServerConfig};
+    use gta1::server::listen::{ConnectionLimits, Drain, Listening, ServeError};
+    use gta1::server::{media::MediaPolicy, ServerConfig};
     let compute = args.compute.resolve()?;
     let profile = pick_profile(args.profile.as_deref(), &args.model)?;
     // The name the server is bound to is one it answers to.
@@ -503,8 +508,6 @@ fn serve(args: ServeArgs) -> CliResult<()> {
     let addr = format!("{}:{}", args.host, args.port);
     let listening =
         Listening::bind(&addr).map_err(|e| usage(format!("cannot listen on {addr}: {e}")))?;
-    let dir = resolve_model(&args.model, args.revision.as_deref()).map_err(classify)?;
-    tracing::info!(model = %dir.display(), profile = %profile.name, "loading");
     let caches = CacheConfig {
         image_entries: args.image_cache_size,
         prefix_bytes: args.prefix_cache_mb.saturating_mul(1 << 20),
@@ -513,17 +516,16 @@ fn serve(args: ServeArgs) -> CliResult<()> {
     let max_pixels_limit = args
         .max_pixels_limit
         .unwrap_or(profile.max_pixels.max(12_845_056));
-    let mut grounder = Grounder::load(&dir, profile, &compute, caches).map_err(classify)?;
-    grounder.pipeline.processor.max_decoded_pixels = args.max_image_pixels;
-    // /v1/models shows a local checkpoint by its directory's name, not its path on this machine.
-    let name = args.served_model_name.clone().unwrap_or_else(|| {
-        let p = std::path::Path::new(&args.model);
-        match (p.is_dir(), p.file_name()) {
-            (true, Some(n)) => n.to_string_lossy().into_owned(),
-            _ => args.model.clone(),
-        }
-    });
-    let engine = Engine::start(grounder, args.max_concurrent_requests, &name);
+    let request_timeout = seconds("--request-timeout", args.request_timeout)?;
+    let drain_delay = std::time::Duration::try_from_secs_f64(args.drain_delay)
+        .ok()
+        .filter(|d| d.as_secs() <= 3600)
+        .ok_or_else(|| {
+            usage(format!(
+                "--drain-delay must be 0 to 3600 seconds, got {}",
+                args.drain_delay
+            ))
+        })?;
     let cfg = ServerConfig {
         api_key: args.api_key.clone(),
         max_body_bytes: args.max_body_bytes,
@@ -531,7 +533,7 @@ fn serve(args: ServeArgs) -> CliResult<()> {
         default_max_tokens: args
             .default_max_tokens
             .min(args.max_new_tokens_limit.unwrap_or(usize::MAX)),
-        request_timeout: seconds("--request-timeout", args.request_timeout)?,
+        request_timeout,
         body_read_timeout: seconds("--body-read-timeout", args.body_read_timeout)?,
         max_images_per_request: args.max_images_per_request,
         max_total_image_bytes: args.max_total_image_bytes,
@@ -552,13 +554,32 @@ fn serve(args: ServeArgs) -> CliResult<()> {
         header_read_timeout: seconds("--header-read-timeout", args.header_read_timeout)?,
         write_timeout: seconds("--write-timeout", args.write_timeout)?,
     };
-    let state = AppState {
-        engine,
-        cfg: std::sync::Arc::new(cfg),
+    let drain = Drain {
+        delay: drain_delay,
+        finish: request_timeout,
+    };
+    // /v1/models shows a local checkpoint by its directory's name, not its path on this machine.
+    let name = args.served_model_name.clone().unwrap_or_else(|| {
+        let p = std::path::Path::new(&args.model);
+        match (p.is_dir(), p.file_name()) {
+            (true, Some(n)) => n.to_string_lossy().into_owned(),
+            _ => args.model.clone(),
+        }
+    });
+    // Downloading and loading run while the listener answers `/live` (and 503 elsewhere).
+    let load = || -> CliResult<Engine> {
+        let dir = resolve_model(&args.model, args.revision.as_deref()).map_err(classify)?;
+        tracing::info!(model = %dir.display(), profile = %profile.name, "loading");
+        let mut grounder = Grounder::load(&dir, profile, &compute, caches).map_err(classify)?;
+        grounder.pipeline.processor.max_decoded_pixels = args.max_image_pixels;
+        Ok(Engine::start(grounder, args.max_concurrent_requests, &name))
     };
     listening
-        .serve(state, limits)
-        .map_err(|e| (EXIT_FAILURE, e.to_string()))?;
+        .serve(std::sync::Arc::new(cfg), limits, drain, load)
+        .map_err(|e| match e {
+            ServeError::Load(e) => e,
+            ServeError::Io(e) => (EXIT_FAILURE, e.to_string()),
+        })?;
     tracing::info!("shut down cleanly");
     Ok(())
 }

@@ -1,8 +1,39 @@
-//! Prometheus metrics of the engine and the HTTP layer (`GET /metrics`).
+//! Prometheus metrics of the engine and the HTTP layer (`GET /metrics`): gta1's own `gta1_*` names, and the
+//! vLLM names that the Gateway API Inference Extension's model-server protocol reads (its
+//! `docs/proposals/003-model-server-protocol`), so an endpoint picker scores gta1 pods as it scores vLLM's.
+//! Rendering reads atomics only: `/metrics` never waits for the model.
 
+use crate::pipeline::CacheStats;
 use prometheus::{
-    Encoder, Histogram, HistogramOpts, IntCounterVec, IntGauge, Opts, Registry, TextEncoder,
+    Encoder, Gauge, GaugeVec, Histogram, HistogramOpts, IntCounterVec, IntGauge, IntGaugeVec, Opts,
+    Registry, TextEncoder,
 };
+use std::sync::atomic::Ordering::Relaxed;
+use std::sync::Arc;
+
+/// Tokens per block in `vllm:cache_config_info`. gta1's prefix cache matches prompts token by token; the
+/// picker only uses the block size to turn `num_gpu_blocks` into a token capacity, so vLLM's default is given.
+pub const KV_BLOCK_SIZE: usize = 16;
+
+/// The keys-and-values memory of the server, in the terms of vLLM's KV cache.
+#[derive(Debug, Clone)]
+pub struct KvBudget {
+    /// Bytes of keys and values one prompt token holds (all layers, K and V).
+    pub bytes_per_token: usize,
+    /// The memory set aside for keys and values: the prefix cache's budget (`--prefix-cache-mb`), or one
+    /// full context when the prefix cache is off.
+    pub budget_bytes: usize,
+    /// The dtype keys and values are kept in (`cache_dtype`).
+    pub dtype: String,
+    pub prefix_caching: bool,
+}
+
+impl KvBudget {
+    /// `num_gpu_blocks`: blocks of [`KV_BLOCK_SIZE`] tokens the budget holds.
+    pub fn blocks(&self) -> usize {
+        self.budget_bytes / (KV_BLOCK_SIZE * self.bytes_per_token).max(1)
+    }
+}
 
 pub struct Metrics {
     registry: Registry,
@@ -17,8 +48,6 @@ pub struct Metrics {
     pub generated_tokens: Histogram,
     pub queue_depth: IntGauge,
     pub running: IntGauge,
-    /// TCP connections the server holds open (bounded by `--max-connections`).
-    pub open_connections: IntGauge,
     /// Requests admitted and not finished (queued, fetching images or running), bounded by
     /// `--max-concurrent-requests`.
     pub admitted: IntGauge,
@@ -31,6 +60,13 @@ pub struct Metrics {
     pub prefix_cache_reused_tokens: prometheus::IntCounter,
     pub prefix_cache_bytes: IntGauge,
     pub prefix_cache_entries: IntGauge,
+    /// The pipeline's counters; `kv_active_tokens` is read at each scrape.
+    stats: Arc<CacheStats>,
+    kv: KvBudget,
+    vllm_waiting: IntGaugeVec,
+    vllm_running: IntGaugeVec,
+    vllm_kv_usage: GaugeVec,
+    model_name: String,
 }
 
 fn counter(name: &str, help: &str) -> prometheus::IntCounter {
@@ -49,14 +85,10 @@ fn tokens(name: &str, help: &str) -> Histogram {
     Histogram::with_opts(HistogramOpts::new(name, help).buckets(buckets)).expect("valid histogram")
 }
 
-impl Default for Metrics {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
 impl Metrics {
-    pub fn new() -> Self {
+    /// The metrics of a server for `model_name` (the `model_name` label of the vLLM names) whose KV memory is
+    /// `kv`.
+    pub fn new(model_name: &str, kv: KvBudget, stats: Arc<CacheStats>) -> Self {
         let registry = Registry::new();
         let requests = IntCounterVec::new(
             Opts::new(
@@ -100,11 +132,6 @@ impl Metrics {
                 .expect("valid gauge"),
             running: IntGauge::new("gta1_in_flight", "Jobs running on the model")
                 .expect("valid gauge"),
-            open_connections: IntGauge::new(
-                "gta1_open_connections",
-                "TCP connections held open by the server",
-            )
-            .expect("valid gauge"),
             admitted: IntGauge::new(
                 "gta1_admitted_requests",
                 "Requests admitted and not finished: queued, fetching images or running",
@@ -138,6 +165,35 @@ impl Metrics {
                 "Prompt prefixes in the prefix cache",
             )
             .expect("valid gauge"),
+            stats,
+            vllm_waiting: IntGaugeVec::new(
+                Opts::new(
+                    "vllm:num_requests_waiting",
+                    "Requests admitted and not yet running on the model (queued, or fetching and decoding \
+                     their images)",
+                ),
+                &["model_name"],
+            )
+            .expect("valid gauge"),
+            vllm_running: IntGaugeVec::new(
+                Opts::new(
+                    "vllm:num_requests_running",
+                    "Requests running on the model",
+                ),
+                &["model_name"],
+            )
+            .expect("valid gauge"),
+            vllm_kv_usage: GaugeVec::new(
+                Opts::new(
+                    "vllm:kv_cache_usage_perc",
+                    "KV-cache usage, 0 to 1: keys and values held by running requests over the KV budget \
+                     (evictable prefix-cache entries count as free)",
+                ),
+                &["model_name"],
+            )
+            .expect("valid gauge"),
+            model_name: model_name.to_string(),
+            kv,
             registry,
         };
         let r = &m.registry;
@@ -156,7 +212,6 @@ impl Metrics {
         }
         r.register(Box::new(m.queue_depth.clone())).unwrap();
         r.register(Box::new(m.running.clone())).unwrap();
-        r.register(Box::new(m.open_connections.clone())).unwrap();
         r.register(Box::new(m.admitted.clone())).unwrap();
         for c in [
             &m.image_cache_hits,
@@ -170,12 +225,69 @@ impl Metrics {
         r.register(Box::new(m.prefix_cache_bytes.clone())).unwrap();
         r.register(Box::new(m.prefix_cache_entries.clone()))
             .unwrap();
+        r.register(Box::new(m.vllm_waiting.clone())).unwrap();
+        r.register(Box::new(m.vllm_running.clone())).unwrap();
+        r.register(Box::new(m.vllm_kv_usage.clone())).unwrap();
+        // vLLM's info gauge: value 1, the configuration in its labels.
+        let blocks = m.kv.blocks().to_string();
+        let info = Gauge::with_opts(
+            Opts::new(
+                "vllm:cache_config_info",
+                "Information of the KV cache configuration (value 1; the labels carry it)",
+            )
+            .const_label("block_size", KV_BLOCK_SIZE.to_string())
+            .const_label("num_gpu_blocks", blocks)
+            .const_label("cache_dtype", m.kv.dtype.clone())
+            .const_label("enable_prefix_caching", m.kv.prefix_caching.to_string()),
+        )
+        .expect("valid gauge");
+        info.set(1.0);
+        r.register(Box::new(info)).unwrap();
         m
+    }
+
+    /// The gauge of TCP connections held open (bounded by `--max-connections`): the listener owns it from
+    /// before the model loads; [`Metrics::track_connections`] adds it to `/metrics`.
+    pub fn open_connections_gauge() -> IntGauge {
+        IntGauge::new(
+            "gta1_open_connections",
+            "TCP connections held open by the server",
+        )
+        .expect("valid gauge")
+    }
+
+    /// Exports the listener's connection gauge (once; a second call is ignored).
+    pub fn track_connections(&self, open: &IntGauge) {
+        let _ = self.registry.register(Box::new(open.clone()));
+    }
+
+    /// The KV memory `vllm:*` reports against.
+    pub fn kv_budget(&self) -> &KvBudget {
+        &self.kv
+    }
+
+    /// Sets the vLLM gauges from the engine's own counts, at each scrape.
+    fn update_vllm(&self) {
+        let running = self.running.get().max(0);
+        // Admitted requests hold their place until their job ends, so the running one is among them.
+        let waiting = (self.admitted.get() - running)
+            .max(self.queue_depth.get())
+            .max(0);
+        let held =
+            self.stats.kv_active_tokens.load(Relaxed) as f64 * self.kv.bytes_per_token as f64;
+        let usage = if self.kv.budget_bytes == 0 {
+            0.0
+        } else {
+            (held / self.kv.budget_bytes as f64).clamp(0.0, 1.0)
+        };
+        let name = [self.model_name.as_str()];
+        self.vllm_running.with_label_values(&name).set(running);
+        self.vllm_waiting.with_label_values(&name).set(waiting);
+        self.vllm_kv_usage.with_label_values(&name).set(usage);
     }
 
     /// Brings the cache counters up to the pipeline's own counts (they only grow).
     pub fn sync_caches(&self, p: &crate::pipeline::Pipeline) {
-        use std::sync::atomic::Ordering::Relaxed;
         let up = |c: &prometheus::IntCounter, v: u64| {
             let now = c.get();
             if v > now {
@@ -200,6 +312,7 @@ impl Metrics {
 
     /// The Prometheus text exposition of every metric.
     pub fn render(&self) -> String {
+        self.update_vllm();
         let mut buf = Vec::new();
         TextEncoder::new()
             .encode(&self.registry.gather(), &mut buf)

@@ -5,7 +5,7 @@
 
 mod metrics;
 
-pub use metrics::Metrics;
+pub use metrics::{KvBudget, Metrics, KV_BLOCK_SIZE};
 
 use crate::error::{Cause, Error};
 use crate::generate::{FinishReason, SamplingParams};
@@ -87,6 +87,8 @@ pub struct ChatOutput {
     pub prompt_tokens: usize,
     /// This job's own time per stage (ms), with what the caches served.
     pub timings: Timings,
+    /// The image-cache key of each image, in order (the `x-gta1-screenshot-key` header).
+    pub image_keys: Vec<[u8; 32]>,
 }
 
 /// New text of choice `index`, streamed while a chat job runs.
@@ -148,6 +150,8 @@ pub struct ImageSizes {
     pub original: Size,
     /// Milliseconds the job waited in the queue.
     pub queue_ms: f64,
+    /// The screenshot's image-cache key.
+    pub key: [u8; 32],
 }
 
 enum Work {
@@ -169,6 +173,8 @@ pub struct Engine {
     permits: Arc<Semaphore>,
     max_concurrent: usize,
     ready: Arc<AtomicBool>,
+    /// Cleared when the model thread ends (it never should): `/live` then fails.
+    alive: Arc<AtomicBool>,
     pub metrics: Arc<Metrics>,
     pub model_name: Arc<str>,
     pub profile_name: Arc<str>,
@@ -211,16 +217,40 @@ impl Engine {
     /// `image_cache` is how many vision encodings of recent screenshots to keep (0 disables the cache).
     pub fn start(grounder: Grounder, max_concurrent: usize, model_name: &str) -> Self {
         let (tx, rx) = std::sync::mpsc::channel::<Job>();
-        let metrics = Arc::new(Metrics::new());
+        let p = &grounder.pipeline;
+        let prefix_budget = p.prefix_cache_budget();
+        let kv = KvBudget {
+            bytes_per_token: p.kv_bytes_per_token(),
+            budget_bytes: if prefix_budget > 0 {
+                prefix_budget
+            } else {
+                p.kv_bytes_per_token() * p.context_length()
+            },
+            dtype: format!("{:?}", p.model.dtype()).to_lowercase(),
+            prefix_caching: prefix_budget > 0,
+        };
+        let metrics = Arc::new(Metrics::new(model_name, kv, p.stats.clone()));
         let ready = Arc::new(AtomicBool::new(false));
         let context_length = grounder.pipeline.context_length();
         let profile_name: Arc<str> = grounder.profile.name.as_str().into();
         let stop_ids: Arc<[u32]> = grounder.pipeline.stop_ids.clone().into();
         let compute = Arc::new(ComputeInfo::of(&grounder.pipeline.model));
         let m = metrics.clone();
+        let alive = Arc::new(AtomicBool::new(true));
+        let flag = alive.clone();
         std::thread::Builder::new()
             .name("gta1-model".into())
-            .spawn(move || worker(grounder, rx, m))
+            .spawn(move || {
+                /// Clears the flag however the thread ends, a panic included.
+                struct Ended(Arc<AtomicBool>);
+                impl Drop for Ended {
+                    fn drop(&mut self) {
+                        self.0.store(false, Ordering::Release);
+                    }
+                }
+                let _ended = Ended(flag);
+                worker(grounder, rx, m)
+            })
             .expect("spawn the model thread");
         let m = metrics.clone();
         std::thread::Builder::new()
@@ -232,6 +262,7 @@ impl Engine {
             permits: Arc::new(Semaphore::new(max_concurrent)),
             max_concurrent,
             ready,
+            alive,
             metrics,
             model_name: model_name.into(),
             profile_name,
@@ -243,6 +274,11 @@ impl Engine {
 
     pub fn is_ready(&self) -> bool {
         self.ready.load(Ordering::Acquire)
+    }
+
+    /// Whether the model thread is still running.
+    pub fn worker_alive(&self) -> bool {
+        self.alive.load(Ordering::Acquire)
     }
 
     /// Runs one forward pass (a small image and a short prompt) and marks the engine ready when it succeeds.
@@ -385,6 +421,10 @@ fn worker(g: Grounder, rx: std::sync::mpsc::Receiver<Job>, metrics: Arc<Metrics>
             );
             metrics.sync_caches(&g.pipeline);
         }
+        g.pipeline
+            .stats
+            .kv_active_tokens
+            .store(0, Ordering::Relaxed);
         metrics.running.dec();
         metrics.activity.fetch_add(1, Ordering::Relaxed);
     }
@@ -461,6 +501,7 @@ fn run_ground(
         resized: image.resized,
         original: image.original,
         queue_ms,
+        key: image.key,
     };
     Ok((sizes, out))
 }
@@ -627,6 +668,7 @@ fn run_chat(
         choices,
         prompt_tokens: prompt.input_ids.len(),
         timings: times,
+        image_keys: images.iter().map(|i| i.key).collect(),
     })
 }
 

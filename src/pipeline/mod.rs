@@ -97,6 +97,9 @@ pub struct CacheStats {
     pub prefix_hits: std::sync::atomic::AtomicU64,
     pub prefix_misses: std::sync::atomic::AtomicU64,
     pub prefix_reused_tokens: std::sync::atomic::AtomicU64,
+    /// Tokens whose keys and values the running prefill or generation holds (0 between jobs): what
+    /// `vllm:kv_cache_usage_perc` reports.
+    pub kv_active_tokens: std::sync::atomic::AtomicU64,
 }
 
 /// The model with its tokenizer, chat template, image processor and caches.
@@ -282,6 +285,9 @@ impl Pipeline {
             self.stats.prefix_misses.fetch_add(1, Relaxed);
         }
         t.cache.prefix_tokens += reuse;
+        // Room for the first new tokens; the cache grows if the answer is longer.
+        let capacity = ids.len() + max_new_tokens.min(256);
+        self.stats.kv_active_tokens.store(capacity as u64, Relaxed);
         let image_id = self.model.config.image_token_id;
         let needs_vision = ids[reuse..].contains(&image_id);
         let embeds = if needs_vision {
@@ -295,6 +301,11 @@ impl Pipeline {
             // Images never attend to each other, so per-image encodings concatenate to the batched result.
             Some(Tensor::cat(&parts, 0)?)
         } else {
+            // Every image token comes from the prefix cache: the screenshots were reused, as an image-cache
+            // hit reuses them, and are counted so (the response's `images_cached` and the counter agree).
+            self.stats
+                .image_hits
+                .fetch_add(images.len() as u64, Relaxed);
             t.cache.images_cached += images.len();
             None
         };
@@ -307,8 +318,7 @@ impl Pipeline {
             ids,
             embeds.as_ref(),
             &grids,
-            // Room for the first new tokens; the cache grows if the answer is longer.
-            ids.len() + max_new_tokens.min(256),
+            capacity,
             entry.as_deref().map(|e| (&e.kv, reuse)),
             cancelled,
         )?;
@@ -365,6 +375,21 @@ impl Pipeline {
         ] {
             c.store(0, Relaxed);
         }
+    }
+
+    /// Bytes of keys and values per token (every layer, K and V, in the activation dtype).
+    pub fn kv_bytes_per_token(&self) -> usize {
+        let t = &self.model.config.text;
+        t.num_hidden_layers
+            * 2
+            * t.num_key_value_heads
+            * t.head_dim()
+            * self.model.dtype().size_in_bytes()
+    }
+
+    /// The prefix cache's byte budget (0 when it is off).
+    pub fn prefix_cache_budget(&self) -> usize {
+        self.prefixes.lock().expect("prefix cache").budget()
     }
 
     /// The prefix cache's current size: entries and bytes.

@@ -81,6 +81,10 @@ impl PrefixCache {
         self.used = 0;
     }
 
+    pub fn budget(&self) -> usize {
+        self.budget
+    }
+
     pub fn enabled(&self) -> bool {
         self.budget > 0
     }

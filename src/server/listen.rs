@@ -5,12 +5,13 @@
 //! connection included, so the same deadline closes idle keep-alive connections and slowloris clients alike.
 //! Reading the body has its own deadline (`ServerConfig::body_read_timeout`, enforced in the router).
 
+use crate::engine::Engine;
 use axum::Router;
 use hyper_util::rt::{TokioIo, TokioTimer};
 use hyper_util::server::graceful::GracefulShutdown;
 use hyper_util::service::TowerToHyperService;
 use std::future::Future;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 use tokio::net::TcpListener;
 use tokio::sync::Semaphore;
@@ -64,6 +65,25 @@ pub struct Listening {
     listener: TcpListener,
 }
 
+/// How `gta1 serve` stops on SIGTERM (or SIGINT), the way Kubernetes and gateways expect: `/health` turns
+/// 503 at once and every response says `Connection: close`; requests are still served for `delay` (the time
+/// a gateway or endpoint picker needs to see the 503 and stop sending); then the listener closes and the
+/// requests in flight get `finish` to end (`--request-timeout`) before the process exits.
+#[derive(Debug, Clone, Copy)]
+pub struct Drain {
+    pub delay: Duration,
+    pub finish: Duration,
+}
+
+/// Why [`Listening::serve`] returned an error.
+#[derive(Debug)]
+pub enum ServeError<E> {
+    /// Loading the model failed (the caller's error, unchanged).
+    Load(E),
+    /// The warm-up or the runtime failed.
+    Io(std::io::Error),
+}
+
 impl Listening {
     pub fn bind(addr: &str) -> std::io::Result<Self> {
         let runtime = tokio::runtime::Builder::new_multi_thread()
@@ -74,20 +94,70 @@ impl Listening {
         Ok(Self { runtime, listener })
     }
 
-    /// Serves the router of `state` until SIGINT or SIGTERM, warming the model up meanwhile (`/health` is
-    /// 503 until a first forward pass has run). Prints `gta1 listening on http://ADDR` once accepting. A
-    /// warm-up that fails stops the server with that error (after in-flight requests finish), so that
-    /// systemd or Kubernetes see the exit and report or restart it instead of a server that only answers 500.
-    pub fn serve(self, state: super::AppState, limits: ConnectionLimits) -> std::io::Result<()> {
-        let local = self.listener.local_addr()?;
-        let engine = state.engine.clone();
-        let app = super::router(state);
+    /// Starts answering at once, prints `gta1 listening on http://ADDR`, then runs `load` on this thread:
+    /// meanwhile `/live` is 200 and `/health` and the API 503 (a probe never times out on a loading pod).
+    /// The model then warms up (`/health` stays 503 until a first forward pass has run) and the server runs
+    /// until SIGTERM or SIGINT, drained as [`Drain`] says. A signal while loading stops at once (nothing is
+    /// in flight). A warm-up that fails stops the server with that error, so that systemd or Kubernetes see
+    /// the exit and restart it instead of a server that only answers 500.
+    pub fn serve<E>(
+        self,
+        cfg: Arc<super::ServerConfig>,
+        limits: ConnectionLimits,
+        drain: Drain,
+        load: impl FnOnce() -> Result<Engine, E>,
+    ) -> Result<(), ServeError<E>> {
+        let local = self.listener.local_addr().map_err(ServeError::Io)?;
+        let life = Arc::new(super::Lifecycle::default());
+        let full: Arc<OnceLock<Router>> = Arc::default();
+        let app = super::switching_router(cfg.clone(), life.clone(), full.clone());
+        let open = crate::engine::Metrics::open_connections_gauge();
+        let (stop_tx, mut stop_rx) = tokio::sync::watch::channel(false);
         let listener = self.listener;
-        let failure: std::sync::Arc<std::sync::Mutex<Option<String>>> = Default::default();
-        let slot = failure.clone();
-        self.runtime.block_on(async move {
-            let warm = engine.clone();
+        let finish = drain.finish;
+        let served = {
+            let open = open.clone();
+            let shutdown = async move {
+                let _ = stop_rx.wait_for(|s| *s).await;
+            };
+            self.runtime
+                .spawn(serve(listener, app, limits, open, finish, shutdown))
+        };
+        eprintln!("gta1 listening on http://{local}");
+        tracing::info!(%local, "listening; loading the model");
+        // Every SIGTERM/SIGINT from now on bumps `signals`. One before the model is loaded stops at once:
+        // nothing is in flight, and the load is not worth waiting for.
+        let (signals_tx, mut signals) = tokio::sync::watch::channel(0u32);
+        let loading_life = life.clone();
+        self.runtime.spawn(async move {
+            loop {
+                shutdown_signal().await;
+                if !loading_life.loaded() {
+                    tracing::info!("stopped while loading the model");
+                    std::process::exit(0);
+                }
+                signals_tx.send_modify(|n| *n += 1);
+            }
+        });
+        let engine = match load() {
+            Ok(e) => e,
+            Err(e) => {
+                let _ = stop_tx.send(true);
+                let _ = self.runtime.block_on(served);
+                return Err(ServeError::Load(e));
+            }
+        };
+        engine.metrics.track_connections(&open);
+        let state = super::AppState {
+            engine: engine.clone(),
+            cfg,
+            life: life.clone(),
+        };
+        let _ = full.set(super::router(state));
+        life.set_loaded();
+        let failure = self.runtime.block_on(async move {
             let (failed_tx, failed_rx) = tokio::sync::oneshot::channel::<String>();
+            let warm = engine.clone();
             tokio::spawn(async move {
                 match warm.warm_up().await {
                     Ok(()) => tracing::info!("model warmed up; ready"),
@@ -104,28 +174,36 @@ impl Listening {
                     Err(_) => std::future::pending().await,
                 }
             };
-            let stop = async move {
-                tokio::select! {
-                    _ = shutdown_signal() => {},
-                    why = warm_up_failed => *slot.lock().unwrap() = Some(why),
-                }
+            let failure = tokio::select! {
+                _ = signals.changed() => {
+                    life.start_draining();
+                    tracing::info!(
+                        delay_s = drain.delay.as_secs_f64(),
+                        "draining: /health answers 503; serving for the drain delay (a second signal ends it)"
+                    );
+                    tokio::select! {
+                        _ = tokio::time::sleep(drain.delay) => {},
+                        _ = signals.changed() => {},
+                    }
+                    None
+                },
+                why = warm_up_failed => Some(why),
             };
-            eprintln!("gta1 listening on http://{local}");
-            tracing::info!(%local, "listening");
-            let open = engine.metrics.open_connections.clone();
-            serve(listener, app, limits, open, stop).await;
+            tracing::info!("no longer accepting connections; finishing the requests in flight");
+            let _ = stop_tx.send(true);
+            let _ = served.await;
+            failure
         });
-        let why = failure.lock().unwrap().take();
-        match why {
-            Some(why) => Err(std::io::Error::other(format!(
+        match failure {
+            Some(why) => Err(ServeError::Io(std::io::Error::other(format!(
                 "the model's warm-up failed, so the server stopped: {why}"
-            ))),
+            )))),
             None => Ok(()),
         }
     }
 }
 
-/// Resolves on SIGINT or SIGTERM; the server then stops accepting and lets in-flight requests finish.
+/// Resolves on SIGINT or SIGTERM.
 async fn shutdown_signal() {
     let ctrl_c = async {
         let _ = tokio::signal::ctrl_c().await;
@@ -143,16 +221,17 @@ async fn shutdown_signal() {
         _ = ctrl_c => {},
         _ = term => {},
     }
-    tracing::info!("shutdown signal: finishing in-flight requests");
+    tracing::info!("shutdown signal");
 }
 
 /// Serves `app` on `listener` until `shutdown` resolves; then stops accepting, lets every request in flight
-/// finish and closes idle connections. `open` counts the connections held.
+/// finish within `finish` and closes idle connections. `open` counts the connections held.
 pub async fn serve(
     listener: TcpListener,
     app: Router,
     limits: ConnectionLimits,
     open: prometheus::IntGauge,
+    finish: Duration,
     shutdown: impl Future<Output = ()>,
 ) {
     let slots = Arc::new(Semaphore::new(limits.max_connections.max(1)));
@@ -198,7 +277,15 @@ pub async fn serve(
         });
     }
     drop(listener);
-    graceful.shutdown().await;
+    if tokio::time::timeout(finish, graceful.shutdown())
+        .await
+        .is_err()
+    {
+        tracing::warn!(
+            open = open.get(),
+            "requests still running after the drain's time to finish; closing their connections"
+        );
+    }
 }
 
 #[cfg(test)]
@@ -233,6 +320,7 @@ mod tests {
             app,
             limits,
             open.clone(),
+            Duration::from_secs(1),
             std::future::pending(),
         ));
         let read = tokio::task::spawn_blocking(move || {

@@ -62,7 +62,43 @@ pub const MIN_PIXELS_BUDGET: usize = 28 * 28;
 pub struct AppState {
     pub engine: Engine,
     pub cfg: Arc<ServerConfig>,
+    pub life: Arc<Lifecycle>,
 }
+
+/// Where the process is in its life, for the probes: loading, then serving, then draining (after SIGTERM;
+/// [`listen::Drain`]).
+#[derive(Debug, Default)]
+pub struct Lifecycle {
+    loaded: std::sync::atomic::AtomicBool,
+    draining: std::sync::atomic::AtomicBool,
+}
+
+impl Lifecycle {
+    pub fn loaded(&self) -> bool {
+        self.loaded.load(std::sync::atomic::Ordering::Acquire)
+    }
+    pub fn set_loaded(&self) {
+        self.loaded
+            .store(true, std::sync::atomic::Ordering::Release);
+    }
+    pub fn draining(&self) -> bool {
+        self.draining.load(std::sync::atomic::Ordering::Acquire)
+    }
+    pub fn start_draining(&self) {
+        self.draining
+            .store(true, std::sync::atomic::Ordering::Release);
+    }
+}
+
+/// The request header a client sets to keep one screenshot's requests on one replica: gateways hash it
+/// (Envoy's ring hash, HAProxy's `balance hdr`, the llm-d router's session-affinity scorer). gta1 echoes it.
+pub const SESSION_HEADER: &str = "x-session-id";
+/// The response header with gta1's key of each screenshot of the request (hex SHA-256 of the pixel budget
+/// and the bytes, what its image cache is keyed by; comma-separated, in order): a routing key a client or
+/// gateway can reuse.
+pub const SCREENSHOT_KEY_HEADER: &str = "x-gta1-screenshot-key";
+/// Longest `x-session-id` accepted (a gateway hashes it; anything longer is not an id).
+const MAX_SESSION_ID: usize = 256;
 
 const OPENAPI: &str = include_str!("openapi.json");
 
@@ -104,24 +140,98 @@ pub fn router(state: AppState) -> Router {
                 "no such endpoint; see /openapi.json",
             )
         })
+        .route("/live", get(live))
         .layer(axum::extract::DefaultBodyLimit::max(
             state.cfg.max_body_bytes,
         ))
-        .layer(middleware::from_fn_with_state(state.clone(), host_guard))
         .layer(middleware::from_fn_with_state(state.clone(), record))
         .with_state(state)
 }
 
+/// What the listener serves from its first second: while `full` is empty (the model loading) `/live` is 200
+/// and everything else 503; then every request goes to `full`. The host guard, the hardening headers and the
+/// session and drain headers apply to both.
+pub fn switching_router(
+    cfg: Arc<ServerConfig>,
+    life: Arc<Lifecycle>,
+    full: Arc<std::sync::OnceLock<Router>>,
+) -> Router {
+    use tower::ServiceExt;
+    let loading = Router::new()
+        .route(
+            "/live",
+            get(|| async { Json(json!({"status": "alive", "model": "loading"})) }),
+        )
+        .fallback(|| async {
+            let mut resp = ApiError::new(
+                StatusCode::SERVICE_UNAVAILABLE,
+                "unavailable",
+                "the model is loading; retry when /health answers 200",
+            )
+            .into_response();
+            resp.headers_mut()
+                .insert(header::RETRY_AFTER, header::HeaderValue::from_static("5"));
+            resp
+        });
+    Router::new()
+        .fallback(move |req: Request| {
+            let full = full.clone();
+            let loading = loading.clone();
+            async move {
+                let to = full.get().cloned().unwrap_or(loading);
+                match to.oneshot(req).await {
+                    Ok(resp) => resp,
+                    Err(never) => match never {},
+                }
+            }
+        })
+        .layer(middleware::from_fn_with_state(life, session_and_drain))
+        .layer(middleware::from_fn_with_state(cfg, host_guard))
+}
+
 /// The DNS-rebinding guard on every route, and the hardening headers on every response ([`guard`]).
-async fn host_guard(State(s): State<AppState>, req: Request, next: Next) -> Response {
-    let mut resp = match guard::check_host(&s.cfg.allowed_hosts, req.headers()) {
+async fn host_guard(State(cfg): State<Arc<ServerConfig>>, req: Request, next: Next) -> Response {
+    let mut resp = match guard::check_host(&cfg.allowed_hosts, req.headers()) {
         Some(refused) => {
-            discard_later(req.into_body(), &s.cfg);
+            discard_later(req.into_body(), &cfg);
             refused.into_response()
         }
         None => next.run(req).await,
     };
     guard::harden(&mut resp);
+    resp
+}
+
+/// Checks and echoes `x-session-id` (400 when it is not a short printable id), and while draining marks
+/// every response `Connection: close`, so that a gateway's pooled connections leave this replica too.
+async fn session_and_drain(
+    State(life): State<Arc<Lifecycle>>,
+    req: Request,
+    next: Next,
+) -> Response {
+    let session = req.headers().get(SESSION_HEADER).cloned();
+    if let Some(id) = &session {
+        let printable = id.as_bytes().iter().all(|b| (0x21..0x7f).contains(b));
+        if id.is_empty() || id.len() > MAX_SESSION_ID || !printable {
+            let resp = ApiError::bad_request(format!(
+                "the {SESSION_HEADER} header must be 1 to {MAX_SESSION_ID} printable ASCII characters without \
+                 spaces (got {} bytes); send a short id, e.g. a hash of the screenshot",
+                id.len()
+            ))
+            .into_response();
+            return closing(resp);
+        }
+    }
+    let mut resp = next.run(req).await;
+    if let Some(id) = session {
+        resp.headers_mut().insert(SESSION_HEADER, id);
+    }
+    if life.draining() {
+        resp.headers_mut().insert(
+            header::CONNECTION,
+            header::HeaderValue::from_static("close"),
+        );
+    }
     resp
 }
 
@@ -578,7 +688,35 @@ async fn chat_inner(
     Ok(with_timings(Json(body).into_response(), &out))
 }
 
+/// `x-gta1-screenshot-key`: the hex image-cache key of each screenshot, comma-separated.
+fn screenshot_keys(resp: &mut Response, keys: &[[u8; 32]]) {
+    if keys.is_empty() {
+        return;
+    }
+    let hex: Vec<String> = keys
+        .iter()
+        .map(|k| k.iter().map(|b| format!("{b:02x}")).collect())
+        .collect();
+    if let Ok(v) = hex.join(",").parse() {
+        resp.headers_mut().insert(SCREENSHOT_KEY_HEADER, v);
+    }
+}
+
+/// `x-cache`: what the caches served the request (its stage times exclude that work).
+fn cache_header(resp: &mut Response, c: &crate::pipeline::CacheUse) {
+    if let Ok(v) = format!(
+        "images_cached={}; images_encoded={}; prefix_tokens={}",
+        c.images_cached, c.images_encoded, c.prefix_tokens
+    )
+    .parse()
+    {
+        resp.headers_mut().insert("x-cache", v);
+    }
+}
+
 fn with_timings(mut resp: Response, out: &ChatOutput) -> Response {
+    screenshot_keys(&mut resp, &out.image_keys);
+    cache_header(&mut resp, &out.timings.cache);
     let t = &out.timings;
     let h = resp.headers_mut();
     for (name, v) in [
@@ -593,16 +731,6 @@ fn with_timings(mut resp: Response, out: &ChatOutput) -> Response {
         if let Ok(v) = format!("{v:.1}").parse() {
             h.insert(name, v);
         }
-    }
-    // What the caches served this request (its stage times exclude that work).
-    let c = &t.cache;
-    if let Ok(v) = format!(
-        "images_cached={}; images_encoded={}; prefix_tokens={}",
-        c.images_cached, c.images_encoded, c.prefix_tokens
-    )
-    .parse()
-    {
-        h.insert("x-cache", v);
     }
     resp
 }
@@ -826,13 +954,23 @@ async fn ground(State(s): State<AppState>, body: Result<Bytes, BytesRejection>) 
                 })
             })
             .collect();
-        Ok(Json(json!({
+        let mut resp = Json(json!({
             "profile": s.engine.profile_name.to_string(),
             "resized": sizes.resized,
             "original": sizes.original,
             "results": items,
         }))
-        .into_response())
+        .into_response();
+        screenshot_keys(&mut resp, &[sizes.key]);
+        // The cache use of all its instructions together.
+        let mut cache = crate::pipeline::CacheUse::default();
+        for r in &results {
+            cache.images_cached += r.timings.cache.images_cached;
+            cache.images_encoded += r.timings.cache.images_encoded;
+            cache.prefix_tokens += r.timings.cache.prefix_tokens;
+        }
+        cache_header(&mut resp, &cache);
+        Ok(resp)
     }
     .await;
     r.unwrap_or_else(|e| e.into_response())
@@ -846,8 +984,17 @@ async fn models(State(s): State<AppState>) -> Json<serde_json::Value> {
     }]}))
 }
 
+/// Readiness (`/health`): 200 once the model has warmed up, 503 while it loads and from the moment a drain
+/// starts, so a gateway or endpoint picker routes only to replicas that will answer.
 async fn health(State(s): State<AppState>) -> Response {
-    if s.engine.is_ready() {
+    if s.life.draining() {
+        ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "unavailable",
+            "draining: this replica is shutting down and finishing its requests; send new ones elsewhere",
+        )
+        .into_response()
+    } else if s.engine.is_ready() {
         Json(json!({"status": "ok", "in_flight": s.engine.in_flight(), "compute": &*s.engine.compute}))
             .into_response()
     } else {
@@ -855,6 +1002,21 @@ async fn health(State(s): State<AppState>) -> Response {
             StatusCode::SERVICE_UNAVAILABLE,
             "unavailable",
             "the model is loading",
+        )
+        .into_response()
+    }
+}
+
+/// Liveness (`/live`): 200 while the process can serve, loading and draining included; 503 only when the
+/// model worker has died (a restart is the cure).
+async fn live(State(s): State<AppState>) -> Response {
+    if s.engine.worker_alive() {
+        Json(json!({"status": "alive"})).into_response()
+    } else {
+        ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "unavailable",
+            "the model worker has stopped; restart the server",
         )
         .into_response()
     }
