@@ -56,7 +56,8 @@ struct BenchArgs {
     /// Profile (prompt, parser, coordinates); detected from --model, gta1-7b for endpoints.
     #[arg(long)]
     profile: Option<String>,
-    /// OpenAI-compatible server(s) to send samples to, round-robin (repeat the flag).
+    /// OpenAI-compatible server(s) to send samples to (repeat the flag): every request of one screenshot goes
+    /// to one endpoint, chosen by a hash of its bytes, with that hash as its `x-session-id` header.
     #[arg(long)]
     endpoint: Vec<String>,
     #[arg(long, env = "GTA1_API_KEY")]

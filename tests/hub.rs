@@ -21,6 +21,15 @@ fn sha256(b: &[u8]) -> String {
 /// Serves `dir`'s files as hub repository `o/tiny` at COMMIT (each file's sha256 as its etag, as LFS files
 /// have); returns the endpoint and a counter of requests.
 fn fake_hub(dir: &Path) -> (String, std::sync::Arc<std::sync::atomic::AtomicUsize>) {
+    let open = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
+    fake_hub_gated(dir, open)
+}
+
+/// [`fake_hub`] whose listing waits until `gate` is set: a download that takes as long as a test needs.
+fn fake_hub_gated(
+    dir: &Path,
+    gate: std::sync::Arc<std::sync::atomic::AtomicBool>,
+) -> (String, std::sync::Arc<std::sync::atomic::AtomicUsize>) {
     let files: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap())
@@ -43,6 +52,9 @@ fn fake_hub(dir: &Path) -> (String, std::sync::Arc<std::sync::atomic::AtomicUsiz
             let line = String::from_utf8_lossy(&req).to_string();
             let path = line.split(' ').nth(1).unwrap_or("/").to_string();
             let (head, body) = if path.starts_with("/api/models/o/tiny/revision/main") {
+                while !gate.load(std::sync::atomic::Ordering::Acquire) {
+                    std::thread::sleep(std::time::Duration::from_millis(10));
+                }
                 let siblings: Vec<serde_json::Value> = files
                     .iter()
                     .map(|(n, _)| serde_json::json!({ "rfilename": n }))
@@ -268,6 +280,87 @@ fn every_hub_stall_ends_the_cli_in_bounded_time() {
             });
         }
     });
+}
+
+/// While the model downloads and loads, `gta1 serve` already answers: `/live` 200 (a liveness probe never
+/// kills a loading pod), `/health` 503 (not ready), the API 503 with `Retry-After`; once loaded, `/health` is
+/// 200. A SIGTERM while loading stops the server at once.
+#[test]
+fn the_server_answers_probes_while_the_model_loads() {
+    let gate = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let (endpoint, _) = fake_hub_gated(&fixtures().join("tiny-scripted"), gate.clone());
+    let home = std::env::temp_dir().join(format!("gta1-hub-loading-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&home);
+    let start_server = || {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_gta1"))
+            .args([
+                "serve",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                "0",
+                "--model",
+                "o/tiny",
+            ])
+            .args(["--profile", "gta1-7b"])
+            .env("HF_ENDPOINT", &endpoint)
+            .env("HF_HOME", &home)
+            .env_remove("HF_TOKEN")
+            .env("RUST_LOG", "warn")
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        use std::io::BufRead;
+        let mut lines = std::io::BufReader::new(child.stderr.take().unwrap()).lines();
+        let base = loop {
+            let line = lines.next().expect("exited before listening").unwrap();
+            if let Some(rest) = line.strip_prefix("gta1 listening on ") {
+                break rest.trim().to_string();
+            }
+        };
+        std::thread::spawn(move || for _ in lines {});
+        (child, base)
+    };
+    let status = |url: String| match ureq::get(&url).call() {
+        Ok(r) => (r.status(), r.header("retry-after").map(String::from)),
+        Err(ureq::Error::Status(c, r)) => (c, r.header("retry-after").map(String::from)),
+        Err(e) => panic!("{url}: {e}"),
+    };
+    let (mut child, base) = start_server();
+    for _ in 0..3 {
+        assert_eq!(status(format!("{base}/live")).0, 200);
+        assert_eq!(status(format!("{base}/health")).0, 503);
+        let (code, retry) = status(format!("{base}/v1/models"));
+        assert_eq!((code, retry.as_deref()), (503, Some("5")));
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    }
+    // SIGTERM while loading: gone at once, without waiting for the download.
+    // SAFETY: a signal to our own child.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGTERM) }, 0);
+    let t = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        assert!(
+            t.elapsed() < std::time::Duration::from_secs(5),
+            "still running"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    // Again, and this time the download completes: ready.
+    let (mut child, base) = start_server();
+    assert_eq!(status(format!("{base}/health")).0, 503);
+    gate.store(true, std::sync::atomic::Ordering::Release);
+    let t = std::time::Instant::now();
+    while status(format!("{base}/health")).0 != 200 {
+        assert!(
+            t.elapsed() < std::time::Duration::from_secs(60),
+            "never ready"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    assert_eq!(status(format!("{base}/live")).0, 200);
+    let _ = child.kill();
+    let _ = child.wait();
+    let _ = std::fs::remove_dir_all(&home);
 }
 
 /// A request's line and headers, up to the blank line; `None` when the client left before it.

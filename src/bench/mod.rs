@@ -567,9 +567,11 @@ fn mime_of(path: &Path) -> &'static str {
 }
 
 /// One sample against one endpoint: returns (raw answer, native+resized point).
+#[allow(clippy::too_many_arguments)]
 fn remote_sample(
     agent: &ureq::Agent,
     endpoint: &str,
+    session: &str,
     api_key: Option<&str>,
     profile: &Profile,
     api: RemoteApi,
@@ -626,7 +628,8 @@ fn remote_sample(
     let v: serde_json::Value = loop {
         let mut req = agent
             .post(&format!("{base}{path}"))
-            .set("content-type", "application/json");
+            .set("content-type", "application/json")
+            .set(crate::server::SESSION_HEADER, session);
         if let Some(k) = api_key {
             req = req.set("authorization", &format!("Bearer {k}"));
         }
@@ -702,6 +705,19 @@ fn remote_sample(
     Ok((raw, pred))
 }
 
+/// A screenshot's session id (`shot-` and 16 hex digits of the SHA-256 of its bytes; of its path when it
+/// cannot be read, which its request then reports) and the endpoint of `n` that serves it.
+fn screenshot_session(image: &Path, n: usize) -> (String, usize) {
+    use sha2::{Digest, Sha256};
+    let digest: [u8; 32] = match std::fs::read(image) {
+        Ok(bytes) => Sha256::digest(&bytes).into(),
+        Err(_) => Sha256::digest(image.to_string_lossy().as_bytes()).into(),
+    };
+    let id: String = digest[..8].iter().map(|b| format!("{b:02x}")).collect();
+    let slot = u64::from_be_bytes(digest[..8].try_into().expect("8 bytes")) % n.max(1) as u64;
+    (format!("shot-{id}"), slot as usize)
+}
+
 /// The server's root URL from an `--endpoint` given either way (`http://host:8000` or OpenAI's base URL
 /// `http://host:8000/v1`).
 fn server_root(endpoint: &str) -> &str {
@@ -740,13 +756,21 @@ fn run_remote(
             )));
         }
     }
-    let next = Mutex::new(0usize);
+    // Every request of one screenshot goes to one endpoint, with the screenshot's session id, so that its
+    // 2nd..nth instructions find its vision encoding in that server's caches.
+    let mut queues: Vec<Vec<(&Sample, String)>> = vec![Vec::new(); endpoints.len()];
+    for s in todo {
+        let (session, slot) = screenshot_session(&s.image, endpoints.len());
+        queues[slot].push((s, session));
+    }
+    let next: Vec<Mutex<usize>> = queues.iter().map(|_| Mutex::new(0)).collect();
     let failure: Mutex<Option<Error>> = Mutex::new(None);
     std::thread::scope(|scope| {
-        // `concurrency` workers per endpoint; each worker takes the next sample (round-robin over endpoints).
+        // `concurrency` workers per endpoint, each taking the next sample of its endpoint's queue.
         for w in 0..endpoints.len() * concurrency {
-            let endpoint = &endpoints[w % endpoints.len()];
-            let (next, failure, agent) = (&next, &failure, &agent);
+            let e = w % endpoints.len();
+            let endpoint = &endpoints[e];
+            let (queue, next, failure, agent) = (&queues[e], &next[e], &failure, &agent);
             scope.spawn(move || loop {
                 let i = {
                     let mut n = next.lock().unwrap();
@@ -754,22 +778,31 @@ fn run_remote(
                     *n += 1;
                     i
                 };
-                let Some(s) = todo.get(i) else { break };
+                let Some((s, session)) = queue.get(i) else {
+                    break;
+                };
                 let t = Instant::now();
-                let r =
-                    match remote_sample(agent, endpoint, api_key, profile, api, s, opts.max_pixels)
-                    {
-                        Ok((raw, point)) => {
-                            record(s, raw, point, t.elapsed().as_secs_f64() * 1e3, None)
-                        }
-                        Err(e) => record(
-                            s,
-                            String::new(),
-                            None,
-                            t.elapsed().as_secs_f64() * 1e3,
-                            Some(e),
-                        ),
-                    };
+                let r = match remote_sample(
+                    agent,
+                    endpoint,
+                    session,
+                    api_key,
+                    profile,
+                    api,
+                    s,
+                    opts.max_pixels,
+                ) {
+                    Ok((raw, point)) => {
+                        record(s, raw, point, t.elapsed().as_secs_f64() * 1e3, None)
+                    }
+                    Err(e) => record(
+                        s,
+                        String::new(),
+                        None,
+                        t.elapsed().as_secs_f64() * 1e3,
+                        Some(e),
+                    ),
+                };
                 if let Err(e) = out.lock().unwrap().append(&r) {
                     *failure.lock().unwrap() = Some(e);
                     break;

@@ -185,7 +185,10 @@ pub fn switching_router(
                 }
             }
         })
-        .layer(middleware::from_fn_with_state(life, session_and_drain))
+        .layer(middleware::from_fn_with_state(
+            (life, cfg.clone()),
+            session_and_drain,
+        ))
         .layer(middleware::from_fn_with_state(cfg, host_guard))
 }
 
@@ -205,7 +208,7 @@ async fn host_guard(State(cfg): State<Arc<ServerConfig>>, req: Request, next: Ne
 /// Checks and echoes `x-session-id` (400 when it is not a short printable id), and while draining marks
 /// every response `Connection: close`, so that a gateway's pooled connections leave this replica too.
 async fn session_and_drain(
-    State(life): State<Arc<Lifecycle>>,
+    State((life, cfg)): State<(Arc<Lifecycle>, Arc<ServerConfig>)>,
     req: Request,
     next: Next,
 ) -> Response {
@@ -219,6 +222,7 @@ async fn session_and_drain(
                 id.len()
             ))
             .into_response();
+            discard_later(req.into_body(), &cfg);
             return closing(resp);
         }
     }
