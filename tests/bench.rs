@@ -378,6 +378,51 @@ fn remote_mode_against_our_server_matches_local_mode() {
     }
 }
 
+/// With several `--endpoint`s every request of one screenshot goes to one server (the one its hash picks,
+/// with `x-session-id`): 8 screenshots × 3 instructions over two servers encode each screenshot once in all,
+/// and the other 16 requests are image-cache hits. Round-robin would encode most screenshots on both.
+#[test]
+fn several_endpoints_keep_each_screenshot_on_one_server() {
+    use common::server::{metric, noise_png, Server};
+    let dir = out_dir("affinity-data");
+    let images = dir.join("images");
+    std::fs::create_dir_all(&images).unwrap();
+    let mut items = Vec::new();
+    for shot in 0..8u32 {
+        let name = format!("shot_{shot}.png");
+        std::fs::write(images.join(&name), noise_png(224, 140, 100 + shot)).unwrap();
+        for k in 0..3 {
+            items.push(serde_json::json!({"img_filename": name, "bbox": [0, 0, 10, 10],
+                "instruction": format!("element {k}"), "data_type": "text", "data_source": "macos"}));
+        }
+    }
+    let dataset = dir.join("screenspot_desktop_v2.json");
+    std::fs::write(&dataset, serde_json::to_string(&items).unwrap()).unwrap();
+    let (a, b) = (Server::start(&[]), Server::start(&[]));
+    let out = out_dir("affinity");
+    let o = bench_command(&dataset, &images, &out)
+        .args(["--endpoint", &a.base, "--endpoint", &b.base])
+        .args(["--concurrency", "1"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(read_json(&out.join("report.json"))["overall"]["total"], 24);
+    let (ma, mb) = (
+        metric(&a, "gta1_image_cache_misses_total"),
+        metric(&b, "gta1_image_cache_misses_total"),
+    );
+    let hits =
+        metric(&a, "gta1_image_cache_hits_total") + metric(&b, "gta1_image_cache_hits_total");
+    assert!(
+        ma >= 1.0 && mb >= 1.0,
+        "one server got every screenshot: {ma} {mb}"
+    );
+    assert_eq!(ma + mb, 8.0, "a screenshot was encoded on both servers");
+    assert_eq!(hits, 16.0);
+    std::fs::remove_dir_all(&dir).unwrap();
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
 /// `classification_result.json` as released: lists of objects with an `id` (a repeated id counted once), and
 /// items in no category reported as `unclassified`.
 #[test]

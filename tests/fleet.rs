@@ -4,7 +4,7 @@
 mod common;
 
 use common::fixtures;
-use common::server::{data_url, gta1_request, image_a, metric, Server};
+use common::server::{data_url, gta1_request, image_a, metric, noise_png, Server};
 use serde_json::{json, Value};
 use std::time::{Duration, Instant};
 
@@ -25,21 +25,6 @@ fn scrape(s: &Server) -> String {
         .unwrap()
         .into_string()
         .unwrap()
-}
-
-/// A noisy PNG of `w`×`h` (noise keeps it from compressing to nothing; `seed` makes screenshots distinct).
-fn noise_png(w: u32, h: u32, seed: u32) -> Vec<u8> {
-    let mut x = seed.wrapping_mul(2_654_435_761).wrapping_add(1);
-    let img = image::RgbImage::from_fn(w, h, |_, _| {
-        x ^= x << 13;
-        x ^= x >> 17;
-        x ^= x << 5;
-        image::Rgb([x as u8, (x >> 8) as u8, (x >> 16) as u8])
-    });
-    let mut out = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png)
-        .unwrap();
-    out
 }
 
 /// The chat request of `image` (a data URL) with the image before the text, the order whose prefix covers

@@ -142,6 +142,21 @@ pub fn png(w: u32, h: u32) -> Vec<u8> {
     out
 }
 
+/// A noisy PNG of `w`×`h` (noise keeps it from compressing to nothing; `seed` makes screenshots distinct).
+pub fn noise_png(w: u32, h: u32, seed: u32) -> Vec<u8> {
+    let mut x = seed.wrapping_mul(2_654_435_761).wrapping_add(1);
+    let img = image::RgbImage::from_fn(w, h, |_, _| {
+        x ^= x << 13;
+        x ^= x >> 17;
+        x ^= x << 5;
+        image::Rgb([x as u8, (x >> 8) as u8, (x >> 16) as u8])
+    });
+    let mut out = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png)
+        .unwrap();
+    out
+}
+
 pub const LOCATOR_140X224: &str = "You are an expert UI element locator. Given a GUI image and a user's element description, provide the coordinates of the specified element as a single (x,y) point. The image resolution is height 140 and width 224. For elements with area, return the center point.\n\nOutput the coordinate pair exactly:\n(x,y)";
 
 /// Exactly what GTA1's agent sends: system prompt with the resized size, text then image_url.

@@ -1,0 +1,79 @@
+# Envoy in front of three gta1 replicas (the llm-d / Gateway API data plane, here without Kubernetes):
+# every request with the same `x-session-id` goes to the same replica (ring hash), so one screenshot's
+# 2nd..nth instructions are served from that replica's image and prefix caches. Replicas whose /health is
+# not 200 (loading, draining) leave the ring at the next check; only their keys move.
+#
+#   envoy -c deploy/envoy/envoy.yaml          # listens on 127.0.0.1:8080, admin on 127.0.0.1:9901
+#
+# tests/gateways.rs runs this file as it is, with the ports below replaced by the test's own.
+admin:
+  address: { socket_address: { address: 127.0.0.1, port_value: 9901 } }
+static_resources:
+  listeners:
+  - name: gta1
+    address: { socket_address: { address: 127.0.0.1, port_value: 8080 } }
+    filter_chains:
+    - filters:
+      - name: envoy.filters.network.http_connection_manager
+        typed_config:
+          "@type": type.googleapis.com/envoy.extensions.filters.network.http_connection_manager.v3.HttpConnectionManager
+          stat_prefix: gta1
+          # Grounding a large screenshot on a CPU takes tens of seconds: no idle or stream timeout shorter
+          # than gta1's own --request-timeout.
+          stream_idle_timeout: 600s
+          route_config:
+            name: gta1
+            virtual_hosts:
+            - name: gta1
+              domains: ["*"]
+              routes:
+              - match: { prefix: "/" }
+                route:
+                  cluster: gta1
+                  timeout: 600s
+                  hash_policy:
+                  - header: { header_name: x-session-id }
+                  # A replica that vanished (killed, restarting) refuses the connection before the request
+                  # is sent: such a request is safe to retry, on another replica.
+                  retry_policy:
+                    retry_on: connect-failure,reset-before-request
+                    num_retries: 3
+                    retry_host_predicate:
+                    - name: envoy.retry_host_predicates.previous_hosts
+                      typed_config:
+                        "@type": type.googleapis.com/envoy.extensions.retry.host.previous_hosts.v3.PreviousHostsPredicate
+                    host_selection_retry_max_attempts: 5
+            response_headers_to_add:
+            # Which replica answered (for operators and the tests).
+            - header: { key: x-gta1-upstream, value: "%UPSTREAM_REMOTE_ADDRESS%" }
+          http_filters:
+          - name: envoy.filters.http.router
+            typed_config:
+              "@type": type.googleapis.com/envoy.extensions.filters.http.router.v3.Router
+  clusters:
+  - name: gta1
+    type: STATIC
+    connect_timeout: 1s
+    lb_policy: RING_HASH
+    ring_hash_lb_config: { minimum_ring_size: 1024 }
+    # With every replica unhealthy, answer 503 rather than send requests to replicas that said no.
+    common_lb_config: { healthy_panic_threshold: { value: 0 } }
+    health_checks:
+    - timeout: 0.4s
+      interval: 0.5s
+      unhealthy_threshold: 1
+      healthy_threshold: 1
+      # Checks keep their pace while a replica is unhealthy, so a restarted one returns within a second.
+      no_traffic_interval: 0.5s
+      unhealthy_interval: 0.5s
+      http_health_check:
+        path: /health
+        # gta1 answers IP-literal Host headers (its DNS-rebinding guard); the cluster's name is not one.
+        host: 127.0.0.1
+    load_assignment:
+      cluster_name: gta1
+      endpoints:
+      - lb_endpoints:
+        - endpoint: { address: { socket_address: { address: 127.0.0.1, port_value: 8001 } } }
+        - endpoint: { address: { socket_address: { address: 127.0.0.1, port_value: 8002 } } }
+        - endpoint: { address: { socket_address: { address: 127.0.0.1, port_value: 8003 } } }
