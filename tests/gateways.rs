@@ -466,6 +466,89 @@ fn run(kind: Kind) {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// vllm-router (PyPI `vllm-router`, `--policy consistent_hash`) through `deploy/vllm-router/run.sh`: every
+/// screenshot encoded once in all, its other instructions image-cache hits on that replica (read from each
+/// replica's `/metrics`: the router adds no header naming the replica).
+#[test]
+fn vllm_router_keeps_screenshots_on_their_replica() {
+    let Some(bin) = find("GTA1_VLLM_ROUTER", &["vllm-router"]) else {
+        assert!(
+            std::env::var("GTA1_REQUIRE_GATEWAYS").as_deref() != Ok("1"),
+            "vllm-router not found and GTA1_REQUIRE_GATEWAYS=1: pip install vllm-router or set GTA1_VLLM_ROUTER"
+        );
+        eprintln!("skipped: vllm-router not found");
+        return;
+    };
+    let replicas: Vec<Server> = (0..3).map(|_| Server::start(&[])).collect();
+    let urls: Vec<&str> = replicas.iter().map(|s| s.base.as_str()).collect();
+    let port = free_port();
+    let path = std::env::join_paths(std::iter::once(bin.parent().unwrap().to_path_buf()).chain(
+        std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default()),
+    ))
+    .unwrap();
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("deploy/vllm-router/run.sh");
+    let child = Command::new(script)
+        .args(["--host", "127.0.0.1", "--port", &port.to_string()])
+        .args([
+            "--prometheus-host",
+            "127.0.0.1",
+            "--prometheus-port",
+            &free_port().to_string(),
+        ])
+        .env("GTA1_REPLICAS", urls.join(" "))
+        .env("PATH", path)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    struct Reap(Child);
+    impl Drop for Reap {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+    let _router = Reap(child);
+    let base = format!("http://127.0.0.1:{port}");
+    let t = Instant::now();
+    while ureq::get(&format!("{base}/health")).call().is_err() {
+        assert!(
+            t.elapsed() < Duration::from_secs(30),
+            "vllm-router never answered"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let shots: Arc<Vec<String>> = Arc::new(
+        (0..SHOTS as u32)
+            .map(|i| data_url(&noise_png(224, 140, 2000 + i), "image/png"))
+            .collect(),
+    );
+    let (out, h) = start_round(&base, shots);
+    let round = finish(out, h);
+    assert!(failures(&round).is_empty(), "{:?}", failures(&round));
+    let count = |name: &str| -> Vec<f64> {
+        replicas
+            .iter()
+            .map(|s| common::server::metric(s, name))
+            .collect()
+    };
+    let (misses, hits) = (
+        count("gta1_image_cache_misses_total"),
+        count("gta1_image_cache_hits_total"),
+    );
+    assert_eq!(misses.iter().sum::<f64>(), SHOTS as f64, "{misses:?}");
+    assert_eq!(
+        hits.iter().sum::<f64>(),
+        (SHOTS * (INSTRUCTIONS - 1)) as f64,
+        "{hits:?}"
+    );
+    assert!(
+        misses.iter().filter(|&&m| m > 0.0).count() >= 2,
+        "{misses:?}"
+    );
+    eprintln!("vllm-router affinity: {SHOTS} screenshots encoded once in all over {misses:?}; hits {hits:?}");
+}
+
 #[test]
 fn envoy_keeps_screenshots_on_their_replica_through_drain_and_kill() {
     run(Kind::Envoy);

@@ -1,0 +1,108 @@
+apiVersion: apps/v1
+kind: Deployment
+metadata:
+  name: gta1
+spec:
+  replicas: 3
+  # A new pod is Ready (model loaded and warmed up) before an old one is drained.
+  strategy:
+    type: RollingUpdate
+    rollingUpdate:
+      maxSurge: 1
+      maxUnavailable: 0
+  template:
+    metadata:
+      annotations:
+        prometheus.io/scrape: "true"
+        prometheus.io/port: "8000"
+        prometheus.io/path: /metrics
+    spec:
+      # preStop 3 s + drain delay 10 s + request timeout 120 s, and margin (tests/deploy.rs checks the sum).
+      terminationGracePeriodSeconds: 140
+      securityContext:
+        runAsNonRoot: true
+        runAsUser: 10001
+        runAsGroup: 10001
+        fsGroup: 10001
+        seccompProfile:
+          type: RuntimeDefault
+      containers:
+      - name: gta1
+        image: gta1:latest
+        imagePullPolicy: IfNotPresent
+        ports:
+        - name: http
+          containerPort: 8000
+          protocol: TCP
+        envFrom:
+        - configMapRef:
+            name: gta1-config
+        env:
+        # kubectl create secret generic gta1-api-key --from-literal=key=$(openssl rand -hex 24)
+        - name: GTA1_API_KEY
+          valueFrom:
+            secretKeyRef:
+              name: gta1-api-key
+              key: key
+        # The downloads may need a token for gated repositories (optional).
+        - name: HF_TOKEN
+          valueFrom:
+            secretKeyRef:
+              name: gta1-hf-token
+              key: token
+              optional: true
+        # Liveness is answered from the first second, while the model downloads and loads.
+        livenessProbe:
+          httpGet:
+            path: /live
+            port: http
+          periodSeconds: 10
+          timeoutSeconds: 5
+          failureThreshold: 3
+        # Download + load + warm-up: up to 30 minutes before the pod is given up on.
+        startupProbe:
+          httpGet:
+            path: /health
+            port: http
+          periodSeconds: 5
+          timeoutSeconds: 5
+          failureThreshold: 360
+        # Ready only when warmed up and not draining: the picker and the Service route to Ready pods only.
+        readinessProbe:
+          httpGet:
+            path: /health
+            port: http
+          periodSeconds: 2
+          timeoutSeconds: 2
+          failureThreshold: 1
+          successThreshold: 1
+        lifecycle:
+          # Endpoint removal races the SIGTERM: give the endpoints controller a moment before gta1 drains.
+          preStop:
+            sleep:
+              seconds: 3
+        resources:
+          requests:
+            cpu: "2"
+            memory: 20Gi
+          limits:
+            memory: 24Gi
+        securityContext:
+          allowPrivilegeEscalation: false
+          readOnlyRootFilesystem: true
+          capabilities:
+            drop: ["ALL"]
+        volumeMounts:
+        - name: hf-cache
+          mountPath: /data/hf
+        - name: tmp
+          mountPath: /tmp
+      volumes:
+      # The Hugging Face cache (HF_HOME=/data/hf in the image). An emptyDir downloads the model once per
+      # pod; replace it with a ReadWriteMany PersistentVolumeClaim to download once per cluster.
+      - name: hf-cache
+        emptyDir:
+          sizeLimit: 40Gi
+      - name: tmp
+        emptyDir:
+          sizeLimit: 1Gi

@@ -1,0 +1,36 @@
+# gta1 on NVIDIA GPU nodes: one GPU per replica (GTA1-7B in bf16 needs ~17 GiB of GPU memory). The image is
+# built with `--features cuda` (deploy/Dockerfile.cuda); the NVIDIA device plugin provides nvidia.com/gpu.
+apiVersion: kustomize.config.k8s.io/v1beta1
+kind: Kustomization
+resources:
+- ../../base
+images:
+- name: gta1
+  newName: gta1
+  newTag: cuda
+configMapGenerator:
+- name: gta1-config
+  behavior: merge
+  literals:
+  - GTA1_DEVICE=cuda
+patches:
+- target:
+    kind: Deployment
+    name: gta1
+  patch: |-
+    - op: replace
+      path: /spec/template/spec/containers/0/resources
+      value:
+        requests:
+          cpu: "4"
+          memory: 24Gi
+          nvidia.com/gpu: "1"
+        limits:
+          memory: 32Gi
+          nvidia.com/gpu: "1"
+    - op: add
+      path: /spec/template/spec/tolerations
+      value:
+      - key: nvidia.com/gpu
+        operator: Exists
+        effect: NoSchedule
