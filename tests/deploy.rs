@@ -224,6 +224,17 @@ fn manifests_render_and_validate() {
         let device = config_value(&docs, "GTA1_DEVICE");
         assert_eq!(device, if gpus.is_null() { "cpu" } else { "cuda" });
     }
+    // The llm-d router's values select the same pods and port; its plugin config is YAML.
+    let values = documents(&t, &repo().join("deploy/llm-d/values.yaml"));
+    let servers = &values[0]["router"]["modelServers"];
+    assert_eq!(Some(&servers["matchLabels"]), pods_labels.as_ref());
+    assert_eq!(servers["targetPorts"], json!([{"number": 8000}]));
+    let epp = &values[0]["router"]["epp"];
+    let name = epp["pluginsConfigFile"].as_str().unwrap();
+    let plugins = dir.join("plugins.yaml");
+    std::fs::write(&plugins, epp["pluginsCustomConfig"][name].as_str().unwrap()).unwrap();
+    let plugins = documents(&t, &plugins);
+    assert_eq!(plugins[0]["kind"], "EndpointPickerConfig");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -21,9 +21,42 @@ router:
     metricsDataSource:
       scheme: http
       path: /metrics
-    # The default plugins: queue depth, KV usage, prefix affinity (the image_url strings: byte-identical
-    # screenshots go to one pod) and session affinity on x-session-id. See docs/deploy.md.
-    pluginsConfigFile: default-plugins.yaml
+    # The chart's default scorers (queue depth, KV usage, prefix affinity) plus session affinity on
+    # x-session-id: GTA1's agent sends its instruction before the screenshot, so the prompt prefix that
+    # identifies a screenshot starts after text that differs per request; the session id keeps one
+    # screenshot's requests on one pod. See docs/deploy.md.
+    pluginsConfigFile: gta1-plugins.yaml
+    pluginsCustomConfig:
+      gta1-plugins.yaml: |
+        apiVersion: llm-d.ai/v1alpha1
+        kind: EndpointPickerConfig
+        plugins:
+        - type: queue-scorer
+        - type: kv-cache-utilization-scorer
+        - type: prefix-cache-scorer
+        - type: session-affinity-scorer
+          parameters:
+            strategy: session_id
+            sessionIdConfig:
+              sources:
+              - header: x-session-id
+              evictionTtlSeconds: 300
+        - type: metrics-data-source
+          parameters:
+            scheme: http
+            path: /metrics
+        - type: core-metrics-extractor
+        schedulingProfiles:
+        - name: default
+          plugins:
+          - pluginRef: session-affinity-scorer
+            weight: 5
+          - pluginRef: prefix-cache-scorer
+            weight: 3
+          - pluginRef: queue-scorer
+            weight: 2
+          - pluginRef: kv-cache-utilization-scorer
+            weight: 2
 httpRoute:
   create: false
 provider:
