@@ -317,8 +317,13 @@ fn signal(s: &Server, sig: libc::c_int) {
     assert_eq!(unsafe { libc::kill(s.child.id() as libc::pid_t, sig) }, 0);
 }
 
+/// One gateway test at a time: each runs three replicas and a load, and on a small machine two at once would
+/// measure each other.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
 fn run(kind: Kind) {
     let Some(bin) = binary(kind) else { return };
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let dir = std::env::temp_dir().join(format!("gta1-gw-{kind:?}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
@@ -479,6 +484,7 @@ fn vllm_router_keeps_screenshots_on_their_replica() {
         eprintln!("skipped: vllm-router not found");
         return;
     };
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let replicas: Vec<Server> = (0..3).map(|_| Server::start(&[])).collect();
     let urls: Vec<&str> = replicas.iter().map(|s| s.base.as_str()).collect();
     let port = free_port();

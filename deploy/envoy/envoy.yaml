@@ -1,7 +1,7 @@
 # Envoy in front of three gta1 replicas (the llm-d / Gateway API data plane, here without Kubernetes):
-# every request with the same `x-session-id` goes to the same replica (ring hash), so one screenshot's
-# 2nd..nth instructions are served from that replica's image and prefix caches. Replicas whose /health is
-# not 200 (loading, draining) leave the ring at the next check; only their keys move.
+# every request with the same `x-session-id` goes to the same replica (Maglev consistent hashing), so one
+# screenshot's 2nd..nth instructions are served from that replica's image and prefix caches. Replicas whose
+# /health is not 200 (loading, draining) leave the table at the next checks; only their keys move.
 #
 #   envoy -c deploy/envoy/envoy.yaml          # listens on 127.0.0.1:8080, admin on 127.0.0.1:9901
 #
@@ -54,14 +54,19 @@ static_resources:
   - name: gta1
     type: STATIC
     connect_timeout: 1s
-    lb_policy: RING_HASH
-    ring_hash_lb_config: { minimum_ring_size: 1024 }
+    # Maglev, not RING_HASH: Envoy rebuilds either over the healthy hosts when one leaves. A ring has a fixed
+    # size, so the survivors get new points that take keys from each other (tests/gateways.rs saw kept
+    # screenshots move with it); a Maglev table keeps all but ~1e-5 of the survivors' entries at this prime size.
+    lb_policy: MAGLEV
+    maglev_lb_config: { table_size: 1000003 }
     # With every replica unhealthy, answer 503 rather than send requests to replicas that said no.
     common_lb_config: { healthy_panic_threshold: { value: 0 } }
+    # Two failed checks 0.5 s apart take a replica out (a refused connection or a 503 fails at once), so a
+    # killed or draining replica leaves within about a second; one slow answer on a busy machine does not.
     health_checks:
-    - timeout: 0.4s
+    - timeout: 1s
       interval: 0.5s
-      unhealthy_threshold: 1
+      unhealthy_threshold: 2
       healthy_threshold: 1
       # Checks keep their pace while a replica is unhealthy, so a restarted one returns within a second.
       no_traffic_interval: 0.5s
