@@ -114,6 +114,14 @@ fn playground_and_report_in_chromium() {
     let keyed = Server::start(&["--api-key", key]);
     let not_image = work.join("not_an_image.png");
     std::fs::write(&not_image, b"\x89PNG\r\n\x1a\nthis is not really a png").unwrap();
+    // A real ScreenSpot-v2 screenshot, halved to 1280x720 so that the tiny model's context holds it.
+    let real = image::open(test_data().join(
+        "screenspot-v2-sample/screenspotv2_image/web_6f93090a-81f6-489e-bb35-1a2838b18c01.png",
+    ))
+    .unwrap()
+    .resize_exact(1280, 720, image::imageops::FilterType::Triangle);
+    let screenshot = work.join("screenshot.png");
+    real.save(&screenshot).unwrap();
     // The screenshot the README shows: written here, copied to docs/ when GTA1_UPDATE_SCREENSHOT=1.
     let shot = work.join("playground.png");
     let out = script("playground.py")
@@ -126,7 +134,7 @@ fn playground_and_report_in_chromium() {
             key,
         ])
         .arg("--image")
-        .arg(fixtures().join("image_a.png"))
+        .arg(&screenshot)
         .arg("--not-image")
         .arg(&not_image)
         .arg("--report")

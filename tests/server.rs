@@ -503,8 +503,9 @@ fn the_same_screenshot_is_encoded_once() {
     assert_eq!(b["results"][0]["raw"], "(12,34)");
     // Encoded once: the ground request (image after its instruction-free prefix) took the encoding from the
     // image cache; the repeated chat request found its whole prompt in the prefix cache and needed no image.
+    // Both reused the screenshot, and both count as image-cache hits, as their responses say.
     assert_eq!(metric(&s, "gta1_image_cache_misses_total"), 1.0);
-    assert_eq!(metric(&s, "gta1_image_cache_hits_total"), 1.0);
+    assert_eq!(metric(&s, "gta1_image_cache_hits_total"), 2.0);
     assert_eq!(metric(&s, "gta1_prefix_cache_misses_total"), 1.0);
     assert_eq!(metric(&s, "gta1_prefix_cache_hits_total"), 2.0);
     assert!(metric(&s, "gta1_prefix_cache_reused_tokens_total") > 100.0);
