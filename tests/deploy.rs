@@ -17,20 +17,6 @@ fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-fn find(env: &str, name: &str) -> Option<PathBuf> {
-    if let Some(p) = std::env::var_os(env) {
-        return Some(PathBuf::from(p));
-    }
-    let mut dirs: Vec<PathBuf> = Vec::new();
-    if let Some(v) = std::env::var_os("VIRTUAL_ENV") {
-        dirs.push(PathBuf::from(v).join("bin"));
-    }
-    dirs.extend(std::env::split_paths(
-        &std::env::var_os("PATH").unwrap_or_default(),
-    ));
-    dirs.into_iter().map(|d| d.join(name)).find(|p| p.is_file())
-}
-
 struct Tools {
     kustomize: PathBuf,
     validate: PathBuf,
@@ -39,8 +25,8 @@ struct Tools {
 
 fn tools() -> Option<Tools> {
     let t = (
-        find("GTA1_KUSTOMIZE", "kustomize"),
-        find("GTA1_KUBERNETES_VALIDATE", "kubernetes-validate"),
+        common::find_tool("GTA1_KUSTOMIZE", "kustomize"),
+        common::find_tool("GTA1_KUBERNETES_VALIDATE", "kubernetes-validate"),
     );
     match t {
         (Some(kustomize), Some(validate)) => {

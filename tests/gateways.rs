@@ -24,30 +24,13 @@ const AGENTS: usize = 4;
 /// seconds, so that a drain and a kill happen with requests before, during and after them.
 const THINK: Duration = Duration::from_millis(120);
 
-fn find(env: &str, names: &[&str]) -> Option<PathBuf> {
-    if let Some(p) = std::env::var_os(env) {
-        return Some(PathBuf::from(p));
-    }
-    let mut dirs: Vec<PathBuf> = Vec::new();
-    if let Some(v) = std::env::var_os("VIRTUAL_ENV") {
-        dirs.push(PathBuf::from(v).join("bin"));
-    }
-    dirs.extend(std::env::split_paths(
-        &std::env::var_os("PATH").unwrap_or_default(),
-    ));
-    dirs.push("/usr/sbin".into());
-    dirs.iter()
-        .flat_map(|d| names.iter().map(move |n| d.join(n)))
-        .find(|p| p.is_file())
-}
-
 /// The gateway binary, or `None` (after saying why) when it is missing and not required.
 fn binary(kind: Kind) -> Option<PathBuf> {
     let (env, name) = match kind {
         Kind::Envoy => ("GTA1_ENVOY", "envoy"),
         Kind::Haproxy => ("GTA1_HAPROXY", "haproxy"),
     };
-    let found = find(env, &[name]);
+    let found = common::find_tool(env, name);
     if found.is_none() {
         assert!(
             std::env::var("GTA1_REQUIRE_GATEWAYS").as_deref() != Ok("1"),
@@ -476,7 +459,7 @@ fn run(kind: Kind) {
 /// replica's `/metrics`: the router adds no header naming the replica).
 #[test]
 fn vllm_router_keeps_screenshots_on_their_replica() {
-    let Some(bin) = find("GTA1_VLLM_ROUTER", &["vllm-router"]) else {
+    let Some(bin) = common::find_tool("GTA1_VLLM_ROUTER", "vllm-router") else {
         assert!(
             std::env::var("GTA1_REQUIRE_GATEWAYS").as_deref() != Ok("1"),
             "vllm-router not found and GTA1_REQUIRE_GATEWAYS=1: pip install vllm-router or set GTA1_VLLM_ROUTER"

@@ -292,34 +292,13 @@ fn the_server_answers_probes_while_the_model_loads() {
     let home = std::env::temp_dir().join(format!("gta1-hub-loading-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&home);
     let start_server = || {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_gta1"))
-            .args([
-                "serve",
-                "--host",
-                "127.0.0.1",
-                "--port",
-                "0",
-                "--model",
-                "o/tiny",
-            ])
-            .args(["--profile", "gta1-7b"])
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_gta1"));
+        cmd.args(["serve", "--host", "127.0.0.1", "--port", "0"])
+            .args(["--model", "o/tiny", "--profile", "gta1-7b"])
             .env("HF_ENDPOINT", &endpoint)
             .env("HF_HOME", &home)
-            .env_remove("HF_TOKEN")
-            .env("RUST_LOG", "warn")
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap();
-        use std::io::BufRead;
-        let mut lines = std::io::BufReader::new(child.stderr.take().unwrap()).lines();
-        let base = loop {
-            let line = lines.next().expect("exited before listening").unwrap();
-            if let Some(rest) = line.strip_prefix("gta1 listening on ") {
-                break rest.trim().to_string();
-            }
-        };
-        std::thread::spawn(move || for _ in lines {});
-        (child, base)
+            .env_remove("HF_TOKEN");
+        common::server::spawn_listening(cmd)
     };
     let status = |url: String| match ureq::get(&url).call() {
         Ok(r) => (r.status(), r.header("retry-after").map(String::from)),

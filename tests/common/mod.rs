@@ -16,6 +16,24 @@ fn repo() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")))
 }
 
+/// An outside tool: the file `env` names, else `name` in the active virtualenv's `bin`, on PATH or in
+/// /usr/sbin.
+#[allow(dead_code)]
+pub fn find_tool(env: &str, name: &str) -> Option<PathBuf> {
+    if let Some(p) = std::env::var_os(env) {
+        return Some(PathBuf::from(p));
+    }
+    let mut dirs: Vec<PathBuf> = Vec::new();
+    if let Some(v) = std::env::var_os("VIRTUAL_ENV") {
+        dirs.push(PathBuf::from(v).join("bin"));
+    }
+    dirs.extend(std::env::split_paths(
+        &std::env::var_os("PATH").unwrap_or_default(),
+    ));
+    dirs.push("/usr/sbin".into());
+    dirs.into_iter().map(|d| d.join(name)).find(|p| p.is_file())
+}
+
 pub fn fixtures() -> PathBuf {
     repo().join("tests/fixtures")
 }

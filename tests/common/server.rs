@@ -32,36 +32,21 @@ impl Server {
         extra: &[&str],
         env: &[(&str, &str)],
     ) -> Server {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_gta1"))
-            .args([
-                "serve",
-                "--host",
-                "127.0.0.1",
-                "--port",
-                "0",
-                "--profile",
-                profile,
-            ])
-            .arg("--model")
-            .arg(fixtures().join(model))
-            .args(extra)
-            .env("RUST_LOG", "warn")
-            .envs(env.iter().copied())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let stderr = child.stderr.take().unwrap();
-        let mut lines = BufReader::new(stderr).lines();
-        let base = loop {
-            let line = lines
-                .next()
-                .expect("server exited before listening")
-                .unwrap();
-            if let Some(rest) = line.strip_prefix("gta1 listening on ") {
-                break rest.trim().to_string();
-            }
-        };
-        std::thread::spawn(move || for _ in lines {});
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_gta1"));
+        cmd.args([
+            "serve",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            "0",
+            "--profile",
+            profile,
+        ])
+        .arg("--model")
+        .arg(fixtures().join(model))
+        .args(extra)
+        .envs(env.iter().copied());
+        let (child, base) = spawn_listening(cmd);
         let s = Server { child, base };
         let t = Instant::now();
         loop {
@@ -118,6 +103,27 @@ impl Drop for Server {
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
+}
+
+/// Spawns a `gta1 serve` command (stderr piped, `RUST_LOG=warn` unless set) and waits for its
+/// `gta1 listening on URL` line: the child and the URL. The rest of stderr is drained in the background.
+pub fn spawn_listening(mut cmd: Command) -> (Child, String) {
+    if !cmd.get_envs().any(|(k, _)| k == "RUST_LOG") {
+        cmd.env("RUST_LOG", "warn");
+    }
+    let mut child = cmd.stderr(Stdio::piped()).spawn().unwrap();
+    let mut lines = BufReader::new(child.stderr.take().unwrap()).lines();
+    let base = loop {
+        let line = lines
+            .next()
+            .expect("server exited before listening")
+            .unwrap();
+        if let Some(rest) = line.strip_prefix("gta1 listening on ") {
+            break rest.trim().to_string();
+        }
+    };
+    std::thread::spawn(move || for _ in lines {});
+    (child, base)
 }
 
 pub fn data_url(bytes: &[u8], mime: &str) -> String {
