@@ -158,10 +158,14 @@ impl Gateway {
                 Kind::Envoy => text
                     .lines()
                     .any(|l| l == format!("gta1::127.0.0.1:{port}::health_flags::healthy")),
-                // CSV: pxname,svname,...,status (the 18th field).
+                // CSV: pxname,svname,...,status (the 18th field): `UP`, or `UP 1/2` while checks fail but
+                // not yet enough to take it out (still routed to); `DOWN`, `DOWN 1/2` when out.
                 Kind::Haproxy => text.lines().any(|l| {
                     let f: Vec<&str> = l.split(',').collect();
-                    f.len() > 17 && f[0] == "gta1" && f[1] == format!("r{}", i + 1) && f[17] == "UP"
+                    f.len() > 17
+                        && f[0] == "gta1"
+                        && f[1] == format!("r{}", i + 1)
+                        && f[17].starts_with("UP")
                 }),
             };
             if ok {
@@ -372,6 +376,16 @@ fn run(kind: Kind) {
         failures(&round).is_empty(),
         "{kind:?} drain: {:?}",
         failures(&round)
+    );
+    // Once out of rotation (with 100 ms for the gateway's workers to take the new table), no new work.
+    let removed = drained_at + out_of_rotation + Duration::from_millis(100);
+    let late: Vec<&Outcome> = round
+        .iter()
+        .filter(|o| o.sent > removed && o.upstream == Some(victim))
+        .collect();
+    assert!(
+        late.is_empty(),
+        "{kind:?}: the draining replica got new work: {late:?}"
     );
     let mut moved = BTreeMap::new();
     for o in &round {
