@@ -110,7 +110,7 @@ fn vllm_metrics_follow_the_model_server_protocol() {
         while let Ok(v) = done_rx.try_recv() {
             answers.push(v);
         }
-        std::thread::sleep(Duration::from_millis(20));
+        std::thread::sleep(Duration::from_millis(5));
     }
     for j in jobs {
         j.join().unwrap();
@@ -265,27 +265,45 @@ fn routing_headers() {
 
 /// SIGTERM with `--drain-delay`: `/health` is 503 at once and `/live` stays 200; requests are still served
 /// during the delay (marked `Connection: close`); a request in flight when the listener closes finishes with
-/// its answer; then the process exits 0.
+/// its answer; then the process exits 0. The delay is sized from a timed request on this machine, so that the
+/// slow request outlasts it on a fast CPU as on a slow one.
 #[test]
 fn a_drain_keeps_serving_then_finishes_in_flight() {
-    let mut s = Server::start(&["--drain-delay", "1.5"]);
-    // ~2 megapixels: several seconds on the tiny model, so still running when the listener closes.
-    let big = data_url(&noise_png(1600, 1200, 3), "image/png");
+    // ~2 megapixels: a second or more of vision on the tiny model.
+    let slow_request = |seed: u32| {
+        image_first(
+            &data_url(&noise_png(1600, 1200, seed), "image/png"),
+            "long",
+            2_000_000,
+        )
+    };
+    let took = {
+        let probe = Server::start(&[]);
+        let t = Instant::now();
+        assert_eq!(
+            post(&probe, "/v1/chat/completions", &slow_request(4), &[]).status(),
+            200
+        );
+        t.elapsed()
+    };
+    let delay = (took.mul_f64(0.4)).clamp(Duration::from_millis(500), Duration::from_secs(3));
+    let mut s = Server::start(&["--drain-delay", &format!("{:.3}", delay.as_secs_f64())]);
     let url = s.url("/v1/chat/completions");
+    let body = slow_request(3).to_string();
     let sent = Instant::now();
     let slow = std::thread::spawn(move || {
         let r = ureq::post(&url)
             .set("content-type", "application/json")
-            .send_string(&image_first(&big, "long", 2_000_000).to_string());
+            .send_string(&body);
         r.map(|r| (r.status(), sent.elapsed()))
             .map_err(|e| e.to_string())
     });
-    std::thread::sleep(Duration::from_millis(300));
+    std::thread::sleep(Duration::from_millis(200));
     let pid = s.child.id() as libc::pid_t;
     // SAFETY: a signal to our own child.
     assert_eq!(unsafe { libc::kill(pid, libc::SIGTERM) }, 0);
     let signalled = Instant::now();
-    std::thread::sleep(Duration::from_millis(100));
+    std::thread::sleep(Duration::from_millis(50));
     match ureq::get(&s.url("/health")).call() {
         Err(ureq::Error::Status(503, r)) => {
             assert!(r.into_string().unwrap().contains("draining"))
@@ -293,34 +311,38 @@ fn a_drain_keeps_serving_then_finishes_in_flight() {
         other => panic!("/health while draining: {other:?}"),
     }
     assert_eq!(ureq::get(&s.url("/live")).call().unwrap().status(), 200);
-    let r = post(
-        &s,
-        "/v1/ground",
-        &json!({"image": image_a(), "instruction": "x"}),
-        &[],
+    // A request sent during the delay is served (after the slow one: one model worker), marked to close.
+    let url = s.url("/v1/ground");
+    let during = std::thread::spawn(move || {
+        let r = ureq::post(&url)
+            .set("content-type", "application/json")
+            .send_string(&json!({"image": image_a(), "instruction": "x"}).to_string())
+            .unwrap();
+        (r.status(), r.header("connection").map(String::from))
+    });
+    std::thread::sleep(Duration::from_millis(50));
+    assert!(
+        signalled.elapsed() < delay,
+        "the checks during the drain took longer than the delay ({delay:?}); the test cannot tell"
     );
-    assert_eq!(
-        r.status(),
-        200,
-        "a request during the drain delay is served"
-    );
-    assert_eq!(r.header("connection"), Some("close"));
     // After the delay the listener is closed.
-    while signalled.elapsed() < Duration::from_millis(2500) {
-        std::thread::sleep(Duration::from_millis(100));
+    while signalled.elapsed() < delay + Duration::from_millis(500) {
+        std::thread::sleep(Duration::from_millis(50));
     }
     assert!(
         ureq::get(&s.url("/live")).call().is_err(),
         "still accepting"
     );
+    let closed_after = sent.elapsed() - signalled.elapsed() + delay;
     let (code, took) = slow
         .join()
         .unwrap()
         .expect("the request in flight was lost");
     assert_eq!(code, 200);
+    assert_eq!(during.join().unwrap(), (200, Some("close".to_string())));
     assert!(
-        took > Duration::from_millis(2500),
-        "the slow request ({took:?}) ended before the listener closed: make it slower"
+        took > closed_after,
+        "the slow request ({took:?}) ended before the listener closed ({closed_after:?} after it was sent)"
     );
     let start = Instant::now();
     let status = loop {
