@@ -210,6 +210,27 @@ fn flags_in_the_docs_exist_and_every_flag_is_documented() {
     }
     assert!(seen > 20, "only {seen} flags found on command lines");
 
+    // A flag named on its own in a code span (`--drain-delay`) is one of gta1's, or one of the few other
+    // tools' flags the pages name.
+    let other_tools = ["--features", "--mmproj", "--policy"];
+    let span = regex::Regex::new(r"`(--[a-z][a-z0-9-]*)").unwrap();
+    let every: BTreeSet<&String> = help.values().flat_map(|(f, _)| f).collect();
+    for page in pages() {
+        let text = std::fs::read_to_string(&page).unwrap();
+        for (n, line) in text.lines().enumerate() {
+            for m in span.captures_iter(line) {
+                let f = m[1].to_string();
+                if !every.contains(&f) && !other_tools.contains(&f.as_str()) {
+                    wrong.push(format!(
+                        "{}:{}: no gta1 command has {f}",
+                        name(&page),
+                        n + 1
+                    ));
+                }
+            }
+        }
+    }
+
     // docs/cli.md: each command's section (and the shared compute section) documents its flags and twins.
     let cli = std::fs::read_to_string(repo().join("docs/cli.md")).unwrap();
     let mut sections: BTreeMap<String, String> = BTreeMap::new();
