@@ -212,7 +212,7 @@ fn flags_in_the_docs_exist_and_every_flag_is_documented() {
 
     // A flag named on its own in a code span (`--drain-delay`) is one of gta1's, or one of the few other
     // tools' flags the pages name.
-    let other_tools = ["--features", "--mmproj", "--policy"];
+    let other_tools = ["--help", "--version", "--features", "--mmproj", "--policy"];
     let span = regex::Regex::new(r"`(--[a-z][a-z0-9-]*)").unwrap();
     let every: BTreeSet<&String> = help.values().flat_map(|(f, _)| f).collect();
     for page in pages() {
