@@ -140,6 +140,20 @@ impl Gateway {
         g
     }
 
+    /// Waits until the gateway no longer routes to `port`, at most 2 s (the bound a dead or draining
+    /// replica must meet); returns how long it took from `since`.
+    fn wait_out_of_rotation(&self, port: u16, since: Instant, what: &str) -> Duration {
+        while self.healthy().contains(&port) {
+            assert!(
+                since.elapsed() < Duration::from_secs(2),
+                "{:?}: {what} still in rotation after 2 s",
+                self.kind
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        since.elapsed()
+    }
+
     /// Replica ports the gateway currently routes to (its own health view, from its admin page).
     fn healthy(&self) -> BTreeSet<u16> {
         let Ok(r) = ureq::get(&match self.kind {
@@ -362,15 +376,7 @@ fn run(kind: Kind) {
     wait_for(&out, 8);
     signal(&replicas[v], libc::SIGTERM);
     let drained_at = Instant::now();
-    let t = Instant::now();
-    while gw.healthy().contains(&victim) {
-        assert!(
-            t.elapsed() < Duration::from_secs(2),
-            "{kind:?}: draining replica still routed to"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let out_of_rotation = drained_at.elapsed();
+    let out_of_rotation = gw.wait_out_of_rotation(victim, drained_at, "a draining replica is");
     let round = finish(out, h);
     assert!(
         failures(&round).is_empty(),
@@ -433,14 +439,7 @@ fn run(kind: Kind) {
     signal(&replicas[d], libc::SIGKILL);
     let killed_at = Instant::now();
     let _ = replicas[d].child.wait();
-    while gw.healthy().contains(&dead) {
-        assert!(
-            killed_at.elapsed() < Duration::from_secs(2),
-            "{kind:?}: a killed replica is still in rotation after 2 s"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let removed_after = killed_at.elapsed();
+    let removed_after = gw.wait_out_of_rotation(dead, killed_at, "a killed replica is");
     let round = finish(out, h);
     let late_failures: Vec<&Outcome> = failures(&round)
         .into_iter()

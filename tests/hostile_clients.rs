@@ -332,7 +332,7 @@ fn image_count_and_total_bytes_are_checked_before_any_work() {
         "{m}"
     );
     // Two 60 KB images pass 100,000 bytes together.
-    let big = data_url(&noise_png(160, 120), "image/png");
+    let big = data_url(&incompressible_png(160, 120), "image/png");
     let pic = json!({"type": "image_url", "image_url": {"url": big}});
     let (st, v) = s.post(
         "/v1/chat/completions",
@@ -350,18 +350,9 @@ fn image_count_and_total_bytes_are_checked_before_any_work() {
     assert_eq!(metric(&s, "gta1_image_cache_misses_total"), 0.0);
 }
 
-/// A PNG of random pixels (incompressible: about 3 bytes a pixel).
-fn noise_png(w: u32, h: u32) -> Vec<u8> {
-    let mut state = 0x2545F4914F6CDD1Du64;
-    let img = image::RgbImage::from_fn(w, h, |_, _| {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        image::Rgb([state as u8, (state >> 8) as u8, (state >> 16) as u8])
-    });
-    let mut out = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png)
-        .unwrap();
+/// A PNG of random pixels (incompressible: about 3 bytes a pixel), from the shared noise generator.
+fn incompressible_png(w: u32, h: u32) -> Vec<u8> {
+    let out = noise_png(w, h, 0x2545_F491);
     assert!(out.len() > 55_000, "{}", out.len());
     out
 }
@@ -654,7 +645,7 @@ fn a_burst_leaves_nothing_behind() {
         &["--max-concurrent-requests", "4"],
         &[("MALLOC_ARENA_MAX", "2")],
     );
-    let shot = data_url(&noise_png(256, 256), "image/png");
+    let shot = data_url(&incompressible_png(256, 256), "image/png");
     let check = |codes: &[u16]| {
         assert!(codes.iter().all(|&c| c == 200 || c == 429), "{codes:?}");
         assert!(codes.contains(&200) && codes.contains(&429), "{codes:?}");

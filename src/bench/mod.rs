@@ -759,8 +759,13 @@ fn run_remote(
     // Every request of one screenshot goes to one endpoint, with the screenshot's session id, so that its
     // 2nd..nth instructions find its vision encoding in that server's caches.
     let mut queues: Vec<Vec<(&Sample, String)>> = vec![Vec::new(); endpoints.len()];
+    // A screenshot is read and hashed once, however many instructions it has.
+    let mut sessions: HashMap<&Path, (String, usize)> = HashMap::new();
     for s in todo {
-        let (session, slot) = screenshot_session(&s.image, endpoints.len());
+        let (session, slot) = sessions
+            .entry(s.image.as_path())
+            .or_insert_with(|| screenshot_session(&s.image, endpoints.len()))
+            .clone();
         queues[slot].push((s, session));
     }
     let next: Vec<Mutex<usize>> = queues.iter().map(|_| Mutex::new(0)).collect();

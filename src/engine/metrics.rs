@@ -261,11 +261,6 @@ impl Metrics {
         let _ = self.registry.register(Box::new(open.clone()));
     }
 
-    /// The KV memory `vllm:*` reports against.
-    pub fn kv_budget(&self) -> &KvBudget {
-        &self.kv
-    }
-
     /// Sets the vLLM gauges from the engine's own counts, at each scrape.
     fn update_vllm(&self) {
         let running = self.running.get().max(0);

@@ -5,7 +5,7 @@
 
 mod metrics;
 
-pub use metrics::{KvBudget, Metrics, KV_BLOCK_SIZE};
+pub use metrics::{KvBudget, Metrics};
 
 use crate::error::{Cause, Error};
 use crate::generate::{FinishReason, SamplingParams};
@@ -219,12 +219,13 @@ impl Engine {
         let (tx, rx) = std::sync::mpsc::channel::<Job>();
         let p = &grounder.pipeline;
         let prefix_budget = p.prefix_cache_budget();
+        let bytes_per_token = p.kv_bytes_per_token();
         let kv = KvBudget {
-            bytes_per_token: p.kv_bytes_per_token(),
+            bytes_per_token,
             budget_bytes: if prefix_budget > 0 {
                 prefix_budget
             } else {
-                p.kv_bytes_per_token() * p.context_length()
+                bytes_per_token * p.context_length()
             },
             dtype: format!("{:?}", p.model.dtype()).to_lowercase(),
             prefix_caching: prefix_budget > 0,

@@ -128,11 +128,11 @@ impl Listening {
         // Every SIGTERM/SIGINT from now on bumps `signals`. One before the model is loaded stops at once:
         // nothing is in flight, and the load is not worth waiting for.
         let (signals_tx, mut signals) = tokio::sync::watch::channel(0u32);
-        let loading_life = life.clone();
+        let loaded = full.clone();
         self.runtime.spawn(async move {
             loop {
                 shutdown_signal().await;
-                if !loading_life.loaded() {
+                if loaded.get().is_none() {
                     tracing::info!("stopped while loading the model");
                     std::process::exit(0);
                 }
@@ -154,7 +154,6 @@ impl Listening {
             life: life.clone(),
         };
         let _ = full.set(super::router(state));
-        life.set_loaded();
         let failure = self.runtime.block_on(async move {
             let (failed_tx, failed_rx) = tokio::sync::oneshot::channel::<String>();
             let warm = engine.clone();

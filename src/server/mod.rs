@@ -65,22 +65,14 @@ pub struct AppState {
     pub life: Arc<Lifecycle>,
 }
 
-/// Where the process is in its life, for the probes: loading, then serving, then draining (after SIGTERM;
-/// [`listen::Drain`]).
+/// Whether the server is draining (after SIGTERM; [`listen::Drain`]), for the probes and the drain's headers.
+/// Loading is told apart by the listener itself: the full router is not installed yet.
 #[derive(Debug, Default)]
 pub struct Lifecycle {
-    loaded: std::sync::atomic::AtomicBool,
     draining: std::sync::atomic::AtomicBool,
 }
 
 impl Lifecycle {
-    pub fn loaded(&self) -> bool {
-        self.loaded.load(std::sync::atomic::Ordering::Acquire)
-    }
-    pub fn set_loaded(&self) {
-        self.loaded
-            .store(true, std::sync::atomic::Ordering::Release);
-    }
     pub fn draining(&self) -> bool {
         self.draining.load(std::sync::atomic::Ordering::Acquire)
     }
@@ -91,7 +83,8 @@ impl Lifecycle {
 }
 
 /// The request header a client sets to keep one screenshot's requests on one replica: gateways hash it
-/// (Envoy's ring hash, HAProxy's `balance hdr`, the llm-d router's session-affinity scorer). gta1 echoes it.
+/// (Envoy's `hash_policy`, HAProxy's `balance hdr`, the llm-d router's session-affinity scorer). gta1 echoes
+/// it.
 pub const SESSION_HEADER: &str = "x-session-id";
 /// The response header with gta1's key of each screenshot of the request (hex SHA-256 of the pixel budget
 /// and the bytes, what its image cache is keyed by; comma-separated, in order): a routing key a client or
