@@ -360,10 +360,13 @@ fn run(kind: Kind) {
         used.len(),
         t0.elapsed().as_secs_f64()
     );
-    // A request without the header is still served (the gateway's own balancing).
+    // A request without the header is still served (the gateway's own balancing). Its screenshot is none
+    // of the load's: one of those would be cached wherever the gateway sent it, and a drained screenshot
+    // that moved there would hit that cache on its first request.
+    let stranger = data_url(&noise_png(224, 140, 999), "image/png");
     let r = ureq::post(&format!("{}/v1/chat/completions", gw.base))
         .set("content-type", "application/json")
-        .send_string(&gta1_request(&shots[0]).to_string())
+        .send_string(&gta1_request(&stranger).to_string())
         .unwrap();
     assert_eq!(r.status(), 200);
 
