@@ -76,6 +76,13 @@ fn build(t: &Tools, dir: &str) -> String {
     String::from_utf8(o.stdout).unwrap()
 }
 
+/// `kustomize build` of each DIR, written together to `file` (the validators read files), and the documents.
+fn render(t: &Tools, dirs: &[&str], file: &Path) -> Vec<Value> {
+    let yaml: Vec<String> = dirs.iter().map(|d| build(t, d)).collect();
+    std::fs::write(file, yaml.join("---\n")).unwrap();
+    documents(t, file)
+}
+
 /// The documents of a YAML file, as JSON (through the validators' own PyYAML).
 fn documents(t: &Tools, yaml: &Path) -> Vec<Value> {
     let o = Command::new(&t.python)
@@ -149,10 +156,9 @@ fn manifests_render_and_validate() {
     let mut pods_labels = None;
     for overlay in ["overlays/cpu", "overlays/gpu", "gateway"] {
         let file = dir.join(format!("{}.yaml", overlay.replace('/', "-")));
-        std::fs::write(&file, build(&t, overlay)).unwrap();
+        let docs = render(&t, &[overlay], &file);
         let (ok, out) = validate(&t, &file);
         assert!(ok, "{overlay}:\n{out}");
-        let docs = documents(&t, &file);
         if overlay == "gateway" {
             assert!(
                 out.contains("ok ") && out.contains("InferencePool/gta1"),
@@ -230,11 +236,7 @@ fn broken_manifests_are_refused() {
     let Some(t) = tools() else { return };
     let dir = out_dir("broken");
     let good = dir.join("good.yaml");
-    let mut yaml = build(&t, "overlays/cpu");
-    yaml.push_str("---\n");
-    yaml.push_str(&build(&t, "gateway"));
-    std::fs::write(&good, yaml).unwrap();
-    let docs = documents(&t, &good);
+    let docs = render(&t, &["overlays/cpu", "gateway"], &good);
     let (ok, out) = validate(&t, &good);
     assert!(ok, "{out}");
     type Break = fn(&mut Vec<Value>);
@@ -304,8 +306,7 @@ fn the_rendered_configuration_starts_gta1_as_intended() {
     let Some(t) = tools() else { return };
     let dir = out_dir("config");
     let file = dir.join("cpu.yaml");
-    std::fs::write(&file, build(&t, "overlays/cpu")).unwrap();
-    let docs = documents(&t, &file);
+    let docs = render(&t, &["overlays/cpu"], &file);
     let data = kind(&docs, "ConfigMap")["data"]
         .as_object()
         .unwrap()

@@ -325,7 +325,7 @@ impl RunManifest {
         };
         Self {
             format: ds.format,
-            dataset_sha256: digest.iter().map(|b| format!("{b:02x}")).collect(),
+            dataset_sha256: hex::encode(digest),
             samples: ds.samples.len(),
             model,
             profile,
@@ -423,17 +423,7 @@ pub fn run(ds: &Dataset, backend: Predictor, opts: &BenchOptions) -> Result<repo
         Predictor::Local { engine, profile } => {
             run_local(engine, &profile, &todo, opts, &out, &progress)?
         }
-        Predictor::Remote(r) => run_remote(
-            &r.endpoints,
-            r.api_key.as_deref(),
-            &r.profile,
-            r.concurrency.max(1),
-            r.api,
-            &todo,
-            opts,
-            &out,
-            &progress,
-        )?,
+        Predictor::Remote(r) => run_remote(&r, &todo, opts, &out, &progress)?,
     }
     if let Some(b) = &progress.lock().unwrap().bar {
         b.finish_and_clear();
@@ -566,18 +556,17 @@ fn mime_of(path: &Path) -> &'static str {
     }
 }
 
-/// One sample against one endpoint: returns (raw answer, native+resized point).
-#[allow(clippy::too_many_arguments)]
+/// One sample against one endpoint, sent with its screenshot's session id: returns (raw answer,
+/// native+resized point).
 fn remote_sample(
     agent: &ureq::Agent,
+    remote: &Remote,
     endpoint: &str,
     session: &str,
-    api_key: Option<&str>,
-    profile: &Profile,
-    api: RemoteApi,
     s: &Sample,
     max_pixels: Option<usize>,
 ) -> std::result::Result<(String, Prediction), String> {
+    let (profile, api) = (&remote.profile, remote.api);
     let bytes = std::fs::read(&s.image)
         .map_err(|e| format!("cannot read image {}: {e}", s.image.display()))?;
     let (nw, nh) = image::ImageReader::new(std::io::Cursor::new(&bytes))
@@ -630,7 +619,7 @@ fn remote_sample(
             .post(&format!("{base}{path}"))
             .set("content-type", "application/json")
             .set(crate::server::SESSION_HEADER, session);
-        if let Some(k) = api_key {
+        if let Some(k) = &remote.api_key {
             req = req.set("authorization", &format!("Bearer {k}"));
         }
         match req.send_string(&body.to_string()) {
@@ -713,7 +702,7 @@ fn screenshot_session(image: &Path, n: usize) -> (String, usize) {
         Ok(bytes) => Sha256::digest(&bytes).into(),
         Err(_) => Sha256::digest(image.to_string_lossy().as_bytes()).into(),
     };
-    let id: String = digest[..8].iter().map(|b| format!("{b:02x}")).collect();
+    let id = hex::encode(&digest[..8]);
     let slot = u64::from_be_bytes(digest[..8].try_into().expect("8 bytes")) % n.max(1) as u64;
     (format!("shot-{id}"), slot as usize)
 }
@@ -724,18 +713,14 @@ fn server_root(endpoint: &str) -> &str {
     endpoint.trim_end_matches('/').trim_end_matches("/v1")
 }
 
-#[allow(clippy::too_many_arguments)]
 fn run_remote(
-    endpoints: &[String],
-    api_key: Option<&str>,
-    profile: &Profile,
-    concurrency: usize,
-    api: RemoteApi,
+    remote: &Remote,
     todo: &[Sample],
     opts: &BenchOptions,
     out: &Mutex<ResultsFile>,
     progress: &Mutex<Progress>,
 ) -> Result<()> {
+    let endpoints = &remote.endpoints;
     if endpoints.is_empty() {
         return Err(Error::Input(
             "remote mode needs at least one --endpoint".into(),
@@ -772,7 +757,7 @@ fn run_remote(
     let failure: Mutex<Option<Error>> = Mutex::new(None);
     std::thread::scope(|scope| {
         // `concurrency` workers per endpoint, each taking the next sample of its endpoint's queue.
-        for w in 0..endpoints.len() * concurrency {
+        for w in 0..endpoints.len() * remote.concurrency.max(1) {
             let e = w % endpoints.len();
             let endpoint = &endpoints[e];
             let (queue, next, failure, agent) = (&queues[e], &next[e], &failure, &agent);
@@ -787,16 +772,7 @@ fn run_remote(
                     break;
                 };
                 let t = Instant::now();
-                let r = match remote_sample(
-                    agent,
-                    endpoint,
-                    session,
-                    api_key,
-                    profile,
-                    api,
-                    s,
-                    opts.max_pixels,
-                ) {
+                let r = match remote_sample(agent, remote, endpoint, session, s, opts.max_pixels) {
                     Ok((raw, point)) => {
                         record(s, raw, point, t.elapsed().as_secs_f64() * 1e3, None)
                     }

@@ -374,8 +374,7 @@ pub fn gallery_name(id: &str) -> String {
         })
         .collect();
     let digest = sha2::Sha256::digest(id.as_bytes());
-    let hex: String = digest[..6].iter().map(|b| format!("{b:02x}")).collect();
-    format!("{name}-{hex}.png")
+    format!("{name}-{}.png", hex::encode(&digest[..6]))
 }
 
 /// A table cell of report.md: `|` escaped, line breaks as spaces, HTML's `<`, `>`, `&` as entities

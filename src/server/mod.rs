@@ -690,11 +690,8 @@ fn screenshot_keys(resp: &mut Response, keys: &[[u8; 32]]) {
     if keys.is_empty() {
         return;
     }
-    let hex: Vec<String> = keys
-        .iter()
-        .map(|k| k.iter().map(|b| format!("{b:02x}")).collect())
-        .collect();
-    if let Ok(v) = hex.join(",").parse() {
+    let keys: Vec<String> = keys.iter().map(hex::encode).collect();
+    if let Ok(v) = keys.join(",").parse() {
         resp.headers_mut().insert(SCREENSHOT_KEY_HEADER, v);
     }
 }
