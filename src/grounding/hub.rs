@@ -270,20 +270,6 @@ impl Hub {
         }
     }
 
-    /// Refuses to write through a cache folder that is a symbolic link (it could point anywhere).
-    fn check_not_linked(&self, dirs: &[&Path]) -> Result<()> {
-        for d in dirs {
-            if std::fs::symlink_metadata(d).is_ok_and(|m| m.file_type().is_symlink()) {
-                return Err(Error::Input(format!(
-                    "the hub cache folder {} is a symbolic link; gta1 does not write through one: remove it \
-                     (or point HF_HOME at a plain folder)",
-                    d.display()
-                )));
-            }
-        }
-        Ok(())
-    }
-
     fn repo_dir(&self, id: &str) -> PathBuf {
         self.cache
             .join(hf_hub::Repo::model(id.to_string()).folder_name())
@@ -316,7 +302,7 @@ impl Hub {
             )));
         }
         let snap = repo.join("snapshots").join(&info.commit);
-        self.check_not_linked(&[
+        check_not_linked(&[
             &repo,
             &repo.join("blobs"),
             &repo.join("snapshots"),
@@ -579,7 +565,7 @@ impl Hub {
         let blobs = repo.join("blobs");
         std::fs::create_dir_all(&blobs).map_err(|e| Error::io(&blobs, e))?;
         std::fs::create_dir_all(&snap).map_err(|e| Error::io(&snap, e))?;
-        self.check_not_linked(&[&blobs, &snap])?;
+        check_not_linked(&[&blobs, &snap])?;
         let part = Partial::create(&blobs, name)?;
         let digest = BlobDigest::for_etag(etag.as_deref(), size);
         let digest = self.copy(resp, &part, name, size, kind, start, digest)?;
@@ -867,17 +853,26 @@ fn offline(id: &str, revision: &str, e: &dyn std::fmt::Display) -> Error {
     ))
 }
 
+/// Refuses to write through a cache folder that is a symbolic link (it could point anywhere).
+fn check_not_linked(dirs: &[&Path]) -> Result<()> {
+    for d in dirs {
+        if std::fs::symlink_metadata(d).is_ok_and(|m| m.file_type().is_symlink()) {
+            return Err(Error::Input(format!(
+                "the hub cache folder {} is a symbolic link; gta1 does not write through one: remove it \
+                 (or point HF_HOME at a plain folder)",
+                d.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// `refs/<revision>` ← commit (the revision was checked: plain components only).
 fn write_ref(repo: &Path, revision: &str, commit: &str) -> Result<()> {
     let path = repo.join("refs").join(revision);
     let dir = path.parent().expect("refs/<revision> has a parent");
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    if std::fs::symlink_metadata(dir).is_ok_and(|m| m.file_type().is_symlink()) {
-        return Err(Error::Input(format!(
-            "the hub cache folder {} is a symbolic link; gta1 does not write through one: remove it",
-            dir.display()
-        )));
-    }
+    check_not_linked(&[dir])?;
     let tmp = dir.join(format!(
         ".{}.{}.tmp",
         path.file_name().and_then(|n| n.to_str()).unwrap_or("ref"),
