@@ -34,6 +34,10 @@ impl TextConfig {
     pub fn head_dim(&self) -> usize {
         self.hidden_size / self.num_attention_heads
     }
+    /// Key and value numbers one token keeps in the KV cache: every layer, K and V, every KV head.
+    pub fn kv_values_per_token(&self) -> usize {
+        self.num_hidden_layers * 2 * self.num_key_value_heads * self.head_dim()
+    }
 }
 
 /// Position numbering of the decoder (spec §4.4), chosen as vLLM chooses it: M-RoPE exactly when the

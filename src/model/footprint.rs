@@ -203,7 +203,7 @@ pub fn working_bytes(
     let (th, ti) = (t.hidden_size as u64, t.intermediate_size as u64);
     let kv = (t.num_key_value_heads * t.head_dim()) as u64;
     let layer = tokens * ((3 * th + 2 * kv + 3 * ti) * c);
-    let cache = tokens * t.num_hidden_layers as u64 * 2 * kv * c;
+    let cache = tokens * t.kv_values_per_token() as u64 * c;
     let tile = if storage != compute {
         (crate::backend::widening::TILE_ELEMENTS * 4) as u64
     } else {

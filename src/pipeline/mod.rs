@@ -379,12 +379,7 @@ impl Pipeline {
 
     /// Bytes of keys and values per token (every layer, K and V, in the activation dtype).
     pub fn kv_bytes_per_token(&self) -> usize {
-        let t = &self.model.config.text;
-        t.num_hidden_layers
-            * 2
-            * t.num_key_value_heads
-            * t.head_dim()
-            * self.model.dtype().size_in_bytes()
+        self.model.config.text.kv_values_per_token() * self.model.dtype().size_in_bytes()
     }
 
     /// The prefix cache's byte budget (0 when it is off).
