@@ -96,7 +96,9 @@ pub fn check_template_shape(source: &str) -> Result<()> {
             b"{%" => b"%}",
             b"{#" => {
                 // A comment: skip to its end.
-                i = find(b, i + 2, b"#}").map_or(b.len(), |e| e + 2);
+                i = source[i + 2..]
+                    .find("#}")
+                    .map_or(b.len(), |e| i + 2 + e + 2);
                 continue;
             }
             _ => {
@@ -145,13 +147,6 @@ pub fn check_template_shape(source: &str) -> Result<()> {
         i += close.len();
     }
     Ok(())
-}
-
-fn find(hay: &[u8], from: usize, needle: &[u8]) -> Option<usize> {
-    hay.get(from..)?
-        .windows(needle.len())
-        .position(|w| w == needle)
-        .map(|p| p + from)
 }
 
 #[cfg(test)]

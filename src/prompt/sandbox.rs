@@ -173,16 +173,8 @@ fn exchange(
             return Err(died(rendered));
         }
         let _ = sock.set_read_timeout(Some(left));
-        let mut got = 0;
-        while got < buf.len() {
-            match sock.read(&mut buf[got..]) {
-                Ok(0) => return Err(died(rendered)),
-                Ok(n) => got += n,
-                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-                Err(_) => return Err(died(rendered)),
-            }
-        }
-        Ok(())
+        // End of file, a timeout or an error: the child is gone or stuck.
+        sock.read_exact(buf).map_err(|_| died(rendered))
     };
     let mut tag = [0u8; 1];
     read_exact(&mut tag, false)?;
