@@ -598,11 +598,7 @@ fn screenspot_pro_boxes_are_read_in_their_img_size() {
 #[test]
 fn an_unreachable_endpoint_is_refused_before_the_run() {
     // A port that was just free: nothing listens there.
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
+    let port = free_port();
     let out = out_dir("unreachable");
     let t = std::time::Instant::now();
     let o = gta1_bench(

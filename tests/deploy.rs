@@ -139,6 +139,12 @@ fn kind<'a>(docs: &'a [Value], kind: &str) -> &'a Value {
         .unwrap_or_else(|| panic!("no {kind}"))
 }
 
+fn kind_mut<'a>(docs: &'a mut [Value], kind: &str) -> &'a mut Value {
+    docs.iter_mut()
+        .find(|d| d["kind"] == kind)
+        .unwrap_or_else(|| panic!("no {kind}"))
+}
+
 fn config_value(docs: &[Value], key: &str) -> String {
     kind(docs, "ConfigMap")["data"][key]
         .as_str()
@@ -244,8 +250,7 @@ fn broken_manifests_are_refused() {
         (
             "a misspelt probe field",
             |d| {
-                let c = &mut d.iter_mut().find(|d| d["kind"] == "Deployment").unwrap()["spec"]
-                    ["template"]["spec"]["containers"][0];
+                let c = &mut kind_mut(d, "Deployment")["spec"]["template"]["spec"]["containers"][0];
                 c["readinesProbe"] = c["readinessProbe"].take();
             },
             "readinesProbe",
@@ -253,23 +258,21 @@ fn broken_manifests_are_refused() {
         (
             "a port as a string",
             |d| {
-                d.iter_mut().find(|d| d["kind"] == "Service").unwrap()["spec"]["ports"][0]
-                    ["port"] = json!("eight thousand");
+                kind_mut(d, "Service")["spec"]["ports"][0]["port"] = json!("eight thousand");
             },
             "eight thousand",
         ),
         (
             "an InferencePool port out of range",
             |d| {
-                d.iter_mut().find(|d| d["kind"] == "InferencePool").unwrap()["spec"]
-                    ["targetPorts"][0]["number"] = json!(80_000);
+                kind_mut(d, "InferencePool")["spec"]["targetPorts"][0]["number"] = json!(80_000);
             },
             "80000",
         ),
         (
             "an InferencePool without a selector",
             |d| {
-                let pool = d.iter_mut().find(|d| d["kind"] == "InferencePool").unwrap();
+                let pool = kind_mut(d, "InferencePool");
                 pool["spec"].as_object_mut().unwrap().remove("selector");
             },
             "selector",
@@ -277,8 +280,7 @@ fn broken_manifests_are_refused() {
         (
             "an HTTPRoute with an unknown field",
             |d| {
-                d.iter_mut().find(|d| d["kind"] == "HTTPRoute").unwrap()["spec"]["rules"][0]
-                    ["backendRef"] = json!([]);
+                kind_mut(d, "HTTPRoute")["spec"]["rules"][0]["backendRef"] = json!([]);
             },
             "backendRef",
         ),

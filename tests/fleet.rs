@@ -4,7 +4,7 @@
 mod common;
 
 use common::fixtures;
-use common::server::{data_url, gta1_request, image_a, metric, noise_png, Server};
+use common::server::{data_url, gta1_request, image_a, metric, noise_png, scrape, Server};
 use serde_json::{json, Value};
 use std::time::{Duration, Instant};
 
@@ -17,14 +17,6 @@ fn sample(text: &str, name: &str) -> Option<f64> {
         })
         .and_then(|l| l.rsplit(' ').next())
         .and_then(|v| v.parse().ok())
-}
-
-fn scrape(s: &Server) -> String {
-    ureq::get(&s.url("/metrics"))
-        .call()
-        .unwrap()
-        .into_string()
-        .unwrap()
 }
 
 /// The chat request of `image` (a data URL) with the image before the text, the order whose prefix covers

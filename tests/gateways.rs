@@ -9,6 +9,7 @@
 
 mod common;
 
+use common::free_port;
 use common::server::{data_url, gta1_request, noise_png, Server};
 use serde_json::json;
 use std::collections::{BTreeMap, BTreeSet};
@@ -46,14 +47,6 @@ fn binary(kind: Kind) -> Option<PathBuf> {
 enum Kind {
     Envoy,
     Haproxy,
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
 }
 
 fn port_of(base: &str) -> u16 {

@@ -16,6 +16,15 @@ fn repo() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")))
 }
 
+/// A loopback port that was free a moment ago (for a process to listen on, or to find nothing there).
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
 /// An outside tool: the file `env` names, else `name` in the active virtualenv's `bin`, on PATH or in
 /// /usr/sbin.
 #[allow(dead_code)]

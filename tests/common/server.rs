@@ -178,14 +178,19 @@ pub fn gta1_request(image: &str) -> Value {
     })
 }
 
-/// A metric's value from /metrics (0 when absent).
-pub fn metric(s: &Server, name: &str) -> f64 {
-    let text = ureq::get(&s.url("/metrics"))
+/// The server's `/metrics` text.
+pub fn scrape(s: &Server) -> String {
+    ureq::get(&s.url("/metrics"))
         .call()
         .unwrap()
         .into_string()
-        .unwrap();
-    text.lines()
+        .unwrap()
+}
+
+/// A metric's value from /metrics (0 when absent).
+pub fn metric(s: &Server, name: &str) -> f64 {
+    scrape(s)
+        .lines()
         .find(|l| l.starts_with(name) && l[name.len()..].starts_with(' '))
         .and_then(|l| l.split_whitespace().nth(1))
         .and_then(|v| v.parse().ok())
