@@ -68,6 +68,10 @@ struct BenchArgs {
     /// Concurrent requests per endpoint (remote mode).
     #[arg(long, default_value_t = 4, value_parser = within::<1, 1024>)]
     concurrency: usize,
+    /// Seconds one try of a remote request may take (decimals allowed); a try that runs out is retried
+    /// once, then the sample is an error.
+    #[arg(long, default_value_t = 120.0)]
+    request_timeout: f64,
     #[arg(long)]
     limit: Option<usize>,
     /// Keep samples whose label matches, e.g. split=web, ui_type=icon, group=CAD, category=refusal.
@@ -90,6 +94,13 @@ struct BenchArgs {
     gallery_all: bool,
 }
 
+/// `--cache-scope` of `gta1 serve`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum CacheScopeChoice {
+    Session,
+    Shared,
+}
+
 #[derive(Args)]
 struct ServeArgs {
     /// Checkpoint directory or Hugging Face hub id.
@@ -105,14 +116,23 @@ struct ServeArgs {
     served_model_name: Option<String>,
     #[command(flatten)]
     compute: ComputeArgs,
-    #[arg(long, env = "GTA1_HOST", default_value = "0.0.0.0")]
+    /// Address to listen on: loopback by default, so only this machine can reach the model; `0.0.0.0` (or a
+    /// LAN address) to serve the network, best with --api-key.
+    #[arg(long, env = "GTA1_HOST", default_value = "127.0.0.1")]
     host: String,
+    /// Port to listen on.
     #[arg(long, env = "GTA1_PORT", default_value_t = 8000)]
     port: u16,
     /// Require `Authorization: Bearer <key>` on the API endpoints and /metrics (GTA1_API_KEY keeps it out
-    /// of `ps`).
-    #[arg(long, env = "GTA1_API_KEY")]
-    api_key: Option<String>,
+    /// of `ps`). Repeat it, or comma-separate in GTA1_API_KEY, for several tenants: each key has caches of
+    /// its own.
+    #[arg(long = "api-key", env = "GTA1_API_KEY", value_delimiter = ',')]
+    api_keys: Vec<String>,
+    /// Who shares cached screenshots and prompt prefixes within one API key and cache_salt: `session`
+    /// (requests with the same x-session-id; a request without one reuses only its own work) or `shared`
+    /// (every request, for a single-user machine).
+    #[arg(long, env = "GTA1_CACHE_SCOPE", value_enum, default_value_t = CacheScopeChoice::Session)]
+    cache_scope: CacheScopeChoice,
     /// A `Host` name this server answers to besides IP addresses and localhost (repeat it, or
     /// comma-separate; `.example.com` for a domain and its subdomains; `*` for any): the guard against
     /// DNS rebinding.
@@ -468,6 +488,7 @@ fn bench(a: BenchArgs) -> CliResult<()> {
             profile,
             concurrency: a.concurrency,
             api,
+            request_timeout: seconds("--request-timeout", a.request_timeout)?,
         }));
         run(&ds, backend, &opts).map_err(classify)?
     } else {
@@ -527,8 +548,35 @@ fn serve(args: ServeArgs) -> CliResult<()> {
                 args.drain_delay
             ))
         })?;
+    let api_keys: Vec<String> = args
+        .api_keys
+        .iter()
+        .map(|k| k.trim().to_string())
+        .filter(|k| !k.is_empty())
+        .collect();
+    if !args.api_keys.is_empty() && api_keys.is_empty() {
+        return Err(usage(
+            "--api-key (GTA1_API_KEY) is empty: give a key, or leave it unset for no authentication",
+        ));
+    }
+    let loopback = match args.host.parse::<std::net::IpAddr>() {
+        Ok(ip) => ip.is_loopback(),
+        Err(_) => args.host.eq_ignore_ascii_case("localhost"),
+    };
+    if !loopback && api_keys.is_empty() {
+        tracing::warn!(
+            host = %args.host,
+            "listening beyond this machine without an API key: anyone who can reach port {} can use the \
+             model; set --api-key (GTA1_API_KEY) or listen on 127.0.0.1",
+            args.port
+        );
+    }
     let cfg = ServerConfig {
-        api_key: args.api_key.clone(),
+        api_keys,
+        cache_scope: match args.cache_scope {
+            CacheScopeChoice::Session => gta1::server::CacheScope::Session,
+            CacheScopeChoice::Shared => gta1::server::CacheScope::Shared,
+        },
         max_body_bytes: args.max_body_bytes,
         max_new_tokens_limit: args.max_new_tokens_limit,
         default_max_tokens: args
@@ -689,6 +737,7 @@ fn ground(args: GroundArgs) -> CliResult<u8> {
         min_pixels: args.min_pixels,
         max_pixels: args.max_pixels,
         max_new_tokens: args.max_new_tokens,
+        ..Default::default()
     };
     let (image, results) = grounder
         .ground(&bytes, &instructions, &opts)

@@ -187,7 +187,8 @@ fn image_cache_counters_agree_with_the_responses() {
             let text_first = gta1_request(shot);
             let first = image_first(shot, &format!("item {k}"), 1_000_000);
             for body in [text_first, first] {
-                let r = post(&s, "/v1/chat/completions", &body, &[]);
+                // One agent's session: its requests share the caches (docs/security.md).
+                let r = post(&s, "/v1/chat/completions", &body, &[("x-session-id", "agent-1")]);
                 assert_eq!(r.status(), 200);
                 let (c, e) = cache_use(&r);
                 seen.push((c, e));
@@ -199,7 +200,7 @@ fn image_cache_counters_agree_with_the_responses() {
             &s,
             "/v1/ground",
             &json!({"image": shot, "instructions": ["a", "b"]}),
-            &[],
+            &[("x-session-id", "agent-1")],
         );
         let (c, e) = cache_use(&r);
         cached += c;

@@ -365,3 +365,159 @@ fn walk(d: &Path) -> Vec<String> {
     }
     out
 }
+
+/// Serves `dir` as `o/tiny` like [`fake_hub`], but drips `model.safetensors` a byte every 50 ms: a download
+/// that is in progress for as long as a test needs.
+fn dripping_hub(dir: &Path) -> String {
+    let files: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .map(|e| {
+            let n = e.file_name().into_string().unwrap();
+            (n, std::fs::read(e.path()).unwrap())
+        })
+        .collect();
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let endpoint = format!("http://{}", listener.local_addr().unwrap());
+    std::thread::spawn(move || {
+        for conn in listener.incoming() {
+            let Ok(mut conn) = conn else { continue };
+            let files = files.clone();
+            std::thread::spawn(move || {
+                let Some(req) = read_head(&mut conn) else {
+                    return;
+                };
+                let line = String::from_utf8_lossy(&req).to_string();
+                let path = line.split(' ').nth(1).unwrap_or("/").to_string();
+                if path.starts_with("/api/models/o/tiny/revision/main") {
+                    let siblings: Vec<_> = files
+                        .iter()
+                        .map(|(n, _)| serde_json::json!({ "rfilename": n }))
+                        .collect();
+                    let body = serde_json::json!({"sha": COMMIT, "siblings": siblings}).to_string();
+                    let _ = conn.write_all(
+                        format!("HTTP/1.1 200 OK\r\ncontent-length: {}\r\nconnection: close\r\n\r\n{body}", body.len())
+                            .as_bytes(),
+                    );
+                    return;
+                }
+                let Some((name, data)) = files
+                    .iter()
+                    .find(|(n, _)| path == format!("/o/tiny/resolve/{COMMIT}/{n}"))
+                else {
+                    let _ = conn.write_all(b"HTTP/1.1 404 Not Found\r\ncontent-length: 0\r\n\r\n");
+                    return;
+                };
+                let _ = conn.write_all(
+                    format!(
+                        "HTTP/1.1 200 OK\r\nx-linked-etag: \"{}\"\r\ncontent-length: {}\r\nconnection: close\r\n\r\n",
+                        sha256(data),
+                        data.len()
+                    )
+                    .as_bytes(),
+                );
+                if name != "model.safetensors" {
+                    let _ = conn.write_all(data);
+                    return;
+                }
+                for b in data {
+                    if conn.write_all(&[*b]).is_err() {
+                        return;
+                    }
+                    std::thread::sleep(Duration::from_millis(50));
+                }
+            });
+        }
+    });
+    endpoint
+}
+
+/// A SIGTERM while the weights download leaves no partial file, and the next start downloads again; as PID 1
+/// of a PID namespace (as in a container) when this runs as root with `unshare`, where the pid and the
+/// download counter repeat from one start to the next. A partial file that a killed process left long ago is
+/// removed when a download starts beside it.
+#[test]
+fn a_stop_during_the_download_leaves_no_partial_file() {
+    let endpoint = dripping_hub(&fixtures().join("tiny-scripted"));
+    let home = std::env::temp_dir().join(format!("gta1-hub-partial-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&home);
+    let blobs = home.join("hub/models--o--tiny/blobs");
+    let as_pid1 = unsafe { libc::geteuid() } == 0
+        && Command::new("unshare")
+            .args(["--pid", "--fork", "--mount-proc", "true"])
+            .status()
+            .is_ok_and(|s| s.success());
+    let partials = || -> Vec<String> {
+        walk(&home)
+            .into_iter()
+            .filter(|p| p.ends_with(".part"))
+            .collect()
+    };
+    for round in 0..3 {
+        let mut cmd = if as_pid1 {
+            let mut c = Command::new("unshare");
+            c.args(["--pid", "--fork", "--mount-proc", "--kill-child"])
+                .arg(env!("CARGO_BIN_EXE_gta1"));
+            c
+        } else {
+            Command::new(env!("CARGO_BIN_EXE_gta1"))
+        };
+        cmd.args(["serve", "--host", "127.0.0.1", "--port", "0"])
+            .args(["--model", "o/tiny", "--profile", "gta1-7b"])
+            .env("HF_ENDPOINT", &endpoint)
+            .env("HF_HOME", &home)
+            .env_remove("HF_TOKEN");
+        if round == 1 {
+            // What a process killed long ago left: the old naming, and an old time.
+            std::fs::create_dir_all(&blobs).unwrap();
+            let stale = blobs.join(".model.safetensors.1.0.part");
+            std::fs::write(&stale, b"partial").unwrap();
+            let old = std::fs::File::options().write(true).open(&stale).unwrap();
+            old.set_modified(std::time::SystemTime::now() - Duration::from_secs(3600))
+                .unwrap();
+        }
+        let (mut child, _base) = common::server::spawn_listening(cmd);
+        let t = std::time::Instant::now();
+        // The download is under way: one partial file of this process.
+        loop {
+            let p = partials();
+            if p.len() == 1 && !p[0].ends_with(".1.0.part") {
+                break;
+            }
+            assert!(t.elapsed() < Duration::from_secs(30), "round {round}: no download started: {p:?}");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        // The server itself: PID 1 of the namespace is unshare's child.
+        let pid = if as_pid1 {
+            let t = std::time::Instant::now();
+            loop {
+                let kids = std::fs::read_to_string(format!("/proc/{}/task/{}/children", child.id(), child.id()))
+                    .unwrap_or_default();
+                if let Some(k) = kids.split_whitespace().next() {
+                    break k.parse::<i32>().unwrap();
+                }
+                assert!(t.elapsed() < Duration::from_secs(5));
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        } else {
+            child.id() as i32
+        };
+        // SAFETY: a signal to our own (grand)child.
+        assert_eq!(unsafe { libc::kill(pid, libc::SIGTERM) }, 0);
+        let t = std::time::Instant::now();
+        let status = loop {
+            if let Some(s) = child.try_wait().unwrap() {
+                break s;
+            }
+            assert!(t.elapsed() < Duration::from_secs(10), "round {round}: still running");
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        assert!(status.success(), "round {round}: {status:?}");
+        assert_eq!(partials(), Vec::<String>::new(), "round {round} (PID 1: {as_pid1})");
+    }
+    eprintln!("three stops during the download, as PID 1 of a PID namespace: {as_pid1}");
+    if std::env::var_os("GTA1_REQUIRE_PID_NAMESPACE").is_some() {
+        assert!(as_pid1, "GTA1_REQUIRE_PID_NAMESPACE is set but unshare --pid did not run");
+    }
+    let _ = std::fs::remove_dir_all(&home);
+}

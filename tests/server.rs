@@ -492,7 +492,8 @@ fn a_client_that_disconnects_cancels_its_generation() {
 
 #[test]
 fn the_same_screenshot_is_encoded_once() {
-    let s = Server::start(&[]);
+    // `--cache-scope shared`: requests without x-session-id share the caches (a single-user machine).
+    let s = Server::start(&["--cache-scope", "shared"]);
     let (_, a) = s.post("/v1/chat/completions", &gta1_request(&image_a()));
     let (_, b) = s.post(
         "/v1/ground",
@@ -571,7 +572,8 @@ fn official_openai_python_client() {
 /// server without the prefix cache.
 #[test]
 fn n_choices_reuse_the_prompt_and_match_an_uncached_server() {
-    let warm = Server::start_model("tiny-f32", &[]);
+    // Shared caches: the second request (no x-session-id) reuses the first's prefix.
+    let warm = Server::start_model("tiny-f32", &["--cache-scope", "shared"]);
     let cold = Server::start_model(
         "tiny-f32",
         &["--prefix-cache-mb", "0", "--image-cache-size", "0"],

@@ -42,6 +42,57 @@ pub struct Remote {
     /// Concurrent requests per endpoint.
     pub concurrency: usize,
     pub api: RemoteApi,
+    /// Longest one try of a request may take (`--request-timeout`); a try that runs out is retried once.
+    pub request_timeout: Duration,
+}
+
+/// Tries of one sample's request that may end by timing out (each gets the whole `request_timeout`).
+const TIMEOUT_TRIES: usize = 2;
+
+/// `url` with its user name and password (if any) replaced by `***`: how an endpoint appears in messages,
+/// `results.jsonl` and reports.
+pub fn redact_url(url: &str) -> String {
+    match url::Url::parse(url) {
+        Ok(mut u) if !u.username().is_empty() || u.password().is_some() => {
+            let _ = u.set_username("***");
+            let _ = u.set_password(None);
+            u.to_string()
+        }
+        _ => url.to_string(),
+    }
+}
+
+/// `text` with `endpoint`'s credentials (its user info as the URL spells it, which is how libraries print
+/// it, and the password wherever it appears) replaced by `***`: for messages that quote a URL.
+fn scrub(text: &str, endpoint: &str) -> String {
+    let Ok(u) = url::Url::parse(endpoint) else {
+        return text.to_string();
+    };
+    let (user, pass) = (u.username(), u.password().unwrap_or(""));
+    let mut out = text.to_string();
+    if !pass.is_empty() {
+        out = out.replace(&format!("{user}:{pass}@"), "***@");
+        out = out.replace(pass, "***");
+    }
+    if !user.is_empty() {
+        out = out.replace(&format!("//{user}@"), "//***@");
+    }
+    out
+}
+
+/// Whether a transport error is a timeout (the try ran out of `request_timeout`).
+fn is_timeout(e: &ureq::Transport) -> bool {
+    let mut source = std::error::Error::source(e);
+    while let Some(s) = source {
+        if let Some(io) = s.downcast_ref::<std::io::Error>() {
+            return matches!(
+                io.kind(),
+                std::io::ErrorKind::TimedOut | std::io::ErrorKind::WouldBlock
+            );
+        }
+        source = s.source();
+    }
+    e.to_string().contains("timed out")
 }
 
 /// The answer's point as written, in native and resized pixels (unclamped), and the image's native size.
@@ -614,6 +665,9 @@ fn remote_sample(
         body["max_pixels"] = serde_json::json!(m);
     }
     let mut backoff = Duration::from_millis(200);
+    let mut timeouts = 0usize;
+    let shown = redact_url(endpoint);
+    let endpoint = shown.as_str();
     let v: serde_json::Value = loop {
         let mut req = agent
             .post(&format!("{base}{path}"))
@@ -622,7 +676,20 @@ fn remote_sample(
         if let Some(k) = &remote.api_key {
             req = req.set("authorization", &format!("Bearer {k}"));
         }
-        match req.send_string(&body.to_string()) {
+        match req
+            .timeout(remote.request_timeout)
+            .send_string(&body.to_string())
+        {
+            // Redirects are not followed (the agent's `redirects(0)`): a POST is not replayed elsewhere,
+            // and a target such as `file:///etc/passwd` is never requested.
+            Ok(r) if (300..400).contains(&r.status()) => {
+                let to = r.header("location").map(redact_url).unwrap_or_default();
+                return Err(format!(
+                    "{endpoint} answered {} redirecting to {to:?}: redirects are not followed; give the \
+                     final http(s) URL as --endpoint",
+                    r.status()
+                ));
+            }
             Ok(r) => {
                 let mut text = Vec::new();
                 r.into_reader()
@@ -651,6 +718,17 @@ fn remote_sample(
                     .take(MAX_RAW_BYTES as u64)
                     .read_to_string(&mut text);
                 return Err(format!("{endpoint} answered {code}: {text}"));
+            }
+            // A try that ran out of time is retried once: a silent endpoint costs a sample at most
+            // TIMEOUT_TRIES × --request-timeout.
+            Err(ureq::Error::Transport(t)) if is_timeout(&t) => {
+                timeouts += 1;
+                if timeouts >= TIMEOUT_TRIES {
+                    return Err(format!(
+                        "{endpoint} did not answer within {:?} (--request-timeout), {timeouts} tries",
+                        remote.request_timeout
+                    ));
+                }
             }
             // A dropped connection (a server that closed an idle keep-alive socket, restarted, or is
             // briefly unreachable) is retried with the same backoff; the sample fails only after it.
@@ -727,7 +805,8 @@ fn run_remote(
         ));
     }
     let agent = ureq::AgentBuilder::new()
-        .timeout(Duration::from_secs(600))
+        .timeout(remote.request_timeout)
+        .redirects(0)
         .build();
     // A mistyped endpoint fails the run at once, not each sample after its retries: any HTTP answer to
     // GET /v1/models (even 404 or 401) shows a server is there.
@@ -736,8 +815,12 @@ fn run_remote(
         if let Err(ureq::Error::Transport(t)) =
             agent.get(&url).timeout(Duration::from_secs(10)).call()
         {
-            return Err(Error::Input(format!(
-                "cannot reach the endpoint {endpoint}: {t}; is the server running, and is the URL right?"
+            return Err(Error::Input(scrub(
+                &format!(
+                    "cannot reach the endpoint {}: {t}; is the server running, and is the URL right?",
+                    redact_url(endpoint)
+                ),
+                endpoint,
             )));
         }
     }
@@ -772,7 +855,14 @@ fn run_remote(
                     break;
                 };
                 let t = Instant::now();
-                let r = match remote_sample(agent, remote, endpoint, session, s, opts.max_pixels) {
+                // A panic in one sample (a library's, on an answer nobody foresaw) fails that sample only:
+                // the run goes on and its report is written.
+                let answer = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    remote_sample(agent, remote, endpoint, session, s, opts.max_pixels)
+                }))
+                .unwrap_or_else(|_| Err(format!("the request to {} failed inside gta1 (a panic); see the log", redact_url(endpoint))))
+                .map_err(|e| scrub(&e, endpoint));
+                let r = match answer {
                     Ok((raw, point)) => {
                         record(s, raw, point, t.elapsed().as_secs_f64() * 1e3, None)
                     }
@@ -1142,6 +1232,17 @@ mod tests {
             None,
         );
         assert!(long.raw.len() < 5000 && long.raw.contains("more bytes cut"));
+    }
+
+    #[test]
+    fn endpoint_credentials_never_reach_a_message() {
+        let e = "http://alice:s3cr%40t@gpu.example:8000/v1";
+        assert_eq!(redact_url(e), "http://***@gpu.example:8000/v1");
+        assert_eq!(redact_url("http://gpu.example:8000"), "http://gpu.example:8000");
+        let said = format!("http://alice:s3cr%40t@gpu.example:8000/v1/ground: Connection refused (s3cr%40t)");
+        let clean = scrub(&said, e);
+        assert!(!clean.contains("s3cr") && !clean.contains("alice"), "{clean}");
+        assert!(clean.contains("gpu.example:8000"), "{clean}");
     }
 
     #[test]

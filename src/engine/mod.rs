@@ -62,6 +62,8 @@ pub struct ChatJob {
     pub n: usize,
     pub stop: Vec<String>,
     pub max_pixels: Option<usize>,
+    /// Whose cache entries the job may reuse.
+    pub cache_domain: crate::pipeline::CacheDomain,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -524,6 +526,22 @@ fn safe_prefix_len(text: &str, stop: &[String]) -> usize {
     end
 }
 
+/// The earliest stop string in `text` that ends past `before` (the text before the last token had none):
+/// only the tail that the last piece can complete is searched, so each token costs the length of the stop
+/// strings, not of the text so far.
+fn find_new_stop(text: &str, before: usize, stop: &[String]) -> Option<usize> {
+    let longest = stop.iter().map(String::len).max()?;
+    let mut from = before.saturating_sub(longest.saturating_sub(1));
+    while !text.is_char_boundary(from) {
+        from -= 1;
+    }
+    let tail = &text[from..];
+    stop.iter()
+        .filter_map(|s| tail.find(s.as_str()))
+        .min()
+        .map(|p| from + p)
+}
+
 /// Sends `text[*sent..end]` of choice `index` if the stream has room, advancing `sent`; when it has none the
 /// text stays for the next call (the worker never waits on a client). `false` when the reader is gone.
 fn offer(reply: &ChatReply, index: usize, text: &str, sent: &mut usize, end: usize) -> bool {
@@ -591,6 +609,7 @@ fn run_chat(
         let pre = p.prefill(
             &prompt,
             &pairs,
+            c.cache_domain,
             c.params.max_new_tokens,
             &mut times,
             &|| reply.cancelled(),
@@ -605,10 +624,11 @@ fn run_chat(
         let mut stopped_by_string = false;
         let mut disconnected = false;
         let out = p.generate(pre, &prompt.input_ids, &params, &mut times, |tok| {
+            let before = text.len();
             if let Ok(Some(piece)) = pieces.step(tok) {
                 text.push_str(&piece);
             }
-            if let Some(pos) = c.stop.iter().filter_map(|s| text.find(s.as_str())).min() {
+            if let Some(pos) = find_new_stop(&text, before, &c.stop) {
                 text.truncate(pos);
                 stopped_by_string = true;
             }
@@ -675,7 +695,7 @@ fn run_chat(
 
 #[cfg(test)]
 mod tests {
-    use super::{safe_prefix_len, EngineError};
+    use super::{find_new_stop, safe_prefix_len, EngineError};
     use crate::error::Error;
 
     #[test]
@@ -698,6 +718,19 @@ mod tests {
             EngineError::Internal(m) => assert!(!m.contains("shape mismatch"), "{m}"),
             other => panic!("{other:?}"),
         }
+    }
+
+    #[test]
+    fn the_stop_search_finds_strings_the_last_piece_completes() {
+        let stop = ["END".to_string(), "é!".to_string()];
+        // "EN" came before, "D" completes it.
+        assert_eq!(find_new_stop("abcEND", 5, &stop), Some(3));
+        assert_eq!(find_new_stop("abcEN", 3, &stop), None);
+        // A multi-byte start before the window boundary does not split a character.
+        assert_eq!(find_new_stop("xé!", 3, &stop), Some(1));
+        assert_eq!(find_new_stop("anything", 0, &[]), None);
+        // The earliest of several in the new tail.
+        assert_eq!(find_new_stop("..é!END", 2, &stop), Some(2));
     }
 
     #[test]

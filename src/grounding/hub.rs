@@ -788,24 +788,76 @@ impl<'de> serde::Deserialize<'de> for Siblings {
     }
 }
 
-/// A download in progress: `blobs/.<name>.<pid>.<n>.part`, removed unless committed.
+/// A download in progress: `blobs/.<name>.<pid>.<nanoseconds>.<n>.part`, removed unless committed. The time
+/// in the name keeps it unique across restarts: as PID 1 in a container the pid and the counter repeat.
 struct Partial {
     path: PathBuf,
     file: std::fs::File,
     done: bool,
 }
 
+/// Partial files being written, so that a process stopped while loading ([`remove_partials`]) leaves none.
+static PARTIALS: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// A partial file untouched for this long belongs to a download that died (a live one writes every second;
+/// the rate floor ends a stalled one within a minute): it is removed when a download starts beside it.
+const STALE_PARTIAL: Duration = Duration::from_secs(15 * 60);
+
+/// Removes the partial files of this process's downloads in progress: called before the process exits on a
+/// signal (exiting runs no destructor).
+pub fn remove_partials() {
+    let paths = std::mem::take(&mut *PARTIALS.lock().unwrap_or_else(|p| p.into_inner()));
+    for p in paths {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
+/// Removes partial files in `blobs` left by downloads that died (killed, power lost): hidden `.part` files
+/// not written for [`STALE_PARTIAL`]. A partial another process is still writing is recent and kept.
+fn remove_stale_partials(blobs: &Path) {
+    let Ok(entries) = std::fs::read_dir(blobs) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let name = name.to_string_lossy();
+        if !(name.starts_with('.') && name.ends_with(".part")) {
+            continue;
+        }
+        let stale = e
+            .metadata()
+            .ok()
+            .filter(|m| m.is_file())
+            .and_then(|m| m.modified().ok())
+            .and_then(|t| t.elapsed().ok())
+            .is_some_and(|age| age > STALE_PARTIAL);
+        if stale {
+            tracing::info!(file = %e.path().display(), "removing a partial download left by a stopped process");
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
 impl Partial {
     fn create(blobs: &Path, name: &str) -> Result<Self> {
         use std::sync::atomic::{AtomicU64, Ordering};
         static N: AtomicU64 = AtomicU64::new(0);
+        remove_stale_partials(blobs);
         let n = N.fetch_add(1, Ordering::Relaxed);
-        let path = blobs.join(format!(".{name}.{}.{n}.part", std::process::id()));
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos())
+            .unwrap_or(0);
+        let path = blobs.join(format!(".{name}.{}.{nanos}.{n}.part", std::process::id()));
         let file = std::fs::OpenOptions::new()
             .write(true)
             .create_new(true)
             .open(&path)
             .map_err(|e| Error::io(&path, e))?;
+        PARTIALS
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .push(path.clone());
         Ok(Self {
             path,
             file,
@@ -816,7 +868,15 @@ impl Partial {
     fn commit(mut self, to: &Path) -> Result<()> {
         std::fs::rename(&self.path, to).map_err(|e| Error::io(to, e))?;
         self.done = true;
+        self.forget();
         Ok(())
+    }
+
+    fn forget(&self) {
+        PARTIALS
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .retain(|p| p != &self.path);
     }
 }
 
@@ -824,6 +884,7 @@ impl Drop for Partial {
     fn drop(&mut self) {
         if !self.done {
             let _ = std::fs::remove_file(&self.path);
+            self.forget();
         }
     }
 }

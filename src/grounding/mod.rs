@@ -10,7 +10,7 @@ pub mod profile;
 use crate::error::{Error, Result};
 use crate::generate::SamplingParams;
 use crate::model::Compute;
-use crate::pipeline::{CacheConfig, ImageRef, Pipeline};
+use crate::pipeline::{CacheConfig, CacheDomain, ImageRef, Pipeline};
 use crate::preprocess::PixelBudget;
 use crate::prompt::{ContentPart, Message};
 use coords::{map_point, map_point_unclamped, CoordinateSpace, MappedPoint, Size};
@@ -70,6 +70,8 @@ pub struct GroundOptions {
     pub min_pixels: Option<usize>,
     pub max_pixels: Option<usize>,
     pub max_new_tokens: Option<usize>,
+    /// Whose cache entries the call may reuse (the server's tenant, salt and session; shared elsewhere).
+    pub cache_domain: CacheDomain,
 }
 
 /// A loaded model with its profile: the prompts a grounding model was trained on, and how to read its answers.
@@ -212,7 +214,14 @@ impl Grounder {
         let prompt = p.prompt(&messages, std::slice::from_ref(image))?;
         let max_new = opts.max_new_tokens.unwrap_or(self.profile.max_new_tokens);
         let mut t = Timings::default();
-        let pre = p.prefill(&prompt, &[(image, bytes)], max_new, &mut t, cancelled)?;
+        let pre = p.prefill(
+            &prompt,
+            &[(image, bytes)],
+            opts.cache_domain,
+            max_new,
+            &mut t,
+            cancelled,
+        )?;
         let params = SamplingParams {
             max_new_tokens: max_new,
             temperature: self.profile.temperature,

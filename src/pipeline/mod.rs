@@ -6,7 +6,9 @@
 //! image cache, the longest cached prompt prefix reused) → [`Pipeline::generate`] (per-token callback that can
 //! stop) → text.
 //!
-//! Both caches are owned here and bounded; entries are copies, so no request ever sees another's tokens.
+//! Both caches are owned here and bounded. Every entry belongs to a [`CacheDomain`] (the API key, the
+//! request's `cache_salt` and, by default, its `x-session-id`): a request only ever finds the entries of its
+//! own domain, so it cannot learn through a hit (its counts or its time) what another domain sent.
 
 pub mod dump;
 mod prefix;
@@ -41,6 +43,46 @@ impl Default for CacheConfig {
             image_entries: 16,
             prefix_bytes: 1 << 30,
         }
+    }
+}
+
+/// Who may reuse a cache entry: requests of one domain share vision encodings and prompt prefixes, requests
+/// of different domains never find each other's entries (docs/security.md). [`CacheDomain::SHARED`] is the
+/// one domain of the CLI, the benchmark runner and `--cache-scope shared` without keys or salts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub struct CacheDomain([u8; 32]);
+
+impl CacheDomain {
+    pub const SHARED: CacheDomain = CacheDomain([0; 32]);
+
+    /// The domain named by labelled parts (tenant, salt, session, ...); no parts is [`Self::SHARED`]. Each
+    /// part is length-prefixed, so no two different lists hash alike.
+    pub fn of(parts: &[(&str, &[u8])]) -> Self {
+        if parts.is_empty() {
+            return Self::SHARED;
+        }
+        let mut h = Sha256::new();
+        h.update(b"gta1-cache-domain");
+        for (label, value) in parts {
+            for field in [label.as_bytes(), value] {
+                h.update((field.len() as u64).to_le_bytes());
+                h.update(field);
+            }
+        }
+        Self(h.finalize().into())
+    }
+
+    /// A domain no other call has: its entries serve only the call that made them (its further instructions
+    /// and choices).
+    pub fn private() -> Self {
+        use std::sync::atomic::{AtomicU64, Ordering};
+        static N: AtomicU64 = AtomicU64::new(0);
+        let n = N.fetch_add(1, Ordering::Relaxed);
+        let pid = std::process::id();
+        Self::of(&[
+            ("private", &n.to_le_bytes()),
+            ("process", &pid.to_le_bytes()),
+        ])
     }
 }
 
@@ -110,7 +152,8 @@ pub struct Pipeline {
     /// Token ids that end generation (`<|im_end|>`, `<|endoftext|>` and the generation config's).
     pub stop_ids: Vec<u32>,
     pub stats: Arc<CacheStats>,
-    images: Mutex<Option<lru::LruCache<[u8; 32], Tensor>>>,
+    /// Vision encodings by (domain, screenshot key).
+    images: Mutex<Option<lru::LruCache<(CacheDomain, [u8; 32]), Tensor>>>,
     prefixes: Mutex<PrefixCache>,
 }
 
@@ -179,6 +222,17 @@ impl Pipeline {
 
     /// Renders and tokenises `messages` with one image placeholder run per image, in order.
     pub fn prompt(&self, messages: &[Message], images: &[ImageRef]) -> Result<EncodedPrompt> {
+        // A text that cannot fit whatever its tokens is refused before the tokenizer sees it (30 MiB of text
+        // would otherwise exhaust the tokenising sandbox's memory).
+        let at_least = self.prompts.min_tokens(messages);
+        let ctx = self.context_length();
+        if at_least > ctx {
+            return Err(Error::Input(format!(
+                "the messages hold {} bytes of text, at least {at_least} tokens, above the context length of \
+                 {ctx}: shorten the text",
+                crate::prompt::bounded::text_bytes(messages)
+            )));
+        }
         let counts: Vec<usize> = images.iter().map(|i| i.num_tokens(self.merge())).collect();
         self.prompts.encode(messages, &counts)
     }
@@ -198,12 +252,13 @@ impl Pipeline {
         Ok(())
     }
 
-    /// The vision encoding of one image, from the cache or computed (timed into `t`); `cancelled` is asked
-    /// before each vision block.
+    /// The vision encoding of one image, from `domain`'s cache or computed (timed into `t`); `cancelled` is
+    /// asked before each vision block.
     fn encode(
         &self,
         image: &ImageRef,
         bytes: &[u8],
+        domain: CacheDomain,
         t: &mut Timings,
         cancelled: &dyn Fn() -> bool,
     ) -> Result<Tensor> {
@@ -213,7 +268,7 @@ impl Pipeline {
             .lock()
             .expect("image cache")
             .as_mut()
-            .and_then(|c| c.get(&image.key).cloned())
+            .and_then(|c| c.get(&(domain, image.key)).cloned())
         {
             self.stats.image_hits.fetch_add(1, Relaxed);
             t.cache.images_cached += 1;
@@ -244,13 +299,13 @@ impl Pipeline {
         t.vision += ms(start);
         t.cache.images_encoded += 1;
         if let Some(c) = self.images.lock().expect("image cache").as_mut() {
-            c.put(image.key, embeds.clone());
+            c.put((domain, image.key), embeds.clone());
         }
         Ok(embeds)
     }
 
-    /// Runs the prompt, reusing the keys and values of the longest cached prefix of it (image identity
-    /// included) and encoding only the images whose tokens are not covered by that prefix. `images` pairs each
+    /// Runs the prompt, reusing the keys and values of the longest prefix of it cached in `domain` (image
+    /// identity included) and encoding only the images whose tokens are not covered by that prefix. `images` pairs each
     /// image of the prompt with its bytes, in order. `cancelled` is asked before each vision block and each
     /// decoder layer; when it says yes the prefill stops with [`Error::Cancelled`], so a timed-out request frees
     /// the worker within one layer. The prompt's keys and values are then cached for later prompts.
@@ -258,6 +313,7 @@ impl Pipeline {
         &self,
         prompt: &EncodedPrompt,
         images: &[(&ImageRef, &[u8])],
+        domain: CacheDomain,
         max_new_tokens: usize,
         t: &mut Timings,
         cancelled: &dyn Fn() -> bool,
@@ -267,7 +323,11 @@ impl Pipeline {
         self.check_context(ids.len(), max_new_tokens)?;
         let refs: Vec<&ImageRef> = images.iter().map(|(r, _)| *r).collect();
         let key = prefix::key(ids, self.model.config.image_token_id, &refs)?;
-        let found = self.prefixes.lock().expect("prefix cache").longest(&key);
+        let found = self
+            .prefixes
+            .lock()
+            .expect("prefix cache")
+            .longest(domain, &key);
         // Keep at least one token to run: its hidden state gives the first logits.
         let (entry, reuse) = match found {
             Some((e, n)) => {
@@ -296,7 +356,7 @@ impl Pipeline {
                 if cancelled() {
                     return Err(Error::Cancelled);
                 }
-                parts.push(self.encode(r, bytes, t, cancelled)?);
+                parts.push(self.encode(r, bytes, domain, t, cancelled)?);
             }
             // Images never attend to each other, so per-image encodings concatenate to the batched result.
             Some(Tensor::cat(&parts, 0)?)
@@ -324,7 +384,7 @@ impl Pipeline {
         )?;
         let mut cache = self.prefixes.lock().expect("prefix cache");
         if cache.enabled() {
-            cache.insert(key, pre.state.snapshot(ids.len())?);
+            cache.insert(domain, key, pre.state.snapshot(ids.len())?);
         }
         drop(cache);
         self.model.device().synchronize()?;

@@ -4,12 +4,12 @@
 //!
 //! A prompt's key is its token ids with each image token replaced by (image identity, index within the image):
 //! two prompts share a prefix exactly when their tokens and images agree up to there, so the keys and values of
-//! that prefix are the same (the decoder is causal). Entries are copies, bounded by bytes, evicted least
-//! recently used first.
+//! that prefix are the same (the decoder is causal). Each entry belongs to a [`CacheDomain`] and is found only
+//! by prompts of that domain. Entries are copies, bounded by bytes, evicted least recently used first.
 
 use crate::error::{Error, Result};
 use crate::model::PrefixKv;
-use crate::pipeline::ImageRef;
+use crate::pipeline::{CacheDomain, ImageRef};
 use std::sync::Arc;
 
 /// One position of a prompt key.
@@ -55,6 +55,7 @@ pub fn key(ids: &[u32], image_token: u32, images: &[&ImageRef]) -> Result<Vec<Ke
 }
 
 pub struct PrefixEntry {
+    domain: CacheDomain,
     key: Vec<KeyItem>,
     pub kv: PrefixKv,
     bytes: usize,
@@ -97,12 +98,18 @@ impl PrefixCache {
         self.used
     }
 
-    /// The entry sharing the longest prefix with `key`, and that length (none when nothing is shared).
-    pub fn longest(&mut self, key: &[KeyItem]) -> Option<(Arc<PrefixEntry>, usize)> {
+    /// The entry of `domain` sharing the longest prefix with `key`, and that length (none when nothing is
+    /// shared). Other domains' entries are never looked at.
+    pub fn longest(
+        &mut self,
+        domain: CacheDomain,
+        key: &[KeyItem],
+    ) -> Option<(Arc<PrefixEntry>, usize)> {
         let (i, n) = self
             .entries
             .iter()
             .enumerate()
+            .filter(|(_, e)| e.domain == domain)
             .map(|(i, e)| (i, common_prefix(&e.key, key).min(e.kv.len())))
             .max_by_key(|&(i, n)| (n, i))?;
         if n == 0 {
@@ -113,16 +120,19 @@ impl PrefixCache {
         Some((e, n))
     }
 
-    /// Stores the keys and values of a prompt. An entry whose key is a prefix of this one is replaced (this one
-    /// serves every prompt it served); an entry too large for the whole budget is not kept.
-    pub fn insert(&mut self, key: Vec<KeyItem>, kv: PrefixKv) {
+    /// Stores the keys and values of a prompt of `domain`. An entry of the same domain whose key is a prefix of
+    /// this one is replaced (this one serves every prompt it served); an entry too large for the whole budget
+    /// is not kept.
+    pub fn insert(&mut self, domain: CacheDomain, key: Vec<KeyItem>, kv: PrefixKv) {
         let bytes = kv.bytes();
         if bytes > self.budget || key.is_empty() {
             return;
         }
         let mut used = self.used;
         self.entries.retain(|e| {
-            let covered = e.key.len() <= key.len() && key[..e.key.len()] == e.key[..];
+            let covered = e.domain == domain
+                && e.key.len() <= key.len()
+                && key[..e.key.len()] == e.key[..];
             if covered {
                 used -= e.bytes;
             }
@@ -134,7 +144,12 @@ impl PrefixCache {
             self.used -= e.bytes;
         }
         self.used += bytes;
-        self.entries.push(Arc::new(PrefixEntry { key, kv, bytes }));
+        self.entries.push(Arc::new(PrefixEntry {
+            domain,
+            key,
+            kv,
+            bytes,
+        }));
     }
 }
 
@@ -182,5 +197,30 @@ mod tests {
             }
         );
         assert!(key(&[9, 5, 9], 9, &[&a]).is_err());
+    }
+
+    #[test]
+    fn a_domain_never_finds_another_domains_prefix() {
+        let (a, b) = (CacheDomain::of(&[("tenant", b"a")]), CacheDomain::of(&[("tenant", b"b")]));
+        assert_ne!(a, b);
+        assert_ne!(a, CacheDomain::SHARED);
+        let toks = |ids: &[u32]| ids.iter().map(|&t| KeyItem::Token(t)).collect::<Vec<_>>();
+        let mut c = PrefixCache::new(1 << 20);
+        c.insert(a, toks(&[1, 2, 3, 4]), PrefixKv::zeros(4));
+        assert_eq!(c.longest(a, &toks(&[1, 2, 3, 9])).map(|(_, n)| n), Some(3));
+        assert!(c.longest(b, &toks(&[1, 2, 3, 9])).is_none());
+        assert!(c.longest(CacheDomain::SHARED, &toks(&[1, 2])).is_none());
+        // b's own entry does not replace a's, though a's key is a prefix of it.
+        c.insert(b, toks(&[1, 2, 3, 4, 5]), PrefixKv::zeros(5));
+        assert_eq!(c.len(), 2);
+        assert_eq!(c.longest(a, &toks(&[1, 2, 3, 4, 5])).map(|(_, n)| n), Some(4));
+        assert_eq!(c.longest(b, &toks(&[1, 2, 3, 4, 5])).map(|(_, n)| n), Some(5));
+        // Two private domains are distinct.
+        assert_ne!(CacheDomain::private(), CacheDomain::private());
+        // Labels and values are length-prefixed: ("ab", "c") is not ("a", "bc").
+        assert_ne!(
+            CacheDomain::of(&[("ab", b"c")]),
+            CacheDomain::of(&[("a", b"bc")])
+        );
     }
 }

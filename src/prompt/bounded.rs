@@ -24,7 +24,12 @@ pub const TEMPLATE_FUEL: u64 = 2_000_000;
 /// Largest rendered prompt for `messages`: 1 MiB of markup plus four times their text (templates add a few
 /// hundred bytes per message; none repeats the text more than once).
 pub fn output_cap(messages: &[Message]) -> usize {
-    let text: usize = messages
+    (1 << 20) + text_bytes(messages).saturating_mul(4)
+}
+
+/// Bytes of text in `messages` (an image part counts 64).
+pub fn text_bytes(messages: &[Message]) -> usize {
+    messages
         .iter()
         .map(|m| match &m.content {
             super::Content::Text(t) => t.len(),
@@ -36,8 +41,7 @@ pub fn output_cap(messages: &[Message]) -> usize {
                 })
                 .sum(),
         })
-        .sum();
-    (1 << 20) + text.saturating_mul(4)
+        .sum()
 }
 
 /// An output that refuses to grow past its cap.

@@ -110,6 +110,9 @@ pub struct PromptBuilder {
     tokenizer: Tokenizer,
     image_token_id: u32,
     image_token: String,
+    /// Bytes of the longest vocabulary entry: no token covers more text, so a text of `n` bytes has at
+    /// least `n / max_token_bytes` tokens (the context check before tokenising, [`Self::min_tokens`]).
+    max_token_bytes: usize,
     /// Where renders and tokenisations run, within bounded memory (Linux; see [`sandbox`]).
     #[cfg(target_os = "linux")]
     sandbox: Option<sandbox::Sandbox>,
@@ -145,10 +148,18 @@ impl PromptBuilder {
         })?;
         compiled.map_err(|e| Error::Prompt(format!("chat template does not compile: {e}")))?;
         tokenizer::check_expansion(&tokenizer)?;
+        let max_token_bytes = tokenizer
+            .get_vocab(true)
+            .keys()
+            .map(String::len)
+            .max()
+            .unwrap_or(1)
+            .max(1);
         #[allow(unused_mut)]
         let mut builder = Self {
             env,
             tokenizer,
+            max_token_bytes,
             image_token_id,
             image_token,
             #[cfg(target_os = "linux")]
@@ -168,6 +179,13 @@ impl PromptBuilder {
             Error::Checkpoint(m) => Error::Checkpoint(format!("{}: {m}", dir.display())),
             e => e,
         })
+    }
+
+    /// A lower bound on the prompt tokens of `messages`, from their text's length alone (no vocabulary entry
+    /// spells more than `max_token_bytes` bytes of text): lets a text far over the context be refused before
+    /// it is tokenised.
+    pub fn min_tokens(&self, messages: &[Message]) -> usize {
+        bounded::text_bytes(messages) / self.max_token_bytes
     }
 
     pub fn tokenizer(&self) -> &Tokenizer {

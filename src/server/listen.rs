@@ -75,6 +75,9 @@ pub struct Drain {
     pub finish: Duration,
 }
 
+/// How long the runtime's leftover tasks get once the drain is over.
+const SHUTDOWN_GRACE: Duration = Duration::from_secs(5);
+
 /// Why [`Listening::serve`] returned an error.
 #[derive(Debug)]
 pub enum ServeError<E> {
@@ -134,6 +137,8 @@ impl Listening {
                 shutdown_signal().await;
                 if loaded.get().is_none() {
                     tracing::info!("stopped while loading the model");
+                    // Exiting runs no destructor: a download's partial file is removed here.
+                    crate::grounding::hub::remove_partials();
                     std::process::exit(0);
                 }
                 signals_tx.send_modify(|n| *n += 1);
@@ -193,6 +198,9 @@ impl Listening {
             let _ = served.await;
             failure
         });
+        // Whatever still runs on the runtime (a blocking image download, say) gets a few seconds, not a wait
+        // without end: the process exits within the drain delay + the time to finish + 5 s.
+        self.runtime.shutdown_timeout(SHUTDOWN_GRACE);
         match failure {
             Some(why) => Err(ServeError::Io(std::io::Error::other(format!(
                 "the model's warm-up failed, so the server stopped: {why}"

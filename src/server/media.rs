@@ -158,13 +158,19 @@ impl ureq::Resolver for PublicOnly {
 
 impl MediaPolicy {
     /// Resolves every image reference of a request, in order, refusing once their bytes together pass
-    /// `max_total` (blocking: call from a blocking task).
-    pub fn fetch_all(&self, refs: &[String], max_total: usize) -> Result<Vec<Vec<u8>>, ApiError> {
+    /// `max_total`, and ending by `deadline` (each remote hop and read is bounded by the time left; blocking:
+    /// call from a blocking task).
+    pub fn fetch_all(
+        &self,
+        refs: &[String],
+        max_total: usize,
+        deadline: std::time::Instant,
+    ) -> Result<Vec<Vec<u8>>, ApiError> {
         let mut total = 0usize;
         let mut out = Vec::with_capacity(refs.len());
         for (k, r) in refs.iter().enumerate() {
             let room = max_total.saturating_sub(total);
-            let bytes = self.fetch_one(r, self.max_bytes.min(room))?;
+            let bytes = self.fetch_one(r, self.max_bytes.min(room), deadline)?;
             total += bytes.len();
             if total > max_total {
                 return Err(ApiError::bad_request(format!(
@@ -179,7 +185,12 @@ impl MediaPolicy {
     }
 
     /// Resolves one image reference to its bytes, reading at most `limit` + 1 bytes of a remote or local image.
-    fn fetch_one(&self, url: &str, limit: usize) -> Result<Vec<u8>, ApiError> {
+    fn fetch_one(
+        &self,
+        url: &str,
+        limit: usize,
+        deadline: std::time::Instant,
+    ) -> Result<Vec<u8>, ApiError> {
         let url = url.trim();
         if url.is_empty() {
             return Err(ApiError::bad_request("empty image URL"));
@@ -188,7 +199,7 @@ impl MediaPolicy {
             return decode_base64_image(url);
         }
         if url.starts_with("http://") || url.starts_with("https://") {
-            return self.fetch_remote(url, limit);
+            return self.fetch_remote(url, limit, deadline);
         }
         if let Some(path) = url
             .strip_prefix("file://")
@@ -201,7 +212,12 @@ impl MediaPolicy {
 
     /// GETs an http(s) image, following up to [`MAX_REDIRECTS`] redirects by hand so that each target is
     /// checked like the first URL (scheme, private addresses) before it is requested.
-    fn fetch_remote(&self, url: &str, limit: usize) -> Result<Vec<u8>, ApiError> {
+    fn fetch_remote(
+        &self,
+        url: &str,
+        limit: usize,
+        deadline: std::time::Instant,
+    ) -> Result<Vec<u8>, ApiError> {
         if !self.allow_remote {
             return Err(ApiError::bad_request(
                 "remote image URLs are disabled on this server: send the image as a data URL \
@@ -216,6 +232,18 @@ impl MediaPolicy {
             .timeout(self.fetch_timeout)
             .build();
         let first = url;
+        // The time this hop may take: the fetch timeout, or what is left of the request's deadline.
+        let left = |url: &url::Url| {
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            if left.is_zero() {
+                return Err(ApiError::new(
+                    axum::http::StatusCode::GATEWAY_TIMEOUT,
+                    "timeout",
+                    format!("the image at {url} did not arrive before the request's deadline (--request-timeout)"),
+                ));
+            }
+            Ok(left.min(self.fetch_timeout))
+        };
         let mut url = url::Url::parse(url)
             .map_err(|e| ApiError::bad_request(format!("invalid image URL {first}: {e}")))?;
         let mut redirects = 0;
@@ -225,7 +253,7 @@ impl MediaPolicy {
                     "the image URL {first} redirects to {url}: only http and https image URLs are fetched"
                 )));
             }
-            let resp = agent.get(url.as_str()).call().map_err(|e| {
+            let resp = agent.get(url.as_str()).timeout(left(&url)?).call().map_err(|e| {
                 ApiError::bad_request(format!("cannot fetch the image at {url}: {e}"))
             })?;
             if !(300..400).contains(&resp.status()) {
@@ -249,11 +277,20 @@ impl MediaPolicy {
                 ))
             })?;
         };
+        // ureq bounds the whole exchange by the hop's timeout; the deadline is also checked between reads.
         let mut buf = Vec::new();
-        resp.into_reader()
-            .take(limit as u64 + 1)
-            .read_to_end(&mut buf)
-            .map_err(|e| ApiError::bad_request(format!("cannot read the image at {url}: {e}")))?;
+        let mut body = resp.into_reader().take(limit as u64 + 1);
+        let mut chunk = vec![0u8; 64 * 1024];
+        loop {
+            left(&url)?;
+            let n = body.read(&mut chunk).map_err(|e| {
+                ApiError::bad_request(format!("cannot read the image at {url}: {e}"))
+            })?;
+            if n == 0 {
+                break;
+            }
+            buf.extend_from_slice(&chunk[..n]);
+        }
         if buf.len() > self.max_bytes {
             return Err(ApiError::bad_request(format!(
                 "the image at {url} is larger than {} bytes",
@@ -383,8 +420,51 @@ mod tests {
 
     /// One reference through the request path.
     fn fetch(p: &MediaPolicy, url: &str) -> Result<Vec<u8>, ApiError> {
-        p.fetch_all(&[url.to_string()], usize::MAX)
+        let deadline = std::time::Instant::now() + Duration::from_secs(30);
+        p.fetch_all(&[url.to_string()], usize::MAX, deadline)
             .map(|mut v| v.remove(0))
+    }
+
+    /// A server that drips its body a byte at a time cannot keep a download past the request's deadline,
+    /// however long the fetch timeout.
+    #[test]
+    fn a_dripping_download_ends_at_the_deadline() {
+        use std::io::Write;
+        let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let addr = listener.local_addr().unwrap();
+        std::thread::spawn(move || {
+            if let Ok((mut c, _)) = listener.accept() {
+                let mut req = [0u8; 1024];
+                let _ = c.read(&mut req);
+                let _ = c.write_all(
+                    b"HTTP/1.1 200 OK\r\ncontent-type: image/png\r\ncontent-length: 100000\r\n\r\n",
+                );
+                for _ in 0..1000 {
+                    if c.write_all(b"x").is_err() {
+                        return;
+                    }
+                    std::thread::sleep(Duration::from_millis(50));
+                }
+            }
+        });
+        let p = MediaPolicy {
+            allow_remote: true,
+            allow_private_hosts: true,
+            allowed_local_dir: None,
+            max_bytes: 1 << 20,
+            fetch_timeout: Duration::from_secs(60),
+        };
+        let start = std::time::Instant::now();
+        let deadline = start + Duration::from_millis(800);
+        let url = format!("http://{addr}/slow.png");
+        let e = p.fetch_all(&[url], usize::MAX, deadline).unwrap_err();
+        let took = start.elapsed();
+        assert!(took < Duration::from_secs(3), "took {took:?}");
+        assert!(
+            e.message.contains("deadline") || e.message.contains("timed out"),
+            "{}",
+            e.message
+        );
     }
 
     #[test]

@@ -30,7 +30,11 @@ use tokio::time::Instant;
 /// Limits and switches of the HTTP layer.
 #[derive(Debug, Clone)]
 pub struct ServerConfig {
-    pub api_key: Option<String>,
+    /// Keys accepted in `Authorization: Bearer` (none: no authentication). Each key is a tenant with caches
+    /// of its own.
+    pub api_keys: Vec<String>,
+    /// Who shares cache entries within one key and `cache_salt` (`--cache-scope`).
+    pub cache_scope: CacheScope,
     pub max_body_bytes: usize,
     /// Opt-in cap on max_tokens; without one, any value that fits the context is accepted (as vLLM does).
     pub max_new_tokens_limit: Option<usize>,
@@ -53,6 +57,64 @@ pub struct ServerConfig {
     pub allowed_hosts: guard::HostPolicy,
     /// `/metrics` without the API key (`--public-metrics`); by default it follows `--api-key`.
     pub public_metrics: bool,
+}
+
+/// Who shares cache entries within one API key and `cache_salt` (docs/security.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CacheScope {
+    /// Requests with the same `x-session-id`; a request without one reuses only its own work (its further
+    /// instructions and choices).
+    Session,
+    /// Every request (a single-user machine).
+    Shared,
+}
+
+/// The tenant a request authenticated as: the SHA-256 of its API key (set by [`auth`] when keys are
+/// configured).
+#[derive(Debug, Clone, Copy)]
+pub struct Tenant([u8; 32]);
+
+/// Longest `cache_salt` accepted.
+const MAX_CACHE_SALT: usize = 1024;
+/// At most this many `stop` strings (OpenAI's own limit is 4; vLLM takes more), each at most
+/// [`MAX_STOP_BYTES`] bytes: the stop search then costs a bounded time per token.
+pub const MAX_STOP_STRINGS: usize = 16;
+pub const MAX_STOP_BYTES: usize = 256;
+
+/// The cache domain of a request: its tenant (API key), its `cache_salt` and, under
+/// [`CacheScope::Session`], its `x-session-id` (a private domain when it sends none).
+fn cache_domain(
+    cfg: &ServerConfig,
+    tenant: Option<&Tenant>,
+    headers: &HeaderMap,
+    salt: Option<&str>,
+) -> Result<crate::pipeline::CacheDomain, ApiError> {
+    use crate::pipeline::CacheDomain;
+    if let Some(salt) = salt {
+        if salt.is_empty() || salt.len() > MAX_CACHE_SALT {
+            return Err(ApiError::bad_request(format!(
+                "cache_salt must be 1 to {MAX_CACHE_SALT} bytes (got {}); leave it out to use the key's and \
+                 session's caches",
+                salt.len()
+            ))
+            .param("cache_salt"));
+        }
+    }
+    let session = headers.get(SESSION_HEADER).map(|v| v.as_bytes());
+    if cfg.cache_scope == CacheScope::Session && session.is_none() {
+        return Ok(CacheDomain::private());
+    }
+    let mut parts: Vec<(&str, &[u8])> = Vec::new();
+    if let Some(t) = tenant {
+        parts.push(("tenant", &t.0));
+    }
+    if let Some(salt) = salt {
+        parts.push(("salt", salt.as_bytes()));
+    }
+    if cfg.cache_scope == CacheScope::Session {
+        parts.extend(session.map(|id| ("session", id)));
+    }
+    Ok(CacheDomain::of(&parts))
 }
 
 /// The smallest pixel budget that still gives one visual token (a 28×28 tile, spec §1).
@@ -205,6 +267,15 @@ async fn session_and_drain(
     req: Request,
     next: Next,
 ) -> Response {
+    if req.headers().get_all(SESSION_HEADER).iter().count() > 1 {
+        let resp = ApiError::bad_request(format!(
+            "the {SESSION_HEADER} header is sent more than once: send it once (a gateway hashes one id, the \
+             caches follow one id)"
+        ))
+        .into_response();
+        discard_later(req.into_body(), &cfg);
+        return closing(resp);
+    }
     let session = req.headers().get(SESSION_HEADER).cloned();
     if let Some(id) = &session {
         let printable = id.as_bytes().iter().all(|b| (0x21..0x7f).contains(b));
@@ -243,8 +314,14 @@ async fn json_only(State(s): State<AppState>, req: Request, next: Next) -> Respo
     next.run(req).await
 }
 
-async fn auth(State(s): State<AppState>, headers: HeaderMap, req: Request, next: Next) -> Response {
-    if let Some(key) = &s.cfg.api_key {
+async fn auth(
+    State(s): State<AppState>,
+    headers: HeaderMap,
+    mut req: Request,
+    next: Next,
+) -> Response {
+    if !s.cfg.api_keys.is_empty() {
+        use sha2::{Digest, Sha256};
         use subtle::ConstantTimeEq;
         // RFC 7235: the scheme is case-insensitive. The key is compared in constant time.
         let given = headers
@@ -253,8 +330,18 @@ async fn auth(State(s): State<AppState>, headers: HeaderMap, req: Request, next:
             .and_then(|v| v.trim().split_once(' '))
             .filter(|(scheme, _)| scheme.eq_ignore_ascii_case("bearer"))
             .map(|(_, token)| token.trim());
-        let ok = given.is_some_and(|g| bool::from(g.as_bytes().ct_eq(key.as_bytes())));
-        if !ok {
+        // Every key is compared, so the time does not tell which one matched.
+        let mut matched = subtle::Choice::from(0);
+        for key in &s.cfg.api_keys {
+            matched |= given.map_or(subtle::Choice::from(0), |g| {
+                g.as_bytes().ct_eq(key.as_bytes())
+            });
+        }
+        if bool::from(matched) {
+            let key = given.unwrap_or_default();
+            req.extensions_mut()
+                .insert(Tenant(Sha256::digest(key.as_bytes()).into()));
+        } else {
             // Answered before any of the body is read, which is then dropped as it arrives: an
             // unauthenticated upload costs no memory, and its client still reads the 401.
             discard_later(req.into_body(), &s.cfg);
@@ -417,20 +504,27 @@ fn parse_body<T: serde::de::DeserializeOwned>(
 }
 
 /// Fetches a request's images (data URLs, allowed URLs and files) off the async threads, within the
-/// request's deadline and its total-bytes limit.
+/// request's deadline and its total-bytes limit. The fetch holds the request's admission until it ends (a
+/// download that outlives a timed-out request still counts against `--max-concurrent-requests`), and ends
+/// by the deadline itself.
 async fn fetch_images(
     cfg: &ServerConfig,
+    admission: Admission,
     refs: Vec<String>,
     deadline: Instant,
-) -> Result<Vec<Vec<u8>>, ApiError> {
+) -> Result<(Admission, Vec<Vec<u8>>), ApiError> {
     if refs.is_empty() {
-        return Ok(Vec::new());
+        return Ok((admission, Vec::new()));
     }
     let media = cfg.media.clone();
     let total = cfg.max_total_image_bytes;
-    let fetch = tokio::task::spawn_blocking(move || media.fetch_all(&refs, total));
+    let until = deadline.into_std();
+    let fetch = tokio::task::spawn_blocking(move || {
+        let images = media.fetch_all(&refs, total, until);
+        (admission, images)
+    });
     match tokio::time::timeout_at(deadline, fetch).await {
-        Ok(Ok(images)) => images,
+        Ok(Ok((admission, images))) => images.map(|i| (admission, i)),
         Ok(Err(e)) => Err(ApiError::from(EngineError::Internal(e.to_string()))),
         Err(_) => Err(timed_out(cfg)),
     }
@@ -457,7 +551,7 @@ async fn admit_with_images(
     check_images(&s.cfg, &refs, max_pixels)?;
     let admission = s.engine.admit()?;
     let deadline = Instant::now() + s.cfg.request_timeout;
-    let images = fetch_images(&s.cfg, refs, deadline).await?;
+    let (admission, images) = fetch_images(&s.cfg, admission, refs, deadline).await?;
     Ok((admission, deadline, images))
 }
 
@@ -585,9 +679,11 @@ async fn collect(
 
 async fn chat_completions(
     State(s): State<AppState>,
+    tenant: Option<axum::Extension<Tenant>>,
+    headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Response {
-    match chat_inner(s, body).await {
+    match chat_inner(s, tenant.map(|t| t.0), headers, body).await {
         Ok(r) => r,
         Err(e) => e.into_response(),
     }
@@ -595,9 +691,27 @@ async fn chat_completions(
 
 async fn chat_inner(
     s: AppState,
+    tenant: Option<Tenant>,
+    headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, ApiError> {
     let req: ChatRequest = parse_body(body)?;
+    let cache_domain = cache_domain(
+        &s.cfg,
+        tenant.as_ref(),
+        &headers,
+        req.cache_salt.as_deref(),
+    )?;
+    let stop = req.stop.map(|s| s.into_vec()).unwrap_or_default();
+    if stop.len() > MAX_STOP_STRINGS || stop.iter().any(|s| s.len() > MAX_STOP_BYTES) {
+        return Err(ApiError::bad_request(format!(
+            "stop has {} strings, the longest {} bytes: at most {MAX_STOP_STRINGS} strings of at most \
+             {MAX_STOP_BYTES} bytes each are accepted",
+            stop.len(),
+            stop.iter().map(String::len).max().unwrap_or(0)
+        ))
+        .param("stop"));
+    }
     let (messages, refs) = openai::to_messages(&req.messages)?;
     let n = req.n.unwrap_or(1);
     if n == 0 || n > 8 {
@@ -645,8 +759,9 @@ async fn chat_inner(
         images,
         params,
         n,
-        stop: req.stop.map(|s| s.into_vec()).unwrap_or_default(),
+        stop,
         max_pixels: req.max_pixels,
+        cache_domain,
     };
     let handle = s.engine.chat(admission, job, req.stream)?;
     let id = completion_id();
@@ -865,9 +980,16 @@ where
     tokio_stream::wrappers::ReceiverStream::new(rx)
 }
 
-async fn call_llm(State(s): State<AppState>, body: Result<Bytes, BytesRejection>) -> Response {
+async fn call_llm(
+    State(s): State<AppState>,
+    tenant: Option<axum::Extension<Tenant>>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Response {
     let r: Result<Response, ApiError> = async {
         let req: CallLlmRequest = parse_body(body)?;
+        let tenant = tenant.map(|t| t.0);
+        let cache_domain = cache_domain(&s.cfg, tenant.as_ref(), &headers, req.cache_salt.as_deref())?;
         let (messages, refs) = openai::to_messages(&req.messages)?;
         let params = sampling(
             &s.cfg,
@@ -886,6 +1008,7 @@ async fn call_llm(State(s): State<AppState>, body: Result<Bytes, BytesRejection>
             n: 1,
             stop: vec![],
             max_pixels: None,
+            cache_domain,
         };
         let handle = s.engine.chat(admission, job, false)?;
         let out = collect(&s.cfg, handle, deadline).await?;
@@ -906,9 +1029,16 @@ async fn call_llm(State(s): State<AppState>, body: Result<Bytes, BytesRejection>
     })
 }
 
-async fn ground(State(s): State<AppState>, body: Result<Bytes, BytesRejection>) -> Response {
+async fn ground(
+    State(s): State<AppState>,
+    tenant: Option<axum::Extension<Tenant>>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Response {
     let r: Result<Response, ApiError> = async {
         let req: GroundRequest = parse_body(body)?;
+        let tenant = tenant.map(|t| t.0);
+        let cache_domain = cache_domain(&s.cfg, tenant.as_ref(), &headers, req.cache_salt.as_deref())?;
         let mut instructions = req.instructions.unwrap_or_default();
         if let Some(i) = req.instruction {
             instructions.insert(0, i);
@@ -925,7 +1055,12 @@ async fn ground(State(s): State<AppState>, body: Result<Bytes, BytesRejection>) 
         let (admission, deadline, mut images) =
             admit_with_images(&s, vec![req.image], req.max_pixels).await?;
         let image = images.remove(0);
-        let opts = GroundOptions { max_pixels: req.max_pixels, max_new_tokens: req.max_new_tokens, ..Default::default() };
+        let opts = GroundOptions {
+            max_pixels: req.max_pixels,
+            max_new_tokens: req.max_new_tokens,
+            cache_domain,
+            ..Default::default()
+        };
         let rx = s.engine.ground(admission, GroundJob { image, instructions, opts })?;
         // At the deadline the receiver is dropped, which stops the job at its next layer or token.
         let out = tokio::time::timeout_at(deadline, rx)

@@ -36,6 +36,9 @@ pub struct ChatRequest {
     /// vLLM's extension: generate through end-of-sequence tokens up to `max_tokens` (load tests).
     #[serde(default)]
     pub ignore_eos: bool,
+    /// vLLM's extension: requests reuse each other's cached screenshots and prefixes only when their salts
+    /// are equal (and their key and session, docs/security.md).
+    pub cache_salt: Option<String>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -77,6 +80,7 @@ pub struct CallLlmRequest {
     pub max_new_tokens: Option<usize>,
     pub temperature: Option<f64>,
     pub top_p: Option<f64>,
+    pub cache_salt: Option<String>,
 }
 
 /// Native grounding request (`POST /v1/ground`).
@@ -87,6 +91,8 @@ pub struct GroundRequest {
     pub instructions: Option<Vec<String>>,
     pub max_pixels: Option<usize>,
     pub max_new_tokens: Option<usize>,
+    /// As on chat completions: the cache domain's salt.
+    pub cache_salt: Option<String>,
 }
 
 /// Converts wire messages into prompt messages, collecting image references in order.
