@@ -621,3 +621,92 @@ fn an_unreachable_endpoint_is_refused_before_the_run() {
     );
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// An endpoint that answers `GET /v1/models` and treats every POST with `hostile`.
+fn hostile_endpoint(hostile: fn(&mut std::net::TcpStream)) -> u16 {
+    use std::io::{Read, Write};
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = listener.local_addr().unwrap().port();
+    std::thread::spawn(move || {
+        for conn in listener.incoming() {
+            let Ok(mut c) = conn else { continue };
+            std::thread::spawn(move || {
+                let mut head = Vec::new();
+                let mut b = [0u8; 1];
+                while !head.ends_with(b"\r\n\r\n") {
+                    if c.read(&mut b).unwrap_or(0) == 0 {
+                        return;
+                    }
+                    head.push(b[0]);
+                }
+                // The body is read before answering (closing with it unread resets the connection).
+                let head_text = String::from_utf8_lossy(&head).to_ascii_lowercase();
+                let length = head_text
+                    .lines()
+                    .find_map(|l| l.strip_prefix("content-length:"))
+                    .and_then(|v| v.trim().parse::<usize>().ok())
+                    .unwrap_or(0);
+                let mut body = vec![0u8; length];
+                if c.read_exact(&mut body).is_err() {
+                    return;
+                }
+                if head.starts_with(b"GET") {
+                    let _ = c.write_all(
+                        b"HTTP/1.1 200 OK\r\ncontent-length: 11\r\nconnection: close\r\n\r\n{\"data\":[]}",
+                    );
+                } else {
+                    hostile(&mut c);
+                }
+            });
+        }
+    });
+    port
+}
+
+/// Against hostile endpoints `gta1 bench` always finishes with its report: a redirect to a URL without a
+/// host (`file:///etc/passwd`; it panicked) is that sample's error and is never followed; a silent endpoint
+/// costs a sample two tries of `--request-timeout`, not 600 s per try; the endpoint's password appears in no
+/// output.
+#[test]
+fn hostile_endpoints_cost_bounded_time_and_leave_a_report_without_secrets() {
+    let redirecting = hostile_endpoint(|c| {
+        use std::io::Write;
+        let _ = c.write_all(
+            b"HTTP/1.1 302 Found\r\nlocation: file:///etc/passwd\r\ncontent-length: 0\r\nconnection: close\r\n\r\n",
+        );
+    });
+    let silent = hostile_endpoint(|_| std::thread::sleep(std::time::Duration::from_secs(60)));
+    for (what, port, bound, needle) in [
+        ("redirect", redirecting, 20, "redirects are not followed"),
+        ("silent", silent, 20, "did not answer within"),
+    ] {
+        let out = out_dir(&format!("hostile-{what}"));
+        let t = std::time::Instant::now();
+        let o = gta1_bench(
+            &bench_dir().join("pro"),
+            &out,
+            &[
+                "--endpoint",
+                &format!("http://bench-user:hunter2-secret@127.0.0.1:{port}/v1"),
+                "--limit",
+                "2",
+                "--request-timeout",
+                "1.5",
+            ],
+        );
+        let took = t.elapsed();
+        let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+        assert_eq!(o.status.code(), Some(0), "{what}: {stderr}");
+        assert!(took < std::time::Duration::from_secs(bound), "{what}: {took:?}");
+        let results = std::fs::read_to_string(out.join("results.jsonl")).unwrap();
+        assert_eq!(results.lines().count(), 2, "{what}: {results}");
+        assert!(results.contains(needle), "{what}: {results}");
+        for file in ["results.jsonl", "report.md", "report.html", "report.json"] {
+            let text = std::fs::read_to_string(out.join(file)).unwrap();
+            assert!(!text.contains("hunter2"), "{what}: {file} holds the password");
+        }
+        assert!(!stderr.contains("hunter2"), "{what}: {stderr}");
+        eprintln!("{what}: report after {took:.1?}");
+        let _ = std::fs::remove_dir_all(&out);
+    }
+}

@@ -72,7 +72,10 @@ fn scrub(text: &str, endpoint: &str) -> String {
     let mut out = text.to_string();
     if !pass.is_empty() {
         out = out.replace(&format!("{user}:{pass}@"), "***@");
-        out = out.replace(pass, "***");
+        // Bare, only where it cannot be an ordinary word of the message.
+        if pass.len() >= 6 {
+            out = out.replace(pass, "***");
+        }
     }
     if !user.is_empty() {
         out = out.replace(&format!("//{user}@"), "//***@");
