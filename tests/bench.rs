@@ -697,13 +697,19 @@ fn hostile_endpoints_cost_bounded_time_and_leave_a_report_without_secrets() {
         let took = t.elapsed();
         let stderr = String::from_utf8_lossy(&o.stderr).to_string();
         assert_eq!(o.status.code(), Some(0), "{what}: {stderr}");
-        assert!(took < std::time::Duration::from_secs(bound), "{what}: {took:?}");
+        assert!(
+            took < std::time::Duration::from_secs(bound),
+            "{what}: {took:?}"
+        );
         let results = std::fs::read_to_string(out.join("results.jsonl")).unwrap();
         assert_eq!(results.lines().count(), 2, "{what}: {results}");
         assert!(results.contains(needle), "{what}: {results}");
         for file in ["results.jsonl", "report.md", "report.html", "report.json"] {
             let text = std::fs::read_to_string(out.join(file)).unwrap();
-            assert!(!text.contains("hunter2"), "{what}: {file} holds the password");
+            assert!(
+                !text.contains("hunter2"),
+                "{what}: {file} holds the password"
+            );
         }
         assert!(!stderr.contains("hunter2"), "{what}: {stderr}");
         eprintln!("{what}: report after {took:.1?}");

@@ -3,8 +3,9 @@
 //! `InferencePool` and `HTTPRoute` (`tests/deploy/validate_crds.py`), the invariants between the objects,
 //! broken variants refused, and the rendered configuration started as a real `gta1 serve`.
 //!
-//! Tools: `kustomize` (`GTA1_KUSTOMIZE` or PATH), and `kubernetes-validate` with its Python (the active
-//! virtualenv or PATH). Skipped when missing unless `GTA1_REQUIRE_DEPLOY=1` (CI).
+//! Tools: `kustomize` (`GTA1_KUSTOMIZE` or PATH), `kubernetes-validate` with its Python (the active
+//! virtualenv or PATH) and `checkov` (`GTA1_CHECKOV` or PATH). Skipped when missing unless
+//! `GTA1_REQUIRE_DEPLOY=1` (CI).
 
 mod common;
 
@@ -181,7 +182,7 @@ fn manifests_render_and_validate() {
             assert_eq!(route["spec"]["rules"][0]["backendRefs"][0]["name"], "gta1");
             continue;
         }
-        for k in ["ConfigMap", "Service", "Deployment"] {
+        for k in ["ConfigMap", "Service", "Deployment", "NetworkPolicy"] {
             assert!(
                 out.contains(&format!("passed for resource {}", k.to_lowercase())),
                 "{overlay}: {k} not validated:\n{out}"
@@ -212,6 +213,29 @@ fn manifests_render_and_validate() {
         let labels = deploy["spec"]["template"]["metadata"]["labels"].clone();
         assert_eq!(deploy["spec"]["selector"]["matchLabels"], labels);
         assert_eq!(kind(&docs, "Service")["spec"]["selector"], labels);
+        // No service-account token in the pod; only labelled clients reach its port (S15 of round 5).
+        assert_eq!(
+            pod["automountServiceAccountToken"],
+            json!(false),
+            "{overlay}"
+        );
+        let policy = kind(&docs, "NetworkPolicy");
+        assert_eq!(
+            policy["spec"]["podSelector"]["matchLabels"], labels,
+            "{overlay}"
+        );
+        assert_eq!(policy["spec"]["policyTypes"], json!(["Ingress"]));
+        let from = &policy["spec"]["ingress"][0]["from"][0]["podSelector"];
+        assert_eq!(
+            from,
+            &json!({"matchExpressions": [{"key": "gta1.io/access", "operator": "In", "values": ["true"]}]}),
+            "{overlay}: kustomize's labels must not reach the allowed clients' selector"
+        );
+        assert_eq!(
+            policy["spec"]["ingress"][0]["ports"],
+            json!([{"port": 8000, "protocol": "TCP"}])
+        );
+        assert_eq!(config_value(&docs, "GTA1_HOST"), "0.0.0.0");
         pods_labels = Some(labels);
         let gpus = &c["resources"]["limits"]["nvidia.com/gpu"];
         assert_eq!(
@@ -332,5 +356,102 @@ fn the_rendered_configuration_starts_gta1_as_intended() {
         .call()
         .unwrap();
     assert_eq!(r.status(), 200);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// checkov (`GTA1_CHECKOV`, or on PATH; CI installs it in a virtualenv of its own) on everything deploy/
+/// ships: both overlays and the gateway objects as rendered, and both Dockerfiles. No check fails; each one
+/// skipped says why in the manifest (`checkov.io/skipN` annotations, `checkov:skip` comments). The check can
+/// fail: the same Deployment with its skips and its service-account setting removed fails.
+#[test]
+fn checkov_passes_or_every_skip_says_why() {
+    let Some(t) = tools() else { return };
+    let Some(checkov) = common::find_tool("GTA1_CHECKOV", "checkov") else {
+        assert!(
+            std::env::var("GTA1_REQUIRE_DEPLOY").as_deref() != Ok("1"),
+            "checkov not found and GTA1_REQUIRE_DEPLOY=1: pip install checkov (in a virtualenv of its own) \
+             or set GTA1_CHECKOV"
+        );
+        eprintln!("skipped: checkov not found");
+        return;
+    };
+    let dir = out_dir("checkov");
+    let mut files = Vec::new();
+    for overlay in ["overlays/cpu", "overlays/gpu", "gateway"] {
+        let file = dir.join(format!("{}.yaml", overlay.replace('/', "-")));
+        render(&t, &[overlay], &file);
+        files.push(file);
+    }
+    files.push(repo().join("Dockerfile"));
+    files.push(repo().join("deploy/Dockerfile.cuda"));
+    let run = |files: &[PathBuf]| -> Vec<Value> {
+        let mut cmd = Command::new(&checkov);
+        for f in files {
+            cmd.arg("-f").arg(f);
+        }
+        let o = cmd
+            .args(["--skip-download", "--quiet", "-o", "json"])
+            .output()
+            .unwrap();
+        let v: Value = serde_json::from_slice(&o.stdout)
+            .unwrap_or_else(|e| panic!("checkov: {e}: {}", String::from_utf8_lossy(&o.stderr)));
+        match v {
+            Value::Array(reports) => reports,
+            one => vec![one],
+        }
+    };
+    let reports = run(&files);
+    let kinds: Vec<&str> = reports
+        .iter()
+        .filter_map(|r| r["check_type"].as_str())
+        .collect();
+    assert!(
+        kinds.contains(&"kubernetes") && kinds.contains(&"dockerfile"),
+        "{kinds:?}"
+    );
+    for r in &reports {
+        let failed: Vec<String> = r["results"]["failed_checks"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .map(|c| format!("{} {} ({})", c["check_id"], c["check_name"], c["resource"]))
+            .collect();
+        assert!(failed.is_empty(), "{}: {failed:#?}", r["check_type"]);
+        for s in r["results"]["skipped_checks"]
+            .as_array()
+            .into_iter()
+            .flatten()
+        {
+            let why = s["check_result"]["suppress_comment"].as_str().unwrap_or("");
+            assert!(
+                why.len() > 20,
+                "{} skipped without a reason: {s}",
+                s["check_id"]
+            );
+        }
+        eprintln!("checkov {}: {}", r["check_type"], r["summary"]);
+    }
+    // A Deployment without the skips and with the token mounted fails, naming the checks.
+    let mut docs = documents(&t, &files[0]);
+    let deploy = kind_mut(&mut docs, "Deployment");
+    deploy["metadata"]["annotations"] = json!({});
+    deploy["spec"]["template"]["spec"]["automountServiceAccountToken"] = json!(true);
+    let broken = dir.join("broken.yaml");
+    write_docs(&broken, &docs);
+    let reports = run(&[broken]);
+    let ids: Vec<String> = reports
+        .iter()
+        .flat_map(|r| {
+            r["results"]["failed_checks"]
+                .as_array()
+                .cloned()
+                .unwrap_or_default()
+        })
+        .map(|c| c["check_id"].as_str().unwrap_or("").to_string())
+        .collect();
+    assert!(ids.len() >= 4, "{ids:?}");
+    for id in ["CKV_K8S_43", "CKV_K8S_38"] {
+        assert!(ids.iter().any(|i| i == id), "{id} not failed: {ids:?}");
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }

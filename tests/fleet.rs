@@ -188,7 +188,12 @@ fn image_cache_counters_agree_with_the_responses() {
             let first = image_first(shot, &format!("item {k}"), 1_000_000);
             for body in [text_first, first] {
                 // One agent's session: its requests share the caches (docs/security.md).
-                let r = post(&s, "/v1/chat/completions", &body, &[("x-session-id", "agent-1")]);
+                let r = post(
+                    &s,
+                    "/v1/chat/completions",
+                    &body,
+                    &[("x-session-id", "agent-1")],
+                );
                 assert_eq!(r.status(), 200);
                 let (c, e) = cache_use(&r);
                 seen.push((c, e));

@@ -611,7 +611,11 @@ fn shipped(kind: Kind) {
         Err(e) => panic!("{path}: {e}"),
     };
     assert_eq!(get("/v1/models"), (200, None), "{kind:?}");
-    assert_eq!(get("/metrics").0, 404, "{kind:?}: /metrics is public through the gateway");
+    assert_eq!(
+        get("/metrics").0,
+        404,
+        "{kind:?}: /metrics is public through the gateway"
+    );
     assert_eq!(get("/health").0, 404, "{kind:?}");
     assert_eq!(get("/").0, 404, "{kind:?}");
 
@@ -635,7 +639,10 @@ fn shipped(kind: Kind) {
             .send_string(&body.to_string())
         {
             Ok(r) => {
-                assert!(r.header("x-gta1-upstream").is_none(), "{kind:?}: a response names its replica");
+                assert!(
+                    r.header("x-gta1-upstream").is_none(),
+                    "{kind:?}: a response names its replica"
+                );
                 r.status()
             }
             Err(ureq::Error::Status(c, _)) => c,
@@ -664,8 +671,14 @@ fn shipped(kind: Kind) {
         (busy, others)
     });
     let refused = others.iter().filter(|&&c| c == 429).count();
-    assert!(others.iter().all(|&c| c == 200 || c == 429), "{kind:?}: {others:?}");
-    assert_eq!(refused, 0, "{kind:?}: other sessions refused beside a busy one: {others:?} (busy: {busy:?})");
+    assert!(
+        others.iter().all(|&c| c == 200 || c == 429),
+        "{kind:?}: {others:?}"
+    );
+    assert_eq!(
+        refused, 0,
+        "{kind:?}: other sessions refused beside a busy one: {others:?} (busy: {busy:?})"
+    );
     eprintln!(
         "{kind:?} shipped config: /metrics and /health 404 at the gateway, no replica named; a busy session's \
          {BUSY} slow requests answered {busy:?}, the 12 other sessions' {refused} refused"

@@ -484,15 +484,22 @@ fn a_stop_during_the_download_leaves_no_partial_file() {
             if p.len() == 1 && !p[0].ends_with(".1.0.part") {
                 break;
             }
-            assert!(t.elapsed() < Duration::from_secs(30), "round {round}: no download started: {p:?}");
+            assert!(
+                t.elapsed() < Duration::from_secs(30),
+                "round {round}: no download started: {p:?}"
+            );
             std::thread::sleep(Duration::from_millis(20));
         }
         // The server itself: PID 1 of the namespace is unshare's child.
         let pid = if as_pid1 {
             let t = std::time::Instant::now();
             loop {
-                let kids = std::fs::read_to_string(format!("/proc/{}/task/{}/children", child.id(), child.id()))
-                    .unwrap_or_default();
+                let kids = std::fs::read_to_string(format!(
+                    "/proc/{}/task/{}/children",
+                    child.id(),
+                    child.id()
+                ))
+                .unwrap_or_default();
                 if let Some(k) = kids.split_whitespace().next() {
                     break k.parse::<i32>().unwrap();
                 }
@@ -509,15 +516,25 @@ fn a_stop_during_the_download_leaves_no_partial_file() {
             if let Some(s) = child.try_wait().unwrap() {
                 break s;
             }
-            assert!(t.elapsed() < Duration::from_secs(10), "round {round}: still running");
+            assert!(
+                t.elapsed() < Duration::from_secs(10),
+                "round {round}: still running"
+            );
             std::thread::sleep(Duration::from_millis(20));
         };
         assert!(status.success(), "round {round}: {status:?}");
-        assert_eq!(partials(), Vec::<String>::new(), "round {round} (PID 1: {as_pid1})");
+        assert_eq!(
+            partials(),
+            Vec::<String>::new(),
+            "round {round} (PID 1: {as_pid1})"
+        );
     }
     eprintln!("three stops during the download, as PID 1 of a PID namespace: {as_pid1}");
     if std::env::var_os("GTA1_REQUIRE_PID_NAMESPACE").is_some() {
-        assert!(as_pid1, "GTA1_REQUIRE_PID_NAMESPACE is set but unshare --pid did not run");
+        assert!(
+            as_pid1,
+            "GTA1_REQUIRE_PID_NAMESPACE is set but unshare --pid did not run"
+        );
     }
     let _ = std::fs::remove_dir_all(&home);
 }

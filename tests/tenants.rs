@@ -64,16 +64,38 @@ fn caches_are_isolated_by_key_salt_and_session() {
     let b = ("authorization", "Bearer key-b");
     let sess = |id: &'static str| ("x-session-id", id);
     // Tenant A, session 1: encoded, then reused by its second instruction.
-    let (st, c, _) = post(&s, "/v1/ground", &ground_body(&shot, "Save"), &[a, sess("s1")]);
+    let (st, c, _) = post(
+        &s,
+        "/v1/ground",
+        &ground_body(&shot, "Save"),
+        &[a, sess("s1")],
+    );
     assert_eq!((st, c.unwrap().1), (200, 1));
-    let (_, c, _) = post(&s, "/v1/ground", &ground_body(&shot, "Open"), &[a, sess("s1")]);
+    let (_, c, _) = post(
+        &s,
+        "/v1/ground",
+        &ground_body(&shot, "Open"),
+        &[a, sess("s1")],
+    );
     let (cached, encoded, prefix) = c.unwrap();
-    assert_eq!((cached, encoded), (1, 0), "the same session reuses its screenshot");
+    assert_eq!(
+        (cached, encoded),
+        (1, 0),
+        "the same session reuses its screenshot"
+    );
     assert!(prefix > 50, "the same session reuses its prefix: {prefix}");
     // Each other domain encodes it again and reuses no prefix token.
     for (what, headers, body) in [
-        ("another key", vec![b, sess("s1")], ground_body(&shot, "Open")),
-        ("another session", vec![a, sess("s2")], ground_body(&shot, "Open")),
+        (
+            "another key",
+            vec![b, sess("s1")],
+            ground_body(&shot, "Open"),
+        ),
+        (
+            "another session",
+            vec![a, sess("s2")],
+            ground_body(&shot, "Open"),
+        ),
         ("no session", vec![a], ground_body(&shot, "Open")),
         ("a salt", vec![a, sess("s1")], {
             let mut v = ground_body(&shot, "Open");
@@ -95,7 +117,11 @@ fn caches_are_isolated_by_key_salt_and_session() {
     let (st, c, _) = post(&s, "/v1/chat/completions", &chat, &[a, sess("chat")]);
     assert_eq!((st, c.unwrap().1), (200, 1));
     let (_, c, _) = post(&s, "/v1/chat/completions", &chat, &[a, sess("chat")]);
-    assert_eq!(c.unwrap().1, 0, "the same session's repeat is served from its caches");
+    assert_eq!(
+        c.unwrap().1,
+        0,
+        "the same session's repeat is served from its caches"
+    );
     let (_, c, _) = post(&s, "/v1/chat/completions", &chat, &[b, sess("chat")]);
     assert_eq!(c.unwrap(), (0, 1, 0), "another key sees nothing");
     // Without a session, a request still reuses its own work: a second instruction of one /v1/ground.
@@ -147,27 +173,54 @@ fn the_prefix_length_channel_tells_nothing_across_domains() {
     let shared = Server::start(&["--cache-scope", "shared"]);
     let seen = probe(&shared, &[], None, &[], None);
     let best = *seen.iter().max().unwrap();
-    assert_eq!(seen.iter().position(|&p| p == best), Some(secret as usize), "{seen:?}");
+    assert_eq!(
+        seen.iter().position(|&p| p == best),
+        Some(secret as usize),
+        "{seen:?}"
+    );
     assert!(seen.iter().filter(|&&p| p == best).count() == 1, "{seen:?}");
     drop(shared);
 
     let s = Server::start_with_env("tiny-scripted", &[], &[("GTA1_API_KEY", "victim,attacker")]);
     let (v, a) = ("Bearer victim", "Bearer attacker");
     // Each case has a victim session of its own, so that no earlier case's entries are in play.
-    let cases: [(&str, [(&str, &str); 2], Option<&str>, Vec<(&str, &str)>, Option<&str>); 4] = [
-        ("another key", [("authorization", v), ("x-session-id", "v1")], None,
-         vec![("authorization", a), ("x-session-id", "v1")], None),
-        ("another session", [("authorization", v), ("x-session-id", "v2")], None,
-         vec![("authorization", v), ("x-session-id", "a2")], None),
-        ("no session", [("authorization", v), ("x-session-id", "v3")], None,
-         vec![("authorization", v)], None),
-        ("another salt", [("authorization", v), ("x-session-id", "v4")], Some("victim-salt"),
-         vec![("authorization", v), ("x-session-id", "v4")], Some("attacker-salt")),
+    /// (what, the victim's headers and salt, the attacker's headers and salt).
+    type Side<'a> = (Vec<(&'a str, &'a str)>, Option<&'a str>);
+    let cases: [(&str, Side, Side); 4] = [
+        (
+            "another key",
+            (vec![("authorization", v), ("x-session-id", "v1")], None),
+            (vec![("authorization", a), ("x-session-id", "v1")], None),
+        ),
+        (
+            "another session",
+            (vec![("authorization", v), ("x-session-id", "v2")], None),
+            (vec![("authorization", v), ("x-session-id", "a2")], None),
+        ),
+        (
+            "no session",
+            (vec![("authorization", v), ("x-session-id", "v3")], None),
+            (vec![("authorization", v)], None),
+        ),
+        (
+            "another salt",
+            (
+                vec![("authorization", v), ("x-session-id", "v4")],
+                Some("victim-salt"),
+            ),
+            (
+                vec![("authorization", v), ("x-session-id", "v4")],
+                Some("attacker-salt"),
+            ),
+        ),
     ];
-    for (what, victim, victim_salt, attacker, attacker_salt) in cases {
+    for (what, (victim, victim_salt), (attacker, attacker_salt)) in cases {
         let seen = probe(&s, &victim, victim_salt, &attacker, attacker_salt);
         let like_secret = seen.iter().filter(|&&p| p == seen[secret as usize]).count();
-        assert!(like_secret > 1, "{what}: the secret digit stands out: {seen:?}");
+        assert!(
+            like_secret > 1,
+            "{what}: the secret digit stands out: {seen:?}"
+        );
         if what != "no session" {
             // The attacker's own guesses fill its own domain: every guess after the first reuses the same
             // prefix (the screenshot and the text before the digit), whatever the victim sent.
@@ -189,19 +242,44 @@ fn stop_strings_are_bounded() {
         r["stop"] = stop;
         r
     };
-    let (st, _, body) = post(&s, "/v1/chat/completions", &with_stop(json!(vec!["x"; 16])), &[]);
+    let (st, _, body) = post(
+        &s,
+        "/v1/chat/completions",
+        &with_stop(json!(vec!["x"; 16])),
+        &[],
+    );
     assert_eq!(st, 200, "{body}");
-    let (st, _, body) = post(&s, "/v1/chat/completions", &with_stop(json!(vec!["x"; 17])), &[]);
+    let (st, _, body) = post(
+        &s,
+        "/v1/chat/completions",
+        &with_stop(json!(vec!["x"; 17])),
+        &[],
+    );
     assert_eq!(st, 400);
     assert_eq!(body["error"]["param"], "stop");
-    assert!(body["error"]["message"].as_str().unwrap().contains("at most 16"), "{body}");
-    let (st, _, _) = post(&s, "/v1/chat/completions", &with_stop(json!("y".repeat(257))), &[]);
+    assert!(
+        body["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("at most 16"),
+        "{body}"
+    );
+    let (st, _, _) = post(
+        &s,
+        "/v1/chat/completions",
+        &with_stop(json!("y".repeat(257))),
+        &[],
+    );
     assert_eq!(st, 400);
     let t = std::time::Instant::now();
     let many: Vec<String> = (0..1_000_000).map(|i| format!("{i:x}")).collect();
     let (st, _, _) = post(&s, "/v1/chat/completions", &with_stop(json!(many)), &[]);
     assert_eq!(st, 400);
-    assert!(t.elapsed() < std::time::Duration::from_secs(10), "{:?}", t.elapsed());
+    assert!(
+        t.elapsed() < std::time::Duration::from_secs(10),
+        "{:?}",
+        t.elapsed()
+    );
 }
 
 /// A text that cannot fit the context whatever its tokens is a 400 that says so, before it is tokenised (it
@@ -214,7 +292,10 @@ fn text_far_over_the_context_is_a_400() {
     let (st, _, body) = post(&s, "/v1/chat/completions", &r, &[]);
     assert_eq!(st, 400, "{body}");
     let m = body["error"]["message"].as_str().unwrap();
-    assert!(m.contains("context length") && m.contains("shorten the text"), "{m}");
+    assert!(
+        m.contains("context length") && m.contains("shorten the text"),
+        "{m}"
+    );
 }
 
 /// One `x-session-id`: two are a 400 (only the first was checked and echoed).
@@ -228,7 +309,13 @@ fn a_repeated_session_header_is_a_400() {
         &[("x-session-id", "one"), ("x-session-id", "two")],
     );
     assert_eq!(st, 400, "{body}");
-    assert!(body["error"]["message"].as_str().unwrap().contains("more than once"), "{body}");
+    assert!(
+        body["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("more than once"),
+        "{body}"
+    );
 }
 
 /// Started as the README says, without `--host`, `gta1 serve` listens on loopback only; told to listen on

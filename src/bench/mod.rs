@@ -863,7 +863,12 @@ fn run_remote(
                 let answer = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                     remote_sample(agent, remote, endpoint, session, s, opts.max_pixels)
                 }))
-                .unwrap_or_else(|_| Err(format!("the request to {} failed inside gta1 (a panic); see the log", redact_url(endpoint))))
+                .unwrap_or_else(|_| {
+                    Err(format!(
+                        "the request to {} failed inside gta1 (a panic); see the log",
+                        redact_url(endpoint)
+                    ))
+                })
                 .map_err(|e| scrub(&e, endpoint));
                 let r = match answer {
                     Ok((raw, point)) => {
@@ -1241,10 +1246,17 @@ mod tests {
     fn endpoint_credentials_never_reach_a_message() {
         let e = "http://alice:s3cr%40t@gpu.example:8000/v1";
         assert_eq!(redact_url(e), "http://***@gpu.example:8000/v1");
-        assert_eq!(redact_url("http://gpu.example:8000"), "http://gpu.example:8000");
-        let said = format!("http://alice:s3cr%40t@gpu.example:8000/v1/ground: Connection refused (s3cr%40t)");
-        let clean = scrub(&said, e);
-        assert!(!clean.contains("s3cr") && !clean.contains("alice"), "{clean}");
+        assert_eq!(
+            redact_url("http://gpu.example:8000"),
+            "http://gpu.example:8000"
+        );
+        let said =
+            "http://alice:s3cr%40t@gpu.example:8000/v1/ground: Connection refused (s3cr%40t)";
+        let clean = scrub(said, e);
+        assert!(
+            !clean.contains("s3cr") && !clean.contains("alice"),
+            "{clean}"
+        );
         assert!(clean.contains("gpu.example:8000"), "{clean}");
     }
 

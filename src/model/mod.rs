@@ -68,8 +68,12 @@ impl PrefixKv {
     /// `tokens` zero keys and values of one one-value layer: for the cache's own tests.
     #[cfg(test)]
     pub(crate) fn zeros(tokens: usize) -> Self {
-        let z = Tensor::zeros((tokens, 1, 1), candle_core::DType::F32, &candle_core::Device::Cpu)
-            .expect("zeros");
+        let z = Tensor::zeros(
+            (tokens, 1, 1),
+            candle_core::DType::F32,
+            &candle_core::Device::Cpu,
+        )
+        .expect("zeros");
         Self {
             layers: vec![(z.clone(), z)],
         }

@@ -144,6 +144,9 @@ pub struct CacheStats {
     pub kv_active_tokens: std::sync::atomic::AtomicU64,
 }
 
+/// Vision encodings by (domain, screenshot key).
+type ImageCache = lru::LruCache<(CacheDomain, [u8; 32]), Tensor>;
+
 /// The model with its tokenizer, chat template, image processor and caches.
 pub struct Pipeline {
     pub model: Qwen25VL,
@@ -152,8 +155,7 @@ pub struct Pipeline {
     /// Token ids that end generation (`<|im_end|>`, `<|endoftext|>` and the generation config's).
     pub stop_ids: Vec<u32>,
     pub stats: Arc<CacheStats>,
-    /// Vision encodings by (domain, screenshot key).
-    images: Mutex<Option<lru::LruCache<(CacheDomain, [u8; 32]), Tensor>>>,
+    images: Mutex<Option<ImageCache>>,
     prefixes: Mutex<PrefixCache>,
 }
 

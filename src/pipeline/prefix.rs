@@ -130,9 +130,8 @@ impl PrefixCache {
         }
         let mut used = self.used;
         self.entries.retain(|e| {
-            let covered = e.domain == domain
-                && e.key.len() <= key.len()
-                && key[..e.key.len()] == e.key[..];
+            let covered =
+                e.domain == domain && e.key.len() <= key.len() && key[..e.key.len()] == e.key[..];
             if covered {
                 used -= e.bytes;
             }
@@ -201,7 +200,10 @@ mod tests {
 
     #[test]
     fn a_domain_never_finds_another_domains_prefix() {
-        let (a, b) = (CacheDomain::of(&[("tenant", b"a")]), CacheDomain::of(&[("tenant", b"b")]));
+        let (a, b) = (
+            CacheDomain::of(&[("tenant", b"a")]),
+            CacheDomain::of(&[("tenant", b"b")]),
+        );
         assert_ne!(a, b);
         assert_ne!(a, CacheDomain::SHARED);
         let toks = |ids: &[u32]| ids.iter().map(|&t| KeyItem::Token(t)).collect::<Vec<_>>();
@@ -213,8 +215,14 @@ mod tests {
         // b's own entry does not replace a's, though a's key is a prefix of it.
         c.insert(b, toks(&[1, 2, 3, 4, 5]), PrefixKv::zeros(5));
         assert_eq!(c.len(), 2);
-        assert_eq!(c.longest(a, &toks(&[1, 2, 3, 4, 5])).map(|(_, n)| n), Some(4));
-        assert_eq!(c.longest(b, &toks(&[1, 2, 3, 4, 5])).map(|(_, n)| n), Some(5));
+        assert_eq!(
+            c.longest(a, &toks(&[1, 2, 3, 4, 5])).map(|(_, n)| n),
+            Some(4)
+        );
+        assert_eq!(
+            c.longest(b, &toks(&[1, 2, 3, 4, 5])).map(|(_, n)| n),
+            Some(5)
+        );
         // Two private domains are distinct.
         assert_ne!(CacheDomain::private(), CacheDomain::private());
         // Labels and values are length-prefixed: ("ab", "c") is not ("a", "bc").

@@ -253,9 +253,13 @@ impl MediaPolicy {
                     "the image URL {first} redirects to {url}: only http and https image URLs are fetched"
                 )));
             }
-            let resp = agent.get(url.as_str()).timeout(left(&url)?).call().map_err(|e| {
-                ApiError::bad_request(format!("cannot fetch the image at {url}: {e}"))
-            })?;
+            let resp = agent
+                .get(url.as_str())
+                .timeout(left(&url)?)
+                .call()
+                .map_err(|e| {
+                    ApiError::bad_request(format!("cannot fetch the image at {url}: {e}"))
+                })?;
             if !(300..400).contains(&resp.status()) {
                 break resp;
             }

@@ -696,12 +696,7 @@ async fn chat_inner(
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, ApiError> {
     let req: ChatRequest = parse_body(body)?;
-    let cache_domain = cache_domain(
-        &s.cfg,
-        tenant.as_ref(),
-        &headers,
-        req.cache_salt.as_deref(),
-    )?;
+    let cache_domain = cache_domain(&s.cfg, tenant.as_ref(), &headers, req.cache_salt.as_deref())?;
     let stop = req.stop.map(|s| s.into_vec()).unwrap_or_default();
     if stop.len() > MAX_STOP_STRINGS || stop.iter().any(|s| s.len() > MAX_STOP_BYTES) {
         return Err(ApiError::bad_request(format!(
@@ -989,7 +984,8 @@ async fn call_llm(
     let r: Result<Response, ApiError> = async {
         let req: CallLlmRequest = parse_body(body)?;
         let tenant = tenant.map(|t| t.0);
-        let cache_domain = cache_domain(&s.cfg, tenant.as_ref(), &headers, req.cache_salt.as_deref())?;
+        let cache_domain =
+            cache_domain(&s.cfg, tenant.as_ref(), &headers, req.cache_salt.as_deref())?;
         let (messages, refs) = openai::to_messages(&req.messages)?;
         let params = sampling(
             &s.cfg,

@@ -2,6 +2,12 @@ apiVersion: apps/v1
 kind: Deployment
 metadata:
   name: gta1
+  # The checks of checkov (run in CI by tests/deploy.rs) that these manifests do not follow, and why.
+  annotations:
+    checkov.io/skip1: CKV_K8S_43=The image is built by the operator (deploy/build-image.sh); pin its digest in your overlay's images entry once it is pushed
+    checkov.io/skip2: CKV_K8S_15=The image tag is a version (immutable); Always would make every restart depend on the registry
+    checkov.io/skip3: CKV_K8S_35=gta1 reads its keys from GTA1_API_KEY (several keys comma-separated); it never logs or echoes the variable
+    checkov.io/skip4: CKV_K8S_21=The namespace is the operator's choice (kubectl apply -n NAME, or namespace in an overlay); a base does not fix it
 spec:
   replicas: 3
   # A new pod is Ready (model loaded and warmed up) before an old one is drained.
@@ -19,6 +25,8 @@ spec:
     spec:
       # preStop 3 s + drain delay 10 s + request timeout 120 s, and margin (tests/deploy.rs checks the sum).
       terminationGracePeriodSeconds: 140
+      # gta1 never calls the Kubernetes API: no service-account token in the pod.
+      automountServiceAccountToken: false
       securityContext:
         runAsNonRoot: true
         runAsUser: 10001
@@ -28,7 +36,7 @@ spec:
           type: RuntimeDefault
       containers:
       - name: gta1
-        image: gta1:latest
+        image: gta1:0.1.0
         imagePullPolicy: IfNotPresent
         ports:
         - name: http

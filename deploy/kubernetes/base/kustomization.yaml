@@ -8,6 +8,10 @@ labels:
 resources:
 - deployment.yaml
 - service.yaml
+- networkpolicy.yaml
+generatorOptions:
+  annotations:
+    checkov.io/skip1: CKV_K8S_21=The namespace is the operator's choice (kubectl apply -n NAME, or namespace in an overlay); a base does not fix it
 configMapGenerator:
 - name: gta1-config
   literals:
@@ -24,3 +28,6 @@ configMapGenerator:
   # host name here instead of * to keep the DNS-rebinding guard.
   - GTA1_ALLOWED_HOSTS=*
   - GTA1_LOG_JSON=true
+  # Listen on the pod's interfaces (gta1's own default is loopback only); the NetworkPolicy and the API key
+  # decide who gets in.
+  - GTA1_HOST=0.0.0.0

@@ -6,7 +6,7 @@ resources:
 images:
 - name: gta1
   newName: gta1
-  newTag: latest
+  newTag: 0.1.0
 configMapGenerator:
 - name: gta1-config
   behavior: merge

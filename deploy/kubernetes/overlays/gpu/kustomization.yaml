@@ -7,7 +7,7 @@ resources:
 images:
 - name: gta1
   newName: gta1
-  newTag: cuda
+  newTag: 0.1.0-cuda
 configMapGenerator:
 - name: gta1-config
   behavior: merge
@@ -26,6 +26,7 @@ patches:
           memory: 24Gi
           nvidia.com/gpu: "1"
         limits:
+          cpu: "8"
           memory: 32Gi
           nvidia.com/gpu: "1"
     - op: add
