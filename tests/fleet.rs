@@ -31,8 +31,8 @@ fn image_first(image: &str, text: &str, max_pixels: usize) -> Value {
 }
 
 /// The names, types and labels of the model-server protocol, with vLLM's meanings: `cache_config_info` from
-/// the real prefix-cache size (768 bytes of keys and values per token in the tiny model: 3 layers × K,V ×
-/// 2 heads × 16 × 4 bytes), and while a long request runs: running 1, the second request waiting, KV usage
+/// the real prefix-cache size (in the tiny model 3 layers × K,V × 2 heads × 16 values per token: 768 bytes in
+/// f32, 384 in bf16, whichever the CPU computes in), and while a long request runs: running 1, the second request waiting, KV usage
 /// exactly its tokens over the budget; `/metrics` answers within 100 ms (p99) meanwhile; all back to 0 after.
 #[test]
 fn vllm_metrics_follow_the_model_server_protocol() {
@@ -49,10 +49,21 @@ fn vllm_metrics_follow_the_model_server_protocol() {
             "{name} is not a gauge:\n{text}"
         );
     }
-    let blocks = (12usize << 20) / (16 * 768);
+    // The activation dtype the server chose (bf16 on a CPU with native bf16 and oneDNN, else f32).
+    let models: Value = ureq::get(&s.url("/v1/models"))
+        .call()
+        .unwrap()
+        .into_json()
+        .unwrap();
+    let dtype = models["data"][0]["compute"]["dtype"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let per_token = 3.0 * 2.0 * 2.0 * 16.0 * if dtype == "f32" { 4.0 } else { 2.0 };
+    let blocks = (12usize << 20) / (16 * per_token as usize);
     assert!(
         text.contains(&format!(
-            "vllm:cache_config_info{{block_size=\"16\",cache_dtype=\"f32\",enable_prefix_caching=\"true\",\
+            "vllm:cache_config_info{{block_size=\"16\",cache_dtype=\"{dtype}\",enable_prefix_caching=\"true\",\
              num_gpu_blocks=\"{blocks}\"}} 1"
         )),
         "{text}"
@@ -129,7 +140,7 @@ fn vllm_metrics_follow_the_model_server_protocol() {
         .iter()
         .map(|v| {
             let prompt = v["usage"]["prompt_tokens"].as_f64().unwrap();
-            (prompt + 100.0) * 768.0 / (12u64 << 20) as f64
+            (prompt + 100.0) * per_token / (12u64 << 20) as f64
         })
         .collect();
     assert!(!usage.is_empty(), "KV usage never seen above 0");

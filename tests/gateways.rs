@@ -601,11 +601,17 @@ fn shipped(kind: Kind) {
     let dir = std::env::temp_dir().join(format!("gta1-gw-shipped-{kind:?}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    // Each replica admits 16 requests at once (the default).
-    let replicas: Vec<Server> = (0..3).map(|_| Server::start(&[])).collect();
+    // Each replica admits 16 requests at once (the default) and knows two tenants' keys.
+    let keys = [("GTA1_API_KEY", "victim,attacker")];
+    let replicas: Vec<Server> = (0..3)
+        .map(|_| Server::start_with_env("tiny-scripted", &[], &keys))
+        .collect();
     let ports: Vec<u16> = replicas.iter().map(|s| port_of(&s.base)).collect();
     let gw = Gateway::start_with(kind, &bin, &ports, &dir, false);
-    let get = |path: &str| match ureq::get(&format!("{}{path}", gw.base)).call() {
+    let get = |path: &str| match ureq::get(&format!("{}{path}", gw.base))
+        .set("authorization", "Bearer attacker")
+        .call()
+    {
         Ok(r) => (r.status(), r.header("x-gta1-upstream").map(String::from)),
         Err(ureq::Error::Status(c, r)) => (c, r.header("x-gta1-upstream").map(String::from)),
         Err(e) => panic!("{path}: {e}"),
@@ -618,6 +624,53 @@ fn shipped(kind: Kind) {
     );
     assert_eq!(get("/health").0, 404, "{kind:?}");
     assert_eq!(get("/").0, 404, "{kind:?}");
+
+    // The cross-tenant extraction through the gateway: a victim grounds an instruction holding a secret
+    // digit; an attacker with another key sends the same screenshot with each guess under the victim's own
+    // x-session-id (so the gateway takes it to the victim's replica) and reads prefix_tokens. Every guess
+    // looks the same; the victim's own second instruction still hits its cache.
+    let secret_shot = data_url(&noise_png(224, 140, 78), "image/png");
+    let ground = |key: &str, session: &str, instruction: &str| -> (u16, String) {
+        let body = json!({"image": secret_shot, "instruction": instruction});
+        match ureq::post(&format!("{}/v1/ground", gw.base))
+            .set("content-type", "application/json")
+            .set("authorization", &format!("Bearer {key}"))
+            .set("x-session-id", session)
+            .send_string(&body.to_string())
+        {
+            Ok(r) => (r.status(), r.header("x-cache").unwrap_or("").to_string()),
+            Err(ureq::Error::Status(c, _)) => (c, String::new()),
+            Err(e) => panic!("{kind:?}: {e}"),
+        }
+    };
+    let code = |d: u32| format!("the field with the one-time code 51{d}");
+    let (st, _) = ground("victim", "victim-1", &code(3));
+    assert_eq!(st, 200);
+    let guesses: Vec<String> = (0..10)
+        .map(|d| {
+            let (st, cache) = ground("attacker", "victim-1", &code(d));
+            assert_eq!(st, 200, "{kind:?}");
+            cache
+                .split("prefix_tokens=")
+                .nth(1)
+                .unwrap_or("")
+                .to_string()
+        })
+        .collect();
+    assert!(
+        guesses[1..].iter().all(|g| g == &guesses[1]),
+        "{kind:?}: {guesses:?}"
+    );
+    assert_eq!(
+        guesses[3], guesses[2],
+        "{kind:?}: the secret digit stands out: {guesses:?}"
+    );
+    let (st, cache) = ground("victim", "victim-1", "the Save button");
+    assert_eq!(st, 200);
+    assert!(
+        cache.contains("images_cached=1"),
+        "{kind:?}: the victim's own cache: {cache}"
+    );
 
     // One busy session: 18 slow requests at once (its replica admits 16).
     const BUSY: usize = 18;
@@ -635,6 +688,7 @@ fn shipped(kind: Kind) {
         match agent
             .post(&format!("{}/v1/chat/completions", gw.base))
             .set("content-type", "application/json")
+            .set("authorization", "Bearer attacker")
             .set("x-session-id", session)
             .send_string(&body.to_string())
         {
@@ -680,8 +734,10 @@ fn shipped(kind: Kind) {
         "{kind:?}: other sessions refused beside a busy one: {others:?} (busy: {busy:?})"
     );
     eprintln!(
-        "{kind:?} shipped config: /metrics and /health 404 at the gateway, no replica named; a busy session's \
-         {BUSY} slow requests answered {busy:?}, the 12 other sessions' {refused} refused"
+        "{kind:?} shipped config: /metrics and /health 404 at the gateway, no replica named; the extraction's \
+         ten guesses under another key all reused {} prefix tokens; a busy session's \
+         {BUSY} slow requests answered {busy:?}, the 12 other sessions' {refused} refused",
+        guesses[1]
     );
     drop(gw);
     drop(replicas);

@@ -515,7 +515,8 @@ fn template_with_bomb(dir: &Path, trigger: &str) {
 #[test]
 fn a_template_bomb_in_a_request_costs_that_request_not_the_server() {
     for (tag, trigger, text) in [
-        ("long", "text|length > 300000", "x".repeat(1 << 20)),
+        // Long, but short enough to pass the context's byte bound (4096 tokens × 128 bytes).
+        ("long", "text|length > 300000", "x".repeat(400_000)),
         ("word", "'KABOOM' in text", "click KABOOM now".to_string()),
     ] {
         let dir = copy_fixture("tiny-scripted", &format!("bomb-{tag}"));

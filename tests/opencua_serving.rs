@@ -26,6 +26,10 @@ fn ground_answers_as_the_reference() {
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_gta1"))
             .args([
                 "ground",
+                // The references are f32 (an auto dtype of bf16, on a CPU with native bf16, gives other
+                // greedy answers from random weights).
+                "--dtype",
+                "f32",
                 "--profile",
                 "gta1-32b",
                 "--json",
@@ -57,7 +61,7 @@ fn ground_answers_as_the_reference() {
 fn serve_answers_chat_completions_and_ground_as_the_reference() {
     for model in FIXTURES {
         let (answer, steps) = reference(model);
-        let s = Server::start_profile(model, "gta1-32b", &[], &[]);
+        let s = Server::start_profile(model, "gta1-32b", &["--dtype", "f32"], &[]);
         let image = data_url(
             &std::fs::read(fixtures().join("image_a.png")).unwrap(),
             "image/png",

@@ -356,3 +356,71 @@ fn serve_listens_on_loopback_unless_told_and_warns_without_a_key() {
     let (_, log) = start(&["--host", "0.0.0.0", "--api-key", "k"]);
     assert!(!log.contains("without an API key"), "{log}");
 }
+
+/// A remote image that drips a byte at a time cannot hold the server: the request ends at its deadline
+/// (504) and the process stops within --drain-delay + --request-timeout + 5 s of a SIGTERM, however long the
+/// image server keeps sending.
+#[test]
+fn a_dripping_remote_image_cannot_hold_the_server_or_its_shutdown() {
+    use std::io::{Read, Write};
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let image_url = format!("http://{}/shot.png", listener.local_addr().unwrap());
+    std::thread::spawn(move || {
+        for conn in listener.incoming() {
+            let Ok(mut c) = conn else { continue };
+            std::thread::spawn(move || {
+                let mut req = [0u8; 2048];
+                let _ = c.read(&mut req);
+                let _ = c.write_all(
+                    b"HTTP/1.1 200 OK\r\ncontent-type: image/png\r\ncontent-length: 10000000\r\n\r\n",
+                );
+                for _ in 0..100_000 {
+                    if c.write_all(b"x").is_err() {
+                        return;
+                    }
+                    std::thread::sleep(std::time::Duration::from_millis(20));
+                }
+            });
+        }
+    });
+    let mut s = Server::start(&[
+        "--allow-remote-images",
+        "--allow-private-image-hosts",
+        "--request-timeout",
+        "3",
+    ]);
+    let url = s.url("/v1/ground");
+    let body = json!({"image": image_url, "instruction": "Save"}).to_string();
+    let t = std::time::Instant::now();
+    let request = std::thread::spawn(move || {
+        match ureq::post(&url)
+            .set("content-type", "application/json")
+            .send_string(&body)
+        {
+            Ok(r) => r.status(),
+            Err(ureq::Error::Status(c, _)) => c,
+            Err(_) => 0,
+        }
+    });
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    // SAFETY: a signal to our own child.
+    assert_eq!(unsafe { libc::kill(s.child.id() as i32, libc::SIGTERM) }, 0);
+    let status = loop {
+        if let Some(st) = s.child.try_wait().unwrap() {
+            break st;
+        }
+        assert!(
+            t.elapsed() < std::time::Duration::from_secs(3 + 5 + 2),
+            "still running {:?} after the SIGTERM",
+            t.elapsed()
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    assert!(status.success(), "{status:?}");
+    let code = request.join().unwrap();
+    assert!(matches!(code, 504 | 0), "{code}");
+    eprintln!(
+        "stopped {:.1?} after the request began (its image still dripping)",
+        t.elapsed()
+    );
+}

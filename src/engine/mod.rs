@@ -165,6 +165,8 @@ enum Work {
 struct Job {
     work: Work,
     enqueued: Instant,
+    /// Released before the answer is sent: a client (or a gateway holding it to one request per admitted
+    /// slot) that sends its next request the moment it has the answer must find the slot free.
     _admission: Option<Admission>,
 }
 
@@ -388,11 +390,16 @@ impl Engine {
 fn worker(g: Grounder, rx: std::sync::mpsc::Receiver<Job>, metrics: Arc<Metrics>) {
     while let Ok(job) = rx.recv() {
         metrics.queue_depth.dec();
-        let queued = job.enqueued.elapsed().as_secs_f64();
+        let Job {
+            work,
+            enqueued,
+            _admission: mut admission,
+        } = job;
+        let queued = enqueued.elapsed().as_secs_f64();
         metrics.queue_seconds.observe(queued);
         metrics.running.inc();
         // A panic inside the model must not take the server down: it fails this job only.
-        let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match job.work {
+        let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match work {
             Work::Chat(c, reply) => {
                 if reply.cancelled() {
                     return;
@@ -402,6 +409,7 @@ fn worker(g: Grounder, rx: std::sync::mpsc::Receiver<Job>, metrics: Arc<Metrics>
                 metrics.sync_caches(&g.pipeline);
                 let ChatReply { deltas, done } = reply;
                 drop(deltas); // ends the stream of deltas before the answer arrives
+                admission.take();
                 let _ = done.send(r);
             }
             Work::Ground(j, tx) => {
@@ -410,6 +418,7 @@ fn worker(g: Grounder, rx: std::sync::mpsc::Receiver<Job>, metrics: Arc<Metrics>
                 }
                 let r = run_ground(&g, &j, queued * 1e3, &metrics, &|| tx.is_closed());
                 metrics.sync_caches(&g.pipeline);
+                admission.take();
                 let _ = tx.send(r);
             }
             Work::Warmup(tx) => {

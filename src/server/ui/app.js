@@ -29,9 +29,14 @@ function showError(message) {
   box.hidden = !message;
 }
 
+// This page's x-session-id: the server shares cached screenshots only within a session (--cache-scope
+// session), so the page's second instruction on a screenshot reuses its encoding, and no other client's.
+const SESSION = "playground-" + Array.from(crypto.getRandomValues(new Uint8Array(8)),
+  (b) => b.toString(16).padStart(2, "0")).join("");
+
 // One API call: JSON in and out; an error answer becomes an Error carrying the API's own message.
 async function api(path, body) {
-  const headers = {};
+  const headers = {"x-session-id": SESSION};
   if (body !== undefined) headers["Content-Type"] = "application/json";
   if (apiKey()) headers["Authorization"] = "Bearer " + apiKey();
   let r;
