@@ -515,8 +515,9 @@ fn template_with_bomb(dir: &Path, trigger: &str) {
 #[test]
 fn a_template_bomb_in_a_request_costs_that_request_not_the_server() {
     for (tag, trigger, text) in [
-        // Long, but short enough to pass the context's byte bound (4096 tokens × 128 bytes).
-        ("long", "text|length > 300000", "x".repeat(400_000)),
+        // Long, but short enough to pass the context's byte bound (4096 tokens × the longest entry of this
+        // tokenizer's vocabulary, 20 bytes).
+        ("long", "text|length > 50000", "x".repeat(60_000)),
         ("word", "'KABOOM' in text", "click KABOOM now".to_string()),
     ] {
         let dir = copy_fixture("tiny-scripted", &format!("bomb-{tag}"));

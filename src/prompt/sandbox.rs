@@ -20,6 +20,9 @@ pub const SANDBOX_MEMORY: u64 = 1 << 30;
 /// second; tokenising a prompt of a few MiB takes about one).
 pub const SANDBOX_DEADLINE: std::time::Duration = std::time::Duration::from_secs(20);
 
+/// Text above this many bytes makes a child that dies the request's fault (400), not the checkpoint's.
+const LONG_TEXT: usize = 1 << 20;
+
 /// A rendered prompt and its token ids (placeholders not yet expanded).
 pub type Rendered = (String, Vec<u32>);
 
@@ -87,9 +90,18 @@ impl Sandbox {
 
     /// Renders and tokenises `messages` in the child, forking a new one if the last one died.
     pub fn encode(&self, builder: &PromptBuilder, messages: &[Message]) -> Result<Rendered> {
+        let text = super::bounded::text_bytes(messages);
         match self.run(builder, messages) {
             Ok(r) => Ok(r),
             Err(Failure::Said(e)) => Err(e),
+            // Megabytes of text are the request's doing, not the checkpoint's: a grounding prompt is a few
+            // kilobytes, and tokenising tens of megabytes can need more than the child's memory by itself.
+            Err(Failure::Died { .. }) if text > LONG_TEXT => Err(Error::Input(format!(
+                "the messages hold {text} bytes of text, more than can be rendered and tokenised within {} MiB \
+                 and {} s: shorten the text",
+                SANDBOX_MEMORY >> 20,
+                SANDBOX_DEADLINE.as_secs(),
+            ))),
             Err(Failure::Died { rendered }) => Err(Error::Checkpoint(format!(
                 "{} this request needed more than {} MiB of memory or {} s and was stopped (the server \
                  goes on; a real one needs a few MiB and milliseconds): the checkpoint's {} misbehaves \
