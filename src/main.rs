@@ -51,6 +51,7 @@ struct BenchArgs {
     /// Run this checkpoint in process (directory or hub id).
     #[arg(long, conflicts_with = "endpoint")]
     model: Option<String>,
+    /// Hub revision (branch, tag or commit) when --model is a hub id.
     #[arg(long)]
     revision: Option<String>,
     /// Profile (prompt, parser, coordinates); detected from --model, gta1-7b for endpoints.
@@ -60,6 +61,7 @@ struct BenchArgs {
     /// to one endpoint, chosen by a hash of its bytes, with that hash as its `x-session-id` header.
     #[arg(long)]
     endpoint: Vec<String>,
+    /// Sent as `Authorization: Bearer <key>` to the endpoints (GTA1_API_KEY keeps it out of `ps`).
     #[arg(long, env = "GTA1_API_KEY")]
     api_key: Option<String>,
     /// Remote request kind: chat (/v1/chat/completions, any OpenAI server) or ground (gta1's /v1/ground).
@@ -72,15 +74,19 @@ struct BenchArgs {
     /// once, then the sample is an error.
     #[arg(long, default_value_t = 120.0)]
     request_timeout: f64,
+    /// Run only the first N samples (after --filter).
     #[arg(long)]
     limit: Option<usize>,
     /// Keep samples whose label matches, e.g. split=web, ui_type=icon, group=CAD, category=refusal.
     #[arg(long = "filter")]
     filters: Vec<String>,
+    /// Pixel budget of the resized screenshots (also sent to endpoints as the max_pixels extension);
+    /// default: the profile's.
     #[arg(long, value_parser = pixels)]
     max_pixels: Option<usize>,
     #[command(flatten)]
     compute: ComputeArgs,
+    /// Folder for results.jsonl, report.json, report.md, report.html, run.json and gallery/.
     #[arg(long)]
     out: PathBuf,
     /// Skip samples already in OUT/results.jsonl.
@@ -106,6 +112,7 @@ struct ServeArgs {
     /// Checkpoint directory or Hugging Face hub id.
     #[arg(long, env = "GTA1_MODEL", default_value = DEFAULT_MODEL)]
     model: String,
+    /// Hub revision (branch, tag or commit) when --model is a hub id.
     #[arg(long, env = "GTA1_REVISION")]
     revision: Option<String>,
     /// Profile name or path; detected from the model when omitted.
@@ -232,10 +239,14 @@ struct GroundArgs {
     /// Profile name (see `gta1 models`) or path to a profile .toml; detected from the model when omitted.
     #[arg(long, env = "GTA1_PROFILE")]
     profile: Option<String>,
+    /// Pixel budget of the resized screenshot (the model sees at most this many pixels); default: the
+    /// profile's.
     #[arg(long, value_parser = pixels)]
     max_pixels: Option<usize>,
+    /// Smallest pixel budget (smaller screenshots are scaled up to it); default: the profile's.
     #[arg(long, value_parser = pixels)]
     min_pixels: Option<usize>,
+    /// Most tokens the model may write per answer; default: the profile's.
     #[arg(long, value_parser = within::<1, { 1 << 24 }>)]
     max_new_tokens: Option<usize>,
     #[command(flatten)]
@@ -354,7 +365,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match &cli.command {
         Command::Serve(a) => init_logs(a.log_json, "info"),
-        _ => init_logs(false, "warn"),
+        // The hub's progress lines too: without a terminal they are all a long download shows.
+        _ => init_logs(false, "warn,gta1::grounding::hub=info"),
     }
     match cli.command {
         Command::Bench(args) => match bench(*args) {

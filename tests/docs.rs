@@ -310,3 +310,34 @@ fn the_readme_is_short_and_no_page_is_a_lab_notebook() {
         found.join("\n")
     );
 }
+
+/// Every flag of every command says what it does in `--help` (clap prints an empty line under a flag
+/// without a doc comment).
+#[test]
+fn every_flag_has_help_text() {
+    let flag = regex::Regex::new(r"^\s+(?:-[a-zA-Z], )?(--[a-z][a-z0-9-]*)").unwrap();
+    let mut bare = Vec::new();
+    for c in COMMANDS {
+        let o = Command::new(env!("CARGO_BIN_EXE_gta1"))
+            .args([c, "--help"])
+            .output()
+            .unwrap();
+        let text = String::from_utf8(o.stdout).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        for (i, line) in lines.iter().enumerate() {
+            let Some(m) = flag.captures(line) else {
+                continue;
+            };
+            let next = lines.get(i + 1).copied().unwrap_or("");
+            // The description is on the flag's line (short help) or the next, indented further.
+            let inline = line[m.get(0).unwrap().end()..]
+                .split_once("  ")
+                .is_some_and(|(_, rest)| !rest.trim().is_empty());
+            let below = !next.trim().is_empty() && !flag.is_match(next);
+            if !inline && !below {
+                bare.push(format!("gta1 {c} {}", &m[1]));
+            }
+        }
+    }
+    assert!(bare.is_empty(), "flags without help text: {bare:?}");
+}

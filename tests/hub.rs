@@ -476,7 +476,12 @@ fn a_stop_during_the_download_leaves_no_partial_file() {
             old.set_modified(std::time::SystemTime::now() - Duration::from_secs(3600))
                 .unwrap();
         }
-        let (mut child, _base) = common::server::spawn_listening(cmd);
+        // stderr to a file, shown if the round fails.
+        let log = home.with_extension(format!("round{round}.log"));
+        cmd.env("RUST_LOG", "info")
+            .stderr(std::fs::File::create(&log).unwrap());
+        let mut child = cmd.spawn().unwrap();
+        let said = || std::fs::read_to_string(&log).unwrap_or_default();
         let t = std::time::Instant::now();
         // The download is under way: one partial file of this process.
         loop {
@@ -486,7 +491,8 @@ fn a_stop_during_the_download_leaves_no_partial_file() {
             }
             assert!(
                 t.elapsed() < Duration::from_secs(30),
-                "round {round}: no download started: {p:?}"
+                "round {round}: no download started: {p:?}\n{}",
+                said()
             );
             std::thread::sleep(Duration::from_millis(20));
         }
@@ -522,7 +528,8 @@ fn a_stop_during_the_download_leaves_no_partial_file() {
             );
             std::thread::sleep(Duration::from_millis(20));
         };
-        assert!(status.success(), "round {round}: {status:?}");
+        assert!(status.success(), "round {round}: {status:?}\n{}", said());
+        let _ = std::fs::remove_file(&log);
         assert_eq!(
             partials(),
             Vec::<String>::new(),
@@ -536,5 +543,49 @@ fn a_stop_during_the_download_leaves_no_partial_file() {
             "GTA1_REQUIRE_PID_NAMESPACE is set but unshare --pid did not run"
         );
     }
+    let _ = std::fs::remove_dir_all(&home);
+}
+
+/// Without a terminal (here stderr is a pipe, as under Docker, Kubernetes or nohup) a weights download logs
+/// its progress every few seconds: bytes, the share done, the rate and the time left.
+#[test]
+fn a_download_without_a_terminal_logs_its_progress() {
+    let endpoint = dripping_hub(&fixtures().join("tiny-scripted"));
+    let home = std::env::temp_dir().join(format!("gta1-hub-progress-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&home);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gta1"))
+        .args(["ground", "--model", "o/tiny", "--profile", "gta1-7b"])
+        .arg("--image")
+        .arg(fixtures().join("image_a.png"))
+        .arg("click")
+        .env("HF_ENDPOINT", &endpoint)
+        .env("HF_HOME", &home)
+        .env_remove("HF_TOKEN")
+        .env_remove("RUST_LOG")
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = std::io::BufRead::lines(std::io::BufReader::new(child.stderr.take().unwrap()));
+    let t = std::time::Instant::now();
+    let line = loop {
+        let line = lines
+            .next()
+            .expect("gta1 ended without a progress line")
+            .unwrap();
+        if line.contains("downloading model.safetensors") {
+            break line;
+        }
+        assert!(t.elapsed() < Duration::from_secs(20), "no progress line");
+    };
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(
+        t.elapsed() >= Duration::from_secs(4),
+        "a line before the first interval: {line}"
+    );
+    for part in [" of ", " %), about ", " left, ", "/s"] {
+        assert!(line.contains(part), "{part:?} missing: {line}");
+    }
+    eprintln!("{line}");
     let _ = std::fs::remove_dir_all(&home);
 }

@@ -423,9 +423,13 @@ impl Hub {
         let mut buf = vec![0u8; 1 << 16];
         let mut total = 0u64;
         loop {
-            let n = reader
-                .read(&mut buf)
-                .map_err(|e| Fetch::Unreachable(format!("{what}: {e}")))?;
+            let n = match reader.read(&mut buf) {
+                Ok(n) => n,
+                // A signal (SIGTERM while loading, which then exits cleanly) interrupts a read with a
+                // timeout: not the hub's fault, and the read is retried.
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                Err(e) => return Err(Fetch::Unreachable(format!("{what}: {e}"))),
+            };
             if n == 0 {
                 return Ok(total);
             }
@@ -610,11 +614,17 @@ impl Hub {
             },
         );
         bar.set_message(name.to_string());
+        // Without a terminal (Docker, Kubernetes, nohup) the bar is hidden: a log line every few seconds
+        // instead, so a download of many minutes is seen to progress.
+        let mut log = (!self.progress && kind == Kind::Shard).then(|| LogProgress::new(name, size));
         let limit = size.unwrap_or(kind.cap());
         let total = self.stream_body(resp, name, limit, start, |chunk| {
             digest.update(chunk);
             out.write_all(chunk).map_err(|e| Error::io(&part.path, e))?;
             bar.inc(chunk.len() as u64);
+            if let Some(log) = &mut log {
+                log.add(chunk.len() as u64);
+            }
             Ok(())
         })?;
         bar.finish_and_clear();
@@ -625,6 +635,75 @@ impl Hub {
             )));
         }
         Ok(digest.finish())
+    }
+}
+
+/// `1.5 GiB`, `12.0 MiB`, `3.2 KiB`, `17 B`.
+fn human(bytes: u64) -> String {
+    let b = bytes as f64;
+    match bytes {
+        n if n >= 1 << 30 => format!("{:.1} GiB", b / (1u64 << 30) as f64),
+        n if n >= 1 << 20 => format!("{:.1} MiB", b / (1u64 << 20) as f64),
+        n if n >= 1 << 10 => format!("{:.1} KiB", b / 1024.0),
+        n => format!("{n} B"),
+    }
+}
+
+/// Download progress as log lines, at most one every [`LogProgress::EVERY`]: bytes, rate and time left.
+struct LogProgress {
+    name: String,
+    size: Option<u64>,
+    done: u64,
+    start: Instant,
+    last: Instant,
+}
+
+impl LogProgress {
+    const EVERY: Duration = Duration::from_secs(5);
+
+    fn new(name: &str, size: Option<u64>) -> Self {
+        let now = Instant::now();
+        Self {
+            name: name.to_string(),
+            size,
+            done: 0,
+            start: now,
+            last: now,
+        }
+    }
+
+    fn add(&mut self, n: u64) {
+        self.done += n;
+        if self.last.elapsed() < Self::EVERY {
+            return;
+        }
+        self.last = Instant::now();
+        let secs = self.start.elapsed().as_secs_f64().max(1e-3);
+        let rate = self.done as f64 / secs;
+        let of = match self.size {
+            Some(size) => {
+                let left = size.saturating_sub(self.done) as f64 / rate.max(1.0);
+                format!(
+                    " of {} ({:.0} %), about {} left",
+                    human(size),
+                    self.done as f64 * 100.0 / size.max(1) as f64,
+                    if left >= 90.0 {
+                        format!("{:.0} min", left / 60.0)
+                    } else {
+                        format!("{left:.0} s")
+                    }
+                )
+            }
+            None => String::new(),
+        };
+        tracing::info!(
+            file = %self.name,
+            bytes = self.done,
+            "downloading {}: {}{of}, {}/s",
+            self.name,
+            human(self.done),
+            human(rate as u64)
+        );
     }
 }
 

@@ -287,9 +287,15 @@ impl MediaPolicy {
         let mut chunk = vec![0u8; 64 * 1024];
         loop {
             left(&url)?;
-            let n = body.read(&mut chunk).map_err(|e| {
-                ApiError::bad_request(format!("cannot read the image at {url}: {e}"))
-            })?;
+            let n = match body.read(&mut chunk) {
+                Ok(n) => n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                Err(e) => {
+                    return Err(ApiError::bad_request(format!(
+                        "cannot read the image at {url}: {e}"
+                    )))
+                }
+            };
             if n == 0 {
                 break;
             }

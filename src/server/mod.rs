@@ -820,8 +820,13 @@ fn cache_header(resp: &mut Response, c: &crate::pipeline::CacheUse) {
 
 fn with_timings(mut resp: Response, out: &ChatOutput) -> Response {
     screenshot_keys(&mut resp, &out.image_keys);
-    cache_header(&mut resp, &out.timings.cache);
-    let t = &out.timings;
+    timing_headers(&mut resp, &out.timings);
+    resp
+}
+
+/// `x-cache` and the stage-time headers (ms) of a request's own work.
+fn timing_headers(resp: &mut Response, t: &crate::pipeline::Timings) {
+    cache_header(resp, &t.cache);
     let h = resp.headers_mut();
     for (name, v) in [
         ("x-queue-time", t.queue),
@@ -836,7 +841,6 @@ fn with_timings(mut resp: Response, out: &ChatOutput) -> Response {
             h.insert(name, v);
         }
     }
-    resp
 }
 
 /// Where a stream's events go: the response body, with the request's deadline on every send.
@@ -1087,14 +1091,19 @@ async fn ground(
         }))
         .into_response();
         screenshot_keys(&mut resp, &[sizes.key]);
-        // The cache use of all its instructions together.
-        let mut cache = crate::pipeline::CacheUse::default();
+        // The time and cache use of all its instructions together.
+        let mut sum = crate::pipeline::Timings { queue: sizes.queue_ms, ..Default::default() };
         for r in &results {
-            cache.images_cached += r.timings.cache.images_cached;
-            cache.images_encoded += r.timings.cache.images_encoded;
-            cache.prefix_tokens += r.timings.cache.prefix_tokens;
+            let t = &r.timings;
+            sum.preprocess += t.preprocess;
+            sum.vision += t.vision;
+            sum.prefill += t.prefill;
+            sum.decode += t.decode;
+            sum.cache.images_cached += t.cache.images_cached;
+            sum.cache.images_encoded += t.cache.images_encoded;
+            sum.cache.prefix_tokens += t.cache.prefix_tokens;
         }
-        cache_header(&mut resp, &cache);
+        timing_headers(&mut resp, &sum);
         Ok(resp)
     }
     .await;

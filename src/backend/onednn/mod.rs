@@ -90,6 +90,38 @@ const LIBRARY_NAMES: [&str; 2] = ["libdnnl.so.3", "libdnnl.so"];
 /// library search path (bare names, for `dlopen`), the user base `~/.local/lib` (`pip install --user`), and
 /// the `lib/` of the prefix of every `python3` on PATH (the executable's directory's parent, and that of the
 /// file it links to), found without running Python. `var` reads an environment variable.
+/// Where distributions put shared libraries (searched for versioned oneDNN names).
+const SYSTEM_LIBRARY_DIRS: [&str; 7] = [
+    "/usr/local/lib",
+    "/usr/lib/x86_64-linux-gnu",
+    "/usr/lib/aarch64-linux-gnu",
+    "/usr/lib64",
+    "/usr/lib",
+    "/lib/x86_64-linux-gnu",
+    "/lib64",
+];
+
+/// The `libdnnl.so.3.N[.M]` files of `dir`, newest version first.
+fn versioned_in(dir: &std::path::Path) -> Vec<String> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut found: Vec<(Vec<u64>, String)> = entries
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let rest = name.strip_prefix("libdnnl.so.3.")?;
+            let version: Vec<u64> = rest
+                .split('.')
+                .map(|p| p.parse().ok())
+                .collect::<Option<_>>()?;
+            Some((version, e.path().to_string_lossy().into_owned()))
+        })
+        .collect();
+    found.sort_by(|a, b| b.0.cmp(&a.0));
+    found.into_iter().map(|(_, p)| p).collect()
+}
+
 pub fn library_candidates(var: &dyn Fn(&str) -> Option<String>) -> Vec<String> {
     if let Some(p) = var("GTA1_ONEDNN_LIBRARY").filter(|p| !p.is_empty()) {
         return vec![p];
@@ -135,6 +167,19 @@ pub fn library_candidates(var: &dyn Fn(&str) -> Option<String>) -> Vec<String> {
     let mut out: Vec<String> = prefixes.iter().flat_map(|p| in_prefix(p)).collect();
     out.extend(LIBRARY_NAMES.iter().map(|n| n.to_string()));
     out.extend(later.iter().flat_map(|p| in_prefix(p)));
+    // Distributions install only versioned names (Debian trixie's libdnnl3.6: libdnnl.so.3.6 and .so.3.7,
+    // no libdnnl.so.3): every libdnnl.so.3.N in the loader's path and the standard library folders,
+    // newest first.
+    let mut dirs: Vec<PathBuf> = var("LD_LIBRARY_PATH")
+        .unwrap_or_default()
+        .split(':')
+        .filter(|d| !d.is_empty())
+        .map(PathBuf::from)
+        .collect();
+    dirs.extend(SYSTEM_LIBRARY_DIRS.iter().map(PathBuf::from));
+    for dir in dirs {
+        out.extend(versioned_in(&dir));
+    }
     let mut seen = std::collections::HashSet::new();
     out.retain(|c| seen.insert(c.clone()));
     out
@@ -1650,6 +1695,42 @@ mod tests {
                 h.join().unwrap();
             }
         });
+    }
+
+    /// A distribution's versioned names (no `libdnnl.so.3` link): found in the loader's path, the newest
+    /// 3.x first, after every unversioned candidate.
+    #[test]
+    fn versioned_library_names_are_found_newest_first() {
+        let dir =
+            std::env::temp_dir().join(format!("gta1-onednn-versioned-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for n in [
+            "libdnnl.so.3.6",
+            "libdnnl.so.3.7",
+            "libdnnl.so.3.10.1",
+            "libdnnl.so.2.7",
+            "libdnnl.so.3.x",
+        ] {
+            std::fs::write(dir.join(n), b"").unwrap();
+        }
+        let d = dir.to_string_lossy().into_owned();
+        let found = library_candidates(&|v: &str| (v == "LD_LIBRARY_PATH").then(|| d.clone()));
+        let mine: Vec<&String> = found.iter().filter(|c| c.starts_with(&d)).collect();
+        let names: Vec<String> = mine
+            .iter()
+            .map(|p| p.rsplit('/').next().unwrap().to_string())
+            .collect();
+        assert_eq!(
+            names,
+            ["libdnnl.so.3.10.1", "libdnnl.so.3.7", "libdnnl.so.3.6"],
+            "{found:?}"
+        );
+        let first_versioned = found.iter().position(|c| c.starts_with(&d)).unwrap();
+        assert!(
+            found[..first_versioned].iter().any(|c| c == "libdnnl.so.3"),
+            "{found:?}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
