@@ -1,7 +1,8 @@
 //! The docs stay true: every relative link and anchor in the README and `docs/` resolves, every flag a
 //! `gta1 …` command line in them names exists in that command's `--help`, every flag and environment twin of
 //! `--help` is documented in `docs/cli.md` (in its command's section or the compute flags), the README stays
-//! within 250 lines, and no page reads like a lab notebook.
+//! within 250 lines, no page reads like a lab notebook, every flag has help text, and every shell block that
+//! runs gta1, curl or an example runs as written against the tiny checkpoint (or says why it cannot here).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -340,4 +341,208 @@ fn every_flag_has_help_text() {
         }
     }
     assert!(bare.is_empty(), "flags without help text: {bare:?}");
+}
+
+/// The shell blocks of the README and `docs/` that run gta1, curl or an example: each runs here as written,
+/// with only the model (the tiny scripted checkpoint for `HelloKKMe/GTA1-7B`), the ports, the dataset and the
+/// screenshot (a 300×170 picture) changed, or is listed in [`CANNOT_RUN`] with the reason. A block that
+/// fails, or a new block in neither list, fails the test.
+const CANNOT_RUN: [(&str, &str, &str); 6] = [
+    (
+        "README.md",
+        "kubectl create secret",
+        "needs a Kubernetes cluster (the manifests are checked by tests/deploy.rs)",
+    ),
+    (
+        "docs/cli.md",
+        "gta1 ground --model <dir|hub-id>",
+        "a synopsis with placeholders",
+    ),
+    (
+        "docs/cli.md",
+        "gta1 serve --model <dir|hub-id>",
+        "a synopsis with placeholders",
+    ),
+    (
+        "docs/cli.md",
+        "gta1 bench --dataset <file|dir>",
+        "a synopsis with placeholders",
+    ),
+    (
+        "docs/deploy.md",
+        "docker build -t gta1:0.1.0",
+        "needs Docker, a cluster and a registry",
+    ),
+    (
+        "docs/deploy.md",
+        "for port in 8001 8002 8003",
+        "three replicas and Envoy: tests/gateways.rs runs those configs",
+    ),
+];
+
+/// The fenced `sh` blocks of `page` that run gta1, curl or an example: (first line, text).
+fn runnable_blocks(page: &Path) -> Vec<(String, String)> {
+    let text = std::fs::read_to_string(page).unwrap();
+    let runs =
+        regex::Regex::new(r"(?m)^\s*(gta1 |target/release/gta1 |curl |\{ printf|python examples/)")
+            .unwrap();
+    let mut out = Vec::new();
+    let mut block: Option<(String, Vec<&str>)> = None;
+    for line in text.lines() {
+        if let Some(fence) = line.strip_prefix("```") {
+            match block.take() {
+                Some((lang, lines)) => {
+                    let body = lines.join("\n");
+                    if matches!(lang.as_str(), "sh" | "bash" | "shell") && runs.is_match(&body) {
+                        out.push((lines[0].trim().to_string(), body));
+                    }
+                }
+                None => block = Some((fence.trim().to_string(), Vec::new())),
+            }
+        } else if let Some((_, lines)) = &mut block {
+            lines.push(line);
+        }
+    }
+    out
+}
+
+#[test]
+fn the_shell_blocks_of_the_docs_run_as_written() {
+    let bin = PathBuf::from(env!("CARGO_BIN_EXE_gta1"));
+    let python = std::env::var("GTA1_PYTHON").ok();
+    let dir = std::env::temp_dir().join(format!("gta1-doc-blocks-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("bin")).unwrap();
+    std::os::unix::fs::symlink(&bin, dir.join("bin/gta1")).unwrap();
+    for d in ["tests", "examples", "deploy", "prompts"] {
+        std::os::unix::fs::symlink(repo().join(d), dir.join(d)).unwrap();
+    }
+    // A screenshot the tiny model's context holds (a real 1080p one would not fit its 4,096 tokens), of noise
+    // so that it does not compress: its base64 (over 128 KiB) is too long for one command-line argument, as
+    // a real screenshot's is, so a block that puts it on the command line fails here.
+    let png = {
+        let mut state = 12345u32;
+        let img = image::RgbImage::from_fn(300, 170, |_, _| {
+            state = state.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+            let b = (state >> 8).to_le_bytes();
+            image::Rgb([b[0], b[1], b[2]])
+        });
+        let mut v = Vec::new();
+        img.write_to(&mut std::io::Cursor::new(&mut v), image::ImageFormat::Png)
+            .unwrap();
+        v
+    };
+    std::fs::write(dir.join("screenshot.png"), png).unwrap();
+    std::fs::write(
+        dir.join("targets.csv"),
+        "image,instruction,x1,y1,x2,y2\nscreenshot.png,Save,0,0,40,40\n",
+    )
+    .unwrap();
+    let free_port = || {
+        std::net::TcpListener::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port()
+    };
+    let tiny = repo().join("tests/fixtures/tiny-scripted");
+    let sample = repo().join("tests/data/screenspot-v2-sample");
+    let (mut ran, mut listed) = (Vec::new(), BTreeSet::new());
+    for page in pages() {
+        let page_name = name(&page);
+        for (first, body) in runnable_blocks(&page) {
+            if let Some((_, _, why)) = CANNOT_RUN
+                .iter()
+                .find(|(p, start, _)| *p == page_name && first.starts_with(start))
+            {
+                eprintln!("not run: {page_name}: {first:?}: {why}");
+                listed.insert((page_name.clone(), first.clone()));
+                continue;
+            }
+            if body.contains("python examples/") && python.is_none() {
+                assert!(
+                    std::env::var("GTA1_REQUIRE_PYTHON").is_err(),
+                    "GTA1_PYTHON is required but not set"
+                );
+                eprintln!("skipped (no GTA1_PYTHON): {page_name}: {first:?}");
+                continue;
+            }
+            // The documented port 8000 is this run's server; a block's own `gta1 serve` gets another port.
+            let (port, own) = (free_port(), free_port());
+            let mut script = String::new();
+            for line in body.lines() {
+                let t = line.trim_start();
+                let line = if t.starts_with("pip install") || t.starts_with("cargo ") {
+                    format!("# (not run here) {line}")
+                } else if t.starts_with("gta1 serve") || t.starts_with("target/release/gta1 serve")
+                {
+                    let line = line.split(" #").next().unwrap().replace("--port 8000", "");
+                    format!("{line} --port {own} > serve-{own}.log 2>&1 & wait_for {own}")
+                } else {
+                    line.to_string()
+                };
+                script.push_str(&line);
+                script.push('\n');
+            }
+            let script = script
+                .replace("HelloKKMe/GTA1-7B", tiny.to_str().unwrap())
+                .replace("target/release/gta1", "gta1")
+                .replace("ScreenSpot-v2/", sample.to_str().unwrap())
+                .replace(
+                    "ScreenSpot-Pro/",
+                    repo().join("tests/fixtures/bench/pro").to_str().unwrap(),
+                )
+                .replace(
+                    "python examples/",
+                    &format!("{} examples/", python.clone().unwrap_or_default()),
+                )
+                .replace("localhost:8000", &format!("127.0.0.1:{port}"))
+                .replace("127.0.0.1:8000", &format!("127.0.0.1:{port}"))
+                .replace("http://10.0.0.5:8000", &format!("http://127.0.0.1:{port}"))
+                .replace("http://gpu-1:8000", &format!("http://127.0.0.1:{port}"))
+                .replace("http://gpu-2:8000", &format!("http://127.0.0.1:{port}"));
+            let prelude = format!(
+                "set -euo pipefail\nexport PATH={bin}:$PATH\n\
+                 wait_for() {{ for i in $(seq 300); do curl -fs 127.0.0.1:$1/health >/dev/null && return 0; sleep 0.1; done; cat serve-$1.log; return 1; }}\n\
+                 gta1 serve --model {tiny} --profile gta1-7b --port {port} > serve-{port}.log 2>&1 &\nwait_for {port}\n",
+                bin = dir.join("bin").display(),
+                tiny = tiny.display(),
+            );
+            let o = Command::new("bash")
+                .arg("-c")
+                .arg(format!(
+                    "{prelude}{script}\nkill $(jobs -p) 2>/dev/null || true"
+                ))
+                .current_dir(&dir)
+                .env_remove("GTA1_API_KEY")
+                .env("RUST_LOG", "warn")
+                .output()
+                .unwrap();
+            assert!(
+                o.status.success(),
+                "{page_name}: the block starting {first:?} failed:\n{script}\n--- stdout\n{}\n--- stderr\n{}",
+                String::from_utf8_lossy(&o.stdout),
+                String::from_utf8_lossy(&o.stderr)
+            );
+            let stdout = String::from_utf8_lossy(&o.stdout);
+            if body.contains("curl") && body.contains("/v1/ground") {
+                assert!(
+                    stdout.contains("\"results\""),
+                    "{page_name}: {first:?}: no grounding answer:\n{stdout}"
+                );
+            }
+            ran.push(format!("{page_name}: {first}"));
+        }
+    }
+    for (p, start, _) in CANNOT_RUN {
+        assert!(
+            listed
+                .iter()
+                .any(|(lp, lf)| lp == p && lf.starts_with(start)),
+            "CANNOT_RUN lists {p}: {start:?}, which is no longer a block"
+        );
+    }
+    eprintln!("ran {} blocks:\n{}", ran.len(), ran.join("\n"));
+    assert!(ran.len() >= 6, "{ran:?}");
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -23,8 +23,9 @@ spec:
         prometheus.io/port: "8000"
         prometheus.io/path: /metrics
     spec:
-      # preStop 3 s + drain delay 10 s + request timeout 120 s, and margin (tests/deploy.rs checks the sum).
-      terminationGracePeriodSeconds: 140
+      # preStop 3 s + drain delay 10 s + request timeout 600 s, and margin (tests/deploy.rs checks the sum;
+      # the GPU overlay sets 140 for its 120 s timeout).
+      terminationGracePeriodSeconds: 620
       # gta1 never calls the Kubernetes API: no service-account token in the pod.
       automountServiceAccountToken: false
       securityContext:

@@ -21,7 +21,9 @@ configMapGenerator:
   # SIGTERM -> /health 503 at once, serve 10 s more (the picker and kube-proxy drop the pod), then finish
   # the requests in flight within the request timeout. terminationGracePeriodSeconds covers all three.
   - GTA1_DRAIN_DELAY=10
-  - GTA1_REQUEST_TIMEOUT=120
+  # 600 s: a full-depth 1080p call on CPU cores takes minutes (the 2-of-28-layer benchmark alone is 132.6 s
+  # on 2 Zen 3 cores, docs/performance.md); the GPU overlay sets 120 s. terminationGracePeriodSeconds covers it.
+  - GTA1_REQUEST_TIMEOUT=600
   # The endpoint picker scrapes /metrics every 50 ms without credentials.
   - GTA1_PUBLIC_METRICS=true
   # Requests arrive through the gateway with its host name; the API key guards the API. Put your gateway's

@@ -18,5 +18,5 @@ spec:
       kind: InferencePool
       name: gta1
     timeouts:
-      # Above gta1's GTA1_REQUEST_TIMEOUT (120 s), so gta1 answers its own 504 first.
-      request: 150s
+      # Above gta1's GTA1_REQUEST_TIMEOUT (600 s on CPU, 120 s on GPU), so gta1 answers its own 504 first.
+      request: 630s

@@ -1,4 +1,7 @@
-# gta1 on CPU nodes: one replica per 8 cores (GTA1-7B in f32 or bf16 needs ~20 GiB).
+# gta1 on CPU nodes: one replica per 8 cores. GTA1-7B with bf16 weights peaks at 17.0 GiB with all 28 layers,
+# 7.9 GiB with GTA1_QUANTIZE=int8 (docs/performance.md); f32 weights alone are 31 GiB and do not fit the 24 GiB
+# limit (gta1 checks at start and refuses with the size needed). The request timeout is the base's 600 s: a
+# full-depth 1080p call takes minutes on a few cores (docs/performance.md).
 apiVersion: kustomize.config.k8s.io/v1beta1
 kind: Kustomization
 resources:

@@ -13,6 +13,8 @@ configMapGenerator:
   behavior: merge
   literals:
   - GTA1_DEVICE=cuda
+  # A GPU answers in seconds: a shorter timeout frees a stuck request sooner.
+  - GTA1_REQUEST_TIMEOUT=120
 patches:
 - target:
     kind: Deployment
@@ -29,6 +31,9 @@ patches:
           cpu: "8"
           memory: 32Gi
           nvidia.com/gpu: "1"
+    - op: replace
+      path: /spec/template/spec/terminationGracePeriodSeconds
+      value: 140
     - op: add
       path: /spec/template/spec/tolerations
       value:
