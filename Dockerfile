@@ -10,8 +10,8 @@ WORKDIR /src
 COPY . .
 RUN cargo build --release --locked --bin gta1
 
-# trixie ships oneDNN 3.6 (libdnnl3.6), which gta1 loads at run time for its fast matrix products
-# (--backend auto finds it on the library path; see docs/performance.md).
+# trixie's libdnnl3.6 package (oneDNN 3.7.2, installed as the versioned libdnnl.so.3.6 and .so.3.7), which gta1
+# finds at run time by its versioned names for its fast matrix products (docs/performance.md).
 FROM debian:trixie-slim
 RUN apt-get update \
  && apt-get install -y --no-install-recommends ca-certificates curl libdnnl3.6 \
