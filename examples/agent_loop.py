@@ -6,12 +6,13 @@ A real agent's planner decides the instruction; here the instructions are given,
 
 --screenshot FILE grounds on a file (every step sees the same picture); --capture takes a new screenshot each
 step (`pip install pyautogui`, a desktop session); --click moves the mouse and clicks (pyautogui) instead of
-printing. Each screenshot gets its own x-session-id (a hash of its bytes): its second instruction reuses its
-encoding on the server, and a gateway keeps it on one replica.
+printing. Each screenshot gets its own x-session-id (this agent's random id and a hash of its bytes): its second
+instruction reuses its encoding on the server, and a gateway keeps it on one replica.
 """
 import argparse
 import hashlib
 import os
+import secrets
 import sys
 import tempfile
 
@@ -37,10 +38,13 @@ def main():
     src.add_argument("--capture", action="store_true", help="capture the screen each step (pyautogui)")
     p.add_argument("--click", action="store_true", help="click the point (pyautogui)")
     args = p.parse_args()
+    # This agent's own random part: under gta1's default --cache-scope session the id is also a cache
+    # boundary, which a bare hash of a screenshot (that another client may have too) would not be.
+    agent = "agent-" + secrets.token_hex(8)
     for step, instruction in enumerate(args.instructions, 1):
         path = screenshot(args)
         with open(path, "rb") as f:
-            session = "shot-" + hashlib.sha256(f.read()).hexdigest()[:16]
+            session = f"{agent}-shot-" + hashlib.sha256(f.read()).hexdigest()[:16]
         r = ground(args.base_url, path, [instruction], session=session)["results"][0]
         if r["x"] is None:
             print(f"step {step}: {instruction!r}: no point (answer {r['raw']!r}); stopping")

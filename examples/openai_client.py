@@ -14,6 +14,7 @@ import base64
 import math
 import os
 import re
+import secrets
 import sys
 
 from openai import OpenAI
@@ -71,7 +72,9 @@ if __name__ == "__main__":
         sys.exit(__doc__)
     base_url, image_path, instructions = sys.argv[1], sys.argv[2], sys.argv[3:]
     client = OpenAI(base_url=base_url, api_key=os.environ.get("GTA1_API_KEY", "EMPTY"))
+    # One session for this screenshot's instructions, with a random part (the id is also a cache boundary).
+    session = "shot-" + secrets.token_hex(8)
     for instruction in instructions:
-        answer, point = locate(client, image_path, instruction, session=os.path.basename(image_path))
+        answer, point = locate(client, image_path, instruction, session=session)
         where = f"({point[0]:.0f}, {point[1]:.0f})" if point else "no point"
         print(f"{instruction}: {where}  [answer {answer!r}]")

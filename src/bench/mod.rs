@@ -775,9 +775,11 @@ fn remote_sample(
     Ok((raw, pred))
 }
 
-/// A screenshot's session id (`shot-` and 16 hex digits of the SHA-256 of its bytes; of its path when it
-/// cannot be read, which its request then reports) and the endpoint of `n` that serves it.
-fn screenshot_session(image: &Path, n: usize) -> (String, usize) {
+/// A screenshot's session id (`run-<this run's random tag>-shot-` and 16 hex digits of the SHA-256 of its
+/// bytes; of its path when it cannot be read, which its request then reports) and the endpoint of `n` that
+/// serves it. The random tag keeps the id unguessable: under `--cache-scope session` the id is also a cache
+/// boundary, which a bare hash of a screenshot another client has would not be.
+fn screenshot_session(run: &str, image: &Path, n: usize) -> (String, usize) {
     use sha2::{Digest, Sha256};
     let digest: [u8; 32] = match std::fs::read(image) {
         Ok(bytes) => Sha256::digest(&bytes).into(),
@@ -785,7 +787,21 @@ fn screenshot_session(image: &Path, n: usize) -> (String, usize) {
     };
     let id = hex::encode(&digest[..8]);
     let slot = u64::from_be_bytes(digest[..8].try_into().expect("8 bytes")) % n.max(1) as u64;
-    (format!("shot-{id}"), slot as usize)
+    (format!("run-{run}-shot-{id}"), slot as usize)
+}
+
+/// 8 random hex digits for this run's session ids (the system's random source; the clock and pid where
+/// there is none).
+fn run_tag() -> String {
+    use std::io::Read;
+    let mut b = [0u8; 4];
+    let random = std::fs::File::open("/dev/urandom").and_then(|mut f| f.read_exact(&mut b));
+    if random.is_err() {
+        use sha2::{Digest, Sha256};
+        let seed = format!("{:?}{}", std::time::SystemTime::now(), std::process::id());
+        b.copy_from_slice(&Sha256::digest(seed.as_bytes())[..4]);
+    }
+    hex::encode(b)
 }
 
 /// The server's root URL from an `--endpoint` given either way (`http://host:8000` or OpenAI's base URL
@@ -831,11 +847,12 @@ fn run_remote(
     // 2nd..nth instructions find its vision encoding in that server's caches.
     let mut queues: Vec<Vec<(&Sample, String)>> = vec![Vec::new(); endpoints.len()];
     // A screenshot is read and hashed once, however many instructions it has.
+    let run = run_tag();
     let mut sessions: HashMap<&Path, (String, usize)> = HashMap::new();
     for s in todo {
         let (session, slot) = sessions
             .entry(s.image.as_path())
-            .or_insert_with(|| screenshot_session(&s.image, endpoints.len()))
+            .or_insert_with(|| screenshot_session(&run, &s.image, endpoints.len()))
             .clone();
         queues[slot].push((s, session));
     }

@@ -282,7 +282,7 @@ async fn session_and_drain(
         if id.is_empty() || id.len() > MAX_SESSION_ID || !printable {
             let resp = ApiError::bad_request(format!(
                 "the {SESSION_HEADER} header must be 1 to {MAX_SESSION_ID} printable ASCII characters without \
-                 spaces (got {} bytes); send a short id, e.g. a hash of the screenshot",
+                 spaces (got {} bytes); send a short id, e.g. your agent's random id and a hash of the screenshot",
                 id.len()
             ))
             .into_response();
