@@ -739,9 +739,48 @@ fn shipped(kind: Kind) {
          {BUSY} slow requests answered {busy:?}, the 12 other sessions' {refused} refused",
         guesses[1]
     );
+    // A client that drips its request headers is cut off at the gateway's header deadline (30 s in both
+    // configs: Envoy's request_headers_timeout, HAProxy's timeout http-request), not held open.
+    let held = slow_headers_held_for(&gw.base);
+    assert!(
+        (Duration::from_secs(25)..Duration::from_secs(40)).contains(&held),
+        "{kind:?}: a slow-header client was held {held:?}"
+    );
+    eprintln!("{kind:?}: a client dripping its headers was cut off after {held:.1?}");
     drop(gw);
     drop(replicas);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// How long `base` keeps a connection whose request headers arrive one line a second (at most 45 s).
+fn slow_headers_held_for(base: &str) -> Duration {
+    use std::io::{Read, Write};
+    let mut c = std::net::TcpStream::connect(base.trim_start_matches("http://")).unwrap();
+    c.set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
+    let t = Instant::now();
+    let _ = c.write_all(b"GET /v1/models HTTP/1.1\r\nhost: 127.0.0.1\r\n");
+    let mut last = Instant::now();
+    let mut buf = [0u8; 1024];
+    while t.elapsed() < Duration::from_secs(45) {
+        match c.read(&mut buf) {
+            // The gateway answered (408) or closed: the connection is done.
+            Ok(_) => return t.elapsed(),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) => {}
+            Err(_) => return t.elapsed(),
+        }
+        if last.elapsed() >= Duration::from_secs(1) {
+            last = Instant::now();
+            if c.write_all(b"x-drip: 1\r\n").is_err() {
+                return t.elapsed();
+            }
+        }
+    }
+    t.elapsed()
 }
 
 #[test]
