@@ -4,7 +4,7 @@
 mod common;
 
 use common::fixtures;
-use common::server::{data_url, gta1_request, image_a, metric, noise_png, scrape, Server};
+use common::server::{data_url, gta1_request, image_a, metric, noise_png, scrape, x_cache, Server};
 use serde_json::{json, Value};
 use std::time::{Duration, Instant};
 
@@ -158,15 +158,8 @@ fn vllm_metrics_follow_the_model_server_protocol() {
 
 /// `x-cache` of a response, as (images_cached, images_encoded).
 fn cache_use(resp: &ureq::Response) -> (u64, u64) {
-    let h = resp.header("x-cache").expect("x-cache header");
-    let field = |k: &str| -> u64 {
-        h.split(';')
-            .map(str::trim)
-            .find_map(|p| p.strip_prefix(k))
-            .and_then(|v| v.parse().ok())
-            .unwrap()
-    };
-    (field("images_cached="), field("images_encoded="))
+    let (cached, encoded, _) = x_cache(resp.header("x-cache").expect("x-cache header"));
+    (cached, encoded)
 }
 
 fn post(s: &Server, path: &str, body: &Value, headers: &[(&str, &str)]) -> ureq::Response {

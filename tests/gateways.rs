@@ -13,7 +13,7 @@
 mod common;
 
 use common::free_port;
-use common::server::{data_url, gta1_request, noise_png, Server};
+use common::server::{data_url, gta1_request, noise_png, x_cache, Server};
 use serde_json::json;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
@@ -278,9 +278,7 @@ fn start_round(
                                 upstream: r
                                     .header("x-gta1-upstream")
                                     .and_then(|u| u.rsplit(':').next()?.parse().ok()),
-                                cached: r
-                                    .header("x-cache")
-                                    .is_some_and(|c| c.contains("images_cached=1")),
+                                cached: r.header("x-cache").is_some_and(|c| x_cache(c).0 == 1),
                                 error: None,
                             },
                             Err(e) => Outcome {
@@ -646,15 +644,11 @@ fn shipped(kind: Kind) {
     let code = |d: u32| format!("the field with the one-time code 51{d}");
     let (st, _) = ground("victim", "victim-1", &code(3));
     assert_eq!(st, 200);
-    let guesses: Vec<String> = (0..10)
+    let guesses: Vec<u64> = (0..10)
         .map(|d| {
             let (st, cache) = ground("attacker", "victim-1", &code(d));
             assert_eq!(st, 200, "{kind:?}");
-            cache
-                .split("prefix_tokens=")
-                .nth(1)
-                .unwrap_or("")
-                .to_string()
+            x_cache(&cache).2
         })
         .collect();
     assert!(
@@ -668,7 +662,7 @@ fn shipped(kind: Kind) {
     let (st, cache) = ground("victim", "victim-1", "the Save button");
     assert_eq!(st, 200);
     assert!(
-        cache.contains("images_cached=1"),
+        x_cache(&cache).0 == 1,
         "{kind:?}: the victim's own cache: {cache}"
     );
 

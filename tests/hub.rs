@@ -30,16 +30,7 @@ fn fake_hub_gated(
     dir: &Path,
     gate: std::sync::Arc<std::sync::atomic::AtomicBool>,
 ) -> (String, std::sync::Arc<std::sync::atomic::AtomicUsize>) {
-    let files: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap())
-        .map(|e| {
-            (
-                e.file_name().into_string().unwrap(),
-                std::fs::read(e.path()).unwrap(),
-            )
-        })
-        .collect();
+    let files = repo_files(dir);
     let listener = TcpListener::bind("127.0.0.1:0").unwrap();
     let endpoint = format!("http://{}", listener.local_addr().unwrap());
     let count = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
@@ -85,23 +76,36 @@ fn fake_hub_gated(
     (endpoint, count)
 }
 
-fn ground(endpoint: &str, home: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_gta1"))
-        .args([
-            "ground",
-            "--model",
-            "o/tiny",
-            "--profile",
-            "gta1-7b",
-            "--max-new-tokens",
-            "8",
-        ])
+/// The files of a checkpoint folder, by name: what the fake hubs serve.
+fn repo_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .map(|e| {
+            (
+                e.file_name().into_string().unwrap(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect()
+}
+
+/// `gta1 ground --model o/tiny` on image_a from the hub at `endpoint` into `home` (no token).
+fn ground_command(endpoint: &str, home: &Path, instruction: &str) -> Command {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_gta1"));
+    cmd.args(["ground", "--model", "o/tiny", "--profile", "gta1-7b"])
         .arg("--image")
         .arg(fixtures().join("image_a.png"))
-        .arg("click the save button")
+        .arg(instruction)
         .env("HF_ENDPOINT", endpoint)
         .env("HF_HOME", home)
-        .env_remove("HF_TOKEN")
+        .env_remove("HF_TOKEN");
+    cmd
+}
+
+fn ground(endpoint: &str, home: &Path) -> std::process::Output {
+    ground_command(endpoint, home, "click the save button")
+        .args(["--max-new-tokens", "8"])
         .env("RUST_LOG", "warn")
         .output()
         .unwrap()
@@ -243,16 +247,8 @@ fn every_hub_stall_ends_the_cli_in_bounded_time() {
                 ));
                 let _ = std::fs::remove_dir_all(&home);
                 let endpoint = stalled(stall, on_listing);
-                let mut cmd = Command::new(env!("CARGO_BIN_EXE_gta1"));
-                cmd.args(["ground", "--model", "o/tiny", "--profile", "gta1-7b"])
-                    .arg("--image")
-                    .arg(fixtures().join("image_a.png"))
-                    .arg("click")
-                    .env("HF_ENDPOINT", &endpoint)
-                    .env("HF_HOME", &home)
-                    .env_remove("HF_TOKEN")
-                    .env_remove("GTA1_HUB_TIMEOUT")
-                    .env("RUST_LOG", "warn");
+                let mut cmd = ground_command(&endpoint, &home, "click");
+                cmd.env_remove("GTA1_HUB_TIMEOUT").env("RUST_LOG", "warn");
                 if let Some(t) = timeout {
                     cmd.env("GTA1_HUB_TIMEOUT", t);
                 }
@@ -369,14 +365,7 @@ fn walk(d: &Path) -> Vec<String> {
 /// Serves `dir` as `o/tiny` like [`fake_hub`], but drips `model.safetensors` a byte every 50 ms: a download
 /// that is in progress for as long as a test needs.
 fn dripping_hub(dir: &Path) -> String {
-    let files: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap())
-        .map(|e| {
-            let n = e.file_name().into_string().unwrap();
-            (n, std::fs::read(e.path()).unwrap())
-        })
-        .collect();
+    let files = repo_files(dir);
     let listener = TcpListener::bind("127.0.0.1:0").unwrap();
     let endpoint = format!("http://{}", listener.local_addr().unwrap());
     std::thread::spawn(move || {
@@ -553,14 +542,7 @@ fn a_download_without_a_terminal_logs_its_progress() {
     let endpoint = dripping_hub(&fixtures().join("tiny-scripted"));
     let home = std::env::temp_dir().join(format!("gta1-hub-progress-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&home);
-    let mut child = Command::new(env!("CARGO_BIN_EXE_gta1"))
-        .args(["ground", "--model", "o/tiny", "--profile", "gta1-7b"])
-        .arg("--image")
-        .arg(fixtures().join("image_a.png"))
-        .arg("click")
-        .env("HF_ENDPOINT", &endpoint)
-        .env("HF_HOME", &home)
-        .env_remove("HF_TOKEN")
+    let mut child = ground_command(&endpoint, &home, "click")
         .env_remove("RUST_LOG")
         .stderr(std::process::Stdio::piped())
         .spawn()

@@ -27,20 +27,7 @@ fn post(
         Err(ureq::Error::Status(_, r)) => r,
         Err(e) => panic!("{path}: {e}"),
     };
-    let cache = resp.header("x-cache").map(|h| {
-        let field = |k: &str| -> u64 {
-            h.split(';')
-                .map(str::trim)
-                .find_map(|p| p.strip_prefix(k))
-                .and_then(|v| v.parse().ok())
-                .unwrap()
-        };
-        (
-            field("images_cached="),
-            field("images_encoded="),
-            field("prefix_tokens="),
-        )
-    });
+    let cache = resp.header("x-cache").map(x_cache);
     let status = resp.status();
     let text = resp.into_string().unwrap();
     (

@@ -81,40 +81,62 @@ const MAX_CACHE_SALT: usize = 1024;
 pub const MAX_STOP_STRINGS: usize = 16;
 pub const MAX_STOP_BYTES: usize = 256;
 
-/// The cache domain of a request: its tenant (API key), its `cache_salt` and, under
-/// [`CacheScope::Session`], its `x-session-id` (a private domain when it sends none).
-fn cache_domain(
-    cfg: &ServerConfig,
-    tenant: Option<&Tenant>,
-    headers: &HeaderMap,
-    salt: Option<&str>,
-) -> Result<crate::pipeline::CacheDomain, ApiError> {
-    use crate::pipeline::CacheDomain;
-    if let Some(salt) = salt {
-        if salt.is_empty() || salt.len() > MAX_CACHE_SALT {
-            return Err(ApiError::bad_request(format!(
-                "cache_salt must be 1 to {MAX_CACHE_SALT} bytes (got {}); leave it out to use the key's and \
-                 session's caches",
-                salt.len()
-            ))
-            .param("cache_salt"));
+/// Who sent a request, as far as the caches care: the tenant [`auth`] found and the `x-session-id` header
+/// (already checked by [`session_and_drain`]). An extractor, so that every API handler takes it the same way.
+pub struct Caller {
+    tenant: Option<Tenant>,
+    session: Option<header::HeaderValue>,
+}
+
+impl<S: Send + Sync> axum::extract::FromRequestParts<S> for Caller {
+    type Rejection = std::convert::Infallible;
+
+    async fn from_request_parts(
+        parts: &mut axum::http::request::Parts,
+        _: &S,
+    ) -> Result<Self, Self::Rejection> {
+        Ok(Caller {
+            tenant: parts.extensions.get::<Tenant>().copied(),
+            session: parts.headers.get(SESSION_HEADER).cloned(),
+        })
+    }
+}
+
+impl Caller {
+    /// The cache domain of the request: its tenant (API key), its `cache_salt` and, under
+    /// [`CacheScope::Session`], its `x-session-id` (a private domain when it sends none).
+    fn cache_domain(
+        &self,
+        cfg: &ServerConfig,
+        salt: Option<&str>,
+    ) -> Result<crate::pipeline::CacheDomain, ApiError> {
+        use crate::pipeline::CacheDomain;
+        if let Some(salt) = salt {
+            if salt.is_empty() || salt.len() > MAX_CACHE_SALT {
+                return Err(ApiError::bad_request(format!(
+                    "cache_salt must be 1 to {MAX_CACHE_SALT} bytes (got {}); leave it out to use the key's \
+                     and session's caches",
+                    salt.len()
+                ))
+                .param("cache_salt"));
+            }
         }
+        let session = self.session.as_ref().map(|v| v.as_bytes());
+        if cfg.cache_scope == CacheScope::Session && session.is_none() {
+            return Ok(CacheDomain::private());
+        }
+        let mut parts: Vec<(&str, &[u8])> = Vec::new();
+        if let Some(t) = &self.tenant {
+            parts.push(("tenant", &t.0));
+        }
+        if let Some(salt) = salt {
+            parts.push(("salt", salt.as_bytes()));
+        }
+        if cfg.cache_scope == CacheScope::Session {
+            parts.extend(session.map(|id| ("session", id)));
+        }
+        Ok(CacheDomain::of(&parts))
     }
-    let session = headers.get(SESSION_HEADER).map(|v| v.as_bytes());
-    if cfg.cache_scope == CacheScope::Session && session.is_none() {
-        return Ok(CacheDomain::private());
-    }
-    let mut parts: Vec<(&str, &[u8])> = Vec::new();
-    if let Some(t) = tenant {
-        parts.push(("tenant", &t.0));
-    }
-    if let Some(salt) = salt {
-        parts.push(("salt", salt.as_bytes()));
-    }
-    if cfg.cache_scope == CacheScope::Session {
-        parts.extend(session.map(|id| ("session", id)));
-    }
-    Ok(CacheDomain::of(&parts))
 }
 
 /// The smallest pixel budget that still gives one visual token (a 28×28 tile, spec §1).
@@ -679,11 +701,10 @@ async fn collect(
 
 async fn chat_completions(
     State(s): State<AppState>,
-    tenant: Option<axum::Extension<Tenant>>,
-    headers: HeaderMap,
+    caller: Caller,
     body: Result<Bytes, BytesRejection>,
 ) -> Response {
-    match chat_inner(s, tenant.map(|t| t.0), headers, body).await {
+    match chat_inner(s, caller, body).await {
         Ok(r) => r,
         Err(e) => e.into_response(),
     }
@@ -691,12 +712,11 @@ async fn chat_completions(
 
 async fn chat_inner(
     s: AppState,
-    tenant: Option<Tenant>,
-    headers: HeaderMap,
+    caller: Caller,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Response, ApiError> {
     let req: ChatRequest = parse_body(body)?;
-    let cache_domain = cache_domain(&s.cfg, tenant.as_ref(), &headers, req.cache_salt.as_deref())?;
+    let cache_domain = caller.cache_domain(&s.cfg, req.cache_salt.as_deref())?;
     let stop = req.stop.map(|s| s.into_vec()).unwrap_or_default();
     if stop.len() > MAX_STOP_STRINGS || stop.iter().any(|s| s.len() > MAX_STOP_BYTES) {
         return Err(ApiError::bad_request(format!(
@@ -981,15 +1001,12 @@ where
 
 async fn call_llm(
     State(s): State<AppState>,
-    tenant: Option<axum::Extension<Tenant>>,
-    headers: HeaderMap,
+    caller: Caller,
     body: Result<Bytes, BytesRejection>,
 ) -> Response {
     let r: Result<Response, ApiError> = async {
         let req: CallLlmRequest = parse_body(body)?;
-        let tenant = tenant.map(|t| t.0);
-        let cache_domain =
-            cache_domain(&s.cfg, tenant.as_ref(), &headers, req.cache_salt.as_deref())?;
+        let cache_domain = caller.cache_domain(&s.cfg, req.cache_salt.as_deref())?;
         let (messages, refs) = openai::to_messages(&req.messages)?;
         let params = sampling(
             &s.cfg,
@@ -1031,14 +1048,12 @@ async fn call_llm(
 
 async fn ground(
     State(s): State<AppState>,
-    tenant: Option<axum::Extension<Tenant>>,
-    headers: HeaderMap,
+    caller: Caller,
     body: Result<Bytes, BytesRejection>,
 ) -> Response {
     let r: Result<Response, ApiError> = async {
         let req: GroundRequest = parse_body(body)?;
-        let tenant = tenant.map(|t| t.0);
-        let cache_domain = cache_domain(&s.cfg, tenant.as_ref(), &headers, req.cache_salt.as_deref())?;
+        let cache_domain = caller.cache_domain(&s.cfg, req.cache_salt.as_deref())?;
         let mut instructions = req.instructions.unwrap_or_default();
         if let Some(i) = req.instruction {
             instructions.insert(0, i);

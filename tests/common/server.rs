@@ -196,3 +196,21 @@ pub fn metric(s: &Server, name: &str) -> f64 {
         .and_then(|v| v.parse().ok())
         .unwrap_or(0.0)
 }
+
+/// What an `x-cache` response header says the caches served the request: (images_cached, images_encoded,
+/// prefix_tokens).
+pub fn x_cache(header: &str) -> (u64, u64, u64) {
+    let field = |k: &str| -> u64 {
+        header
+            .split(';')
+            .map(str::trim)
+            .find_map(|p| p.strip_prefix(k))
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("no {k} in x-cache: {header:?}"))
+    };
+    (
+        field("images_cached="),
+        field("images_encoded="),
+        field("prefix_tokens="),
+    )
+}
