@@ -16,6 +16,7 @@ pub mod model;
 pub mod pipeline;
 pub mod preprocess;
 pub mod prompt;
+pub mod screen;
 pub mod server;
 
 pub use error::{Error, Result};

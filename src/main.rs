@@ -35,6 +35,51 @@ enum Command {
     Serve(Box<ServeArgs>),
     /// Score a model on ScreenSpot v1/v2/Pro or OSWorld-G.
     Bench(Box<BenchArgs>),
+    /// Serve the grounding tools to an MCP host (Claude Code, Cursor, ...) over stdio (docs/mcp.md).
+    Mcp(Box<McpArgs>),
+}
+
+#[derive(Args)]
+struct McpArgs {
+    /// Checkpoint directory or Hugging Face hub id.
+    #[arg(long, env = "GTA1_MODEL", default_value = DEFAULT_MODEL)]
+    model: String,
+    /// Hub revision (branch, tag or commit) when --model is a hub id.
+    #[arg(long, env = "GTA1_REVISION")]
+    revision: Option<String>,
+    /// Profile name or path; detected from the model when omitted.
+    #[arg(long, env = "GTA1_PROFILE")]
+    profile: Option<String>,
+    #[command(flatten)]
+    compute: ComputeArgs,
+    /// Tool calls grounded at once (queued + running); beyond it a call answers "busy".
+    #[arg(long, env = "GTA1_MAX_CONCURRENT_REQUESTS", default_value_t = 16, value_parser = within::<1, 65_536>)]
+    max_concurrent_requests: usize,
+    /// Largest decoded image in pixels, checked from the header before decoding.
+    #[arg(long, env = "GTA1_MAX_IMAGE_PIXELS", default_value_t = 100_000_000, value_parser = within_u64::<1, { 1 << 32 }>)]
+    max_image_pixels: u64,
+    /// Largest screenshot in bytes (a file, URL or data URL).
+    #[arg(long, env = "GTA1_MAX_TOTAL_IMAGE_BYTES", default_value_t = 64 * 1024 * 1024, value_parser = within::<1, { 1 << 34 }>)]
+    max_total_image_bytes: usize,
+    /// Largest `max_pixels` a call may ask for; default: the larger of the profile's max_pixels and
+    /// Qwen2.5-VL's 12,845,056.
+    #[arg(long, env = "GTA1_MAX_PIXELS_LIMIT", value_parser = pixels)]
+    max_pixels_limit: Option<usize>,
+    /// Seconds (decimals allowed) one tool call may take, image download included.
+    #[arg(long, env = "GTA1_REQUEST_TIMEOUT", default_value_t = 600.0)]
+    request_timeout: f64,
+    /// Allow http(s) image URLs (private addresses are refused unless --allow-private-image-hosts).
+    #[arg(long, env = "GTA1_ALLOW_REMOTE_IMAGES")]
+    allow_remote_images: bool,
+    /// With --allow-remote-images, also fetch from private, loopback and link-local addresses.
+    #[arg(long, env = "GTA1_ALLOW_PRIVATE_IMAGE_HOSTS")]
+    allow_private_image_hosts: bool,
+    /// Vision encodings of recent screenshots kept for reuse (0 disables).
+    #[arg(long, env = "GTA1_IMAGE_CACHE_SIZE", default_value_t = 16, value_parser = within::<0, 65_536>)]
+    image_cache_size: usize,
+    /// Megabytes of prompt-prefix keys/values kept for reuse (0 disables).
+    #[arg(long, env = "GTA1_PREFIX_CACHE_MB", default_value_t = 1024, value_parser = within::<0, { 1 << 22 }>)]
+    prefix_cache_mb: usize,
 }
 
 #[derive(Args)]
@@ -152,6 +197,10 @@ struct ServeArgs {
     /// Serve /metrics without the API key (for a scraper that cannot send one).
     #[arg(long, env = "GTA1_PUBLIC_METRICS")]
     public_metrics: bool,
+    /// Let the MCP tools on /mcp capture this machine's screen (`screen: true`) for any caller that passes
+    /// the key; off by default, since an HTTP caller's screen is not this machine's.
+    #[arg(long, env = "GTA1_ALLOW_SCREEN_CAPTURE")]
+    allow_screen_capture: bool,
     /// Requests admitted at once (queued + running); beyond it the server answers 429.
     #[arg(long, env = "GTA1_MAX_CONCURRENT_REQUESTS", default_value_t = 16, value_parser = within::<1, 65_536>)]
     max_concurrent_requests: usize,
@@ -234,8 +283,11 @@ struct GroundArgs {
     #[arg(long, env = "GTA1_REVISION")]
     revision: Option<String>,
     /// Screenshot file (PNG, JPEG, WebP), or - for standard input.
+    #[arg(long, required_unless_present = "screen", conflicts_with = "screen")]
+    image: Option<String>,
+    /// Capture the screen (the X11 display DISPLAY names) instead of --image; the point is in its pixels.
     #[arg(long)]
-    image: String,
+    screen: bool,
     /// Profile name (see `gta1 models`) or path to a profile .toml; detected from the model when omitted.
     #[arg(long, env = "GTA1_PROFILE")]
     profile: Option<String>,
@@ -377,6 +429,13 @@ fn main() -> ExitCode {
             }
         },
         Command::Serve(args) => match serve(*args) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err((code, msg)) => {
+                eprintln!("error: {msg}");
+                ExitCode::from(code)
+            }
+        },
+        Command::Mcp(args) => match mcp(*args) {
             Ok(()) => ExitCode::SUCCESS,
             Err((code, msg)) => {
                 eprintln!("error: {msg}");
@@ -602,6 +661,7 @@ fn serve(args: ServeArgs) -> CliResult<()> {
         ui: !args.no_ui && ui_from_env()?,
         allowed_hosts,
         public_metrics: args.public_metrics,
+        allow_screen_capture: args.allow_screen_capture,
         media: MediaPolicy {
             allow_remote: args.allow_remote_images,
             allow_private_hosts: args.allow_private_image_hosts,
@@ -642,6 +702,96 @@ fn serve(args: ServeArgs) -> CliResult<()> {
             ServeError::Io(e) => (EXIT_FAILURE, e.to_string()),
         })?;
     tracing::info!("shut down cleanly");
+    Ok(())
+}
+
+/// `gta1 mcp`: the MCP tools on stdio. The protocol owns stdout; every log line goes to stderr. The
+/// handshake is answered at once and the model loads beside it (a host gives a server seconds to start);
+/// tool calls wait for the load, or answer why it failed.
+fn mcp(args: McpArgs) -> CliResult<()> {
+    use gta1::engine::Engine;
+    use gta1::server::mcp::{GroundTools, Transport};
+    use gta1::server::{media::MediaPolicy, AppState, CacheScope, Lifecycle, ServerConfig};
+    use rmcp::ServiceExt;
+    let compute = args.compute.resolve()?;
+    let profile = pick_profile(args.profile.as_deref(), &args.model)?;
+    let max_pixels_limit = args
+        .max_pixels_limit
+        .unwrap_or(profile.max_pixels.max(12_845_056));
+    let cfg = ServerConfig {
+        api_keys: vec![],
+        cache_scope: CacheScope::Shared,
+        max_body_bytes: args.max_total_image_bytes,
+        max_new_tokens_limit: None,
+        default_max_tokens: 100,
+        request_timeout: seconds("--request-timeout", args.request_timeout)?,
+        body_read_timeout: std::time::Duration::from_secs(60),
+        max_images_per_request: 1,
+        max_total_image_bytes: args.max_total_image_bytes,
+        max_pixels_limit,
+        media: MediaPolicy {
+            allow_remote: args.allow_remote_images,
+            allow_private_hosts: args.allow_private_image_hosts,
+            allowed_local_dir: None,
+            max_bytes: args.max_total_image_bytes,
+            fetch_timeout: std::time::Duration::from_secs(30),
+        },
+        ui: false,
+        allowed_hosts: gta1::server::guard::HostPolicy::from_flags(&[]).map_err(usage)?,
+        public_metrics: false,
+        allow_screen_capture: true,
+    };
+    let caches = CacheConfig {
+        image_entries: args.image_cache_size,
+        prefix_bytes: args.prefix_cache_mb.saturating_mul(1 << 20),
+    };
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| (EXIT_FAILURE, e.to_string()))?;
+    let (loaded, loading) = tokio::sync::watch::channel(None);
+    let server = runtime.spawn(async move {
+        let service = GroundTools::loading(loading, Transport::Stdio)
+            .serve(rmcp::transport::stdio())
+            .await
+            .map_err(|e| (EXIT_FAILURE, format!("MCP handshake on stdio failed: {e}")))?;
+        service
+            .waiting()
+            .await
+            .map_err(|e| (EXIT_FAILURE, format!("MCP server stopped: {e}")))?;
+        Ok::<(), (u8, String)>(())
+    });
+    // Loaded on this thread, which lives as long as the process: the prompt sandbox's child process follows
+    // the thread that forked it.
+    let load = || -> CliResult<Engine> {
+        let dir = resolve_model(&args.model, args.revision.as_deref()).map_err(classify)?;
+        tracing::info!(model = %dir.display(), profile = %profile.name, "loading");
+        let mut grounder = Grounder::load(&dir, profile, &compute, caches).map_err(classify)?;
+        grounder.pipeline.processor.max_decoded_pixels = args.max_image_pixels;
+        Ok(Engine::start(
+            grounder,
+            args.max_concurrent_requests,
+            &args.model,
+        ))
+    };
+    let state = load()
+        .map(|engine| AppState {
+            engine,
+            cfg: std::sync::Arc::new(cfg),
+            life: std::sync::Arc::new(Lifecycle::default()),
+        })
+        .map_err(|(_, msg)| {
+            tracing::error!("the model did not load: {msg}");
+            format!("the model did not load: {msg}; fix the gta1 mcp command in the host's configuration")
+        });
+    if state.is_ok() {
+        tracing::info!("model loaded; tools ready");
+    }
+    let _ = loaded.send(Some(state));
+    runtime
+        .block_on(server)
+        .map_err(|e| (EXIT_FAILURE, format!("MCP server failed: {e}")))??;
+    runtime.shutdown_timeout(std::time::Duration::from_secs(5));
     Ok(())
 }
 
@@ -713,15 +863,18 @@ fn ground(args: GroundArgs) -> CliResult<u8> {
             "no instruction given: pass it as the last argument, e.g. \"click the Save button\"",
         ));
     }
-    let bytes = if args.image == "-" {
-        let mut b = Vec::new();
-        std::io::stdin()
-            .read_to_end(&mut b)
-            .map_err(|e| usage(format!("cannot read the image from stdin: {e}")))?;
-        b
-    } else {
-        std::fs::read(&args.image)
-            .map_err(|e| usage(format!("cannot read image {}: {e}", args.image)))?
+    let bytes = match args.image.as_deref() {
+        None => gta1::screen::capture().map_err(usage)?.png,
+        Some("-") => {
+            let mut b = Vec::new();
+            std::io::stdin()
+                .read_to_end(&mut b)
+                .map_err(|e| usage(format!("cannot read the image from stdin: {e}")))?;
+            b
+        }
+        Some(path) => {
+            std::fs::read(path).map_err(|e| usage(format!("cannot read image {path}: {e}")))?
+        }
     };
     let compute = args.compute.resolve()?;
     let profile = match &args.profile {

@@ -8,6 +8,26 @@ use std::path::Path;
 /// Writes the screenshot with each point marked by a crosshair and a circle: a dark outline under a bright
 /// red stroke, visible on light and dark UIs.
 pub fn draw(screenshot: &[u8], points: &[Point], out: &Path) -> Result<()> {
+    marked(screenshot, points)?
+        .save(out)
+        .map_err(|e| Error::Image(format!("cannot write {}: {e}", out.display())))
+}
+
+/// The marked screenshot as a PNG at most `max_width` pixels wide (scaled down with its aspect kept), for
+/// an answer that carries the picture (the MCP `ground_annotated` tool: hosts cap a tool's output).
+pub fn marked_png(screenshot: &[u8], points: &[Point], max_width: u32) -> Result<Vec<u8>> {
+    let mut img = marked(screenshot, points)?;
+    if img.width() > max_width {
+        let h = ((img.height() as u64 * max_width as u64) / img.width() as u64).max(1) as u32;
+        img = image::imageops::resize(&img, max_width, h, image::imageops::FilterType::Triangle);
+    }
+    let mut out = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png)
+        .map_err(|e| Error::Image(format!("cannot encode the marked screenshot: {e}")))?;
+    Ok(out)
+}
+
+fn marked(screenshot: &[u8], points: &[Point]) -> Result<image::RgbImage> {
     // Decoded as the model saw it (upright), so the points land where the model meant.
     let rgb =
         crate::preprocess::decode_rgb(screenshot, crate::preprocess::DEFAULT_MAX_DECODED_PIXELS)?;
@@ -44,6 +64,5 @@ pub fn draw(screenshot: &[u8], points: &[Point], out: &Path) -> Result<()> {
             }
         }
     }
-    img.save(out)
-        .map_err(|e| Error::Image(format!("cannot write {}: {e}", out.display())))
+    Ok(img)
 }

@@ -4,6 +4,7 @@
 pub mod error;
 pub mod guard;
 pub mod listen;
+pub mod mcp;
 pub mod media;
 pub mod openai;
 pub mod ui;
@@ -57,6 +58,8 @@ pub struct ServerConfig {
     pub allowed_hosts: guard::HostPolicy,
     /// `/metrics` without the API key (`--public-metrics`); by default it follows `--api-key`.
     pub public_metrics: bool,
+    /// The MCP tools may capture this machine's screen for an HTTP caller (`--allow-screen-capture`).
+    pub allow_screen_capture: bool,
 }
 
 /// Who shares cache entries within one API key and `cache_salt` (docs/security.md).
@@ -95,14 +98,19 @@ impl<S: Send + Sync> axum::extract::FromRequestParts<S> for Caller {
         parts: &mut axum::http::request::Parts,
         _: &S,
     ) -> Result<Self, Self::Rejection> {
-        Ok(Caller {
-            tenant: parts.extensions.get::<Tenant>().copied(),
-            session: parts.headers.get(SESSION_HEADER).cloned(),
-        })
+        Ok(Caller::of_parts(parts))
     }
 }
 
 impl Caller {
+    /// Read from a request's head (also by the MCP tools, which get it from rmcp).
+    fn of_parts(parts: &axum::http::request::Parts) -> Self {
+        Caller {
+            tenant: parts.extensions.get::<Tenant>().copied(),
+            session: parts.headers.get(SESSION_HEADER).cloned(),
+        }
+    }
+
     /// The cache domain of the request: its tenant (API key), its `cache_salt` and, under
     /// [`CacheScope::Session`], its `x-session-id` (a private domain when it sends none).
     fn cache_domain(
@@ -191,6 +199,10 @@ pub fn router(state: AppState) -> Router {
         .route_layer(middleware::from_fn_with_state(state.clone(), read_body))
         .route_layer(middleware::from_fn_with_state(state.clone(), json_only))
         .route_layer(middleware::from_fn_with_state(state.clone(), auth));
+    // MCP over streamable HTTP: behind the key like the API; rmcp reads and bounds the body itself.
+    let mcp = Router::new()
+        .route_service("/mcp", mcp::http_service(state.clone()))
+        .route_layer(middleware::from_fn_with_state(state.clone(), auth));
     let mut metrics_route = Router::new().route("/metrics", get(metrics));
     if !state.cfg.public_metrics {
         metrics_route =
@@ -203,6 +215,7 @@ pub fn router(state: AppState) -> Router {
     };
     Router::new()
         .merge(api)
+        .merge(mcp)
         .merge(pages)
         .merge(metrics_route)
         .route("/health", get(health))
@@ -1058,71 +1071,153 @@ async fn ground(
         if let Some(i) = req.instruction {
             instructions.insert(0, i);
         }
-        if instructions.is_empty() || instructions.iter().any(|i| i.trim().is_empty()) {
-            return Err(ApiError::bad_request("give a non-empty `instruction` (or `instructions`)").param("instruction"));
-        }
-        if instructions.len() > 64 {
-            return Err(ApiError::bad_request("at most 64 instructions per request").param("instructions"));
-        }
-        if let Some(n) = req.max_new_tokens {
-            check_max_tokens(&s.cfg, n, "max_new_tokens")?;
-        }
-        let (admission, deadline, mut images) =
-            admit_with_images(&s, vec![req.image], req.max_pixels).await?;
-        let image = images.remove(0);
-        let opts = GroundOptions {
-            max_pixels: req.max_pixels,
-            max_new_tokens: req.max_new_tokens,
+        let answer = ground_answer(
+            &s,
+            Screenshot::Ref(req.image),
+            instructions,
+            req.max_pixels,
+            req.max_new_tokens,
             cache_domain,
-            ..Default::default()
-        };
-        let rx = s.engine.ground(admission, GroundJob { image, instructions, opts })?;
-        // At the deadline the receiver is dropped, which stops the job at its next layer or token.
-        let out = tokio::time::timeout_at(deadline, rx)
-            .await
-            .map_err(|_| timed_out(&s.cfg))?
-            .map_err(|_| ApiError::from(EngineError::Unavailable))?;
-        let (sizes, results) = out.map_err(ApiError::from)?;
-        let items: Vec<_> = results
-            .iter()
-            .map(|r| {
-                json!({
-                    "instruction": r.instruction,
-                    "x": r.point.map(|p| p.native.x), "y": r.point.map(|p| p.native.y),
-                    "point_resized": r.point.map(|p| json!({"x": p.resized.x, "y": p.resized.y})),
-                    "parsed": r.parsed.map(|p| json!({"x": p.x, "y": p.y})),
-                    "raw": r.raw,
-                    "confidence": r.confidence,
-                    "error": if r.point.is_none() { Some("the answer contains no point") } else { None },
-                    "timings_ms": r.timings,
-                })
-            })
-            .collect();
-        let mut resp = Json(json!({
-            "profile": s.engine.profile_name.to_string(),
-            "resized": sizes.resized,
-            "original": sizes.original,
-            "results": items,
-        }))
-        .into_response();
-        screenshot_keys(&mut resp, &[sizes.key]);
-        // The time and cache use of all its instructions together.
-        let mut sum = crate::pipeline::Timings { queue: sizes.queue_ms, ..Default::default() };
-        for r in &results {
-            let t = &r.timings;
-            sum.preprocess += t.preprocess;
-            sum.vision += t.vision;
-            sum.prefill += t.prefill;
-            sum.decode += t.decode;
-            sum.cache.images_cached += t.cache.images_cached;
-            sum.cache.images_encoded += t.cache.images_encoded;
-            sum.cache.prefix_tokens += t.cache.prefix_tokens;
-        }
-        timing_headers(&mut resp, &sum);
+        )
+        .await?;
+        let mut resp = Json(&answer.body).into_response();
+        screenshot_keys(&mut resp, &[answer.key]);
+        timing_headers(&mut resp, &answer.timings);
         Ok(resp)
     }
     .await;
     r.unwrap_or_else(|e| e.into_response())
+}
+
+/// Where a grounding request's screenshot comes from.
+pub enum Screenshot {
+    /// A reference the media policy resolves: a data URL or base64, an http(s) URL, an allowed local path.
+    Ref(String),
+    /// Bytes already in hand (a screen capture, a file the MCP stdio server read).
+    Bytes(Vec<u8>),
+}
+
+/// Instructions in one grounding request (400 beyond).
+pub const MAX_INSTRUCTIONS: usize = 64;
+
+/// A grounding answer with what the HTTP layer reports beside it.
+pub struct GroundAnswer {
+    pub body: openai::GroundResponse,
+    /// The screenshot's image-cache key.
+    pub key: [u8; 32],
+    /// The time and cache use of all its instructions together.
+    pub timings: crate::pipeline::Timings,
+}
+
+/// Grounds instructions on one screenshot the way `/v1/ground` does (the limits, a place in the queue, the
+/// image fetched within the deadline, the job cancelled at it): the endpoint and the MCP tools both call it.
+pub async fn ground_answer(
+    s: &AppState,
+    image: Screenshot,
+    instructions: Vec<String>,
+    max_pixels: Option<usize>,
+    max_new_tokens: Option<usize>,
+    cache_domain: crate::pipeline::CacheDomain,
+) -> Result<GroundAnswer, ApiError> {
+    if instructions.is_empty() || instructions.iter().any(|i| i.trim().is_empty()) {
+        return Err(
+            ApiError::bad_request("give a non-empty `instruction` (or `instructions`)")
+                .param("instruction"),
+        );
+    }
+    if instructions.len() > MAX_INSTRUCTIONS {
+        return Err(ApiError::bad_request(format!(
+            "at most {MAX_INSTRUCTIONS} instructions per request"
+        ))
+        .param("instructions"));
+    }
+    if let Some(n) = max_new_tokens {
+        check_max_tokens(&s.cfg, n, "max_new_tokens")?;
+    }
+    let (admission, deadline, image) = match image {
+        Screenshot::Ref(r) => {
+            let (admission, deadline, mut images) =
+                admit_with_images(s, vec![r], max_pixels).await?;
+            (admission, deadline, images.remove(0))
+        }
+        Screenshot::Bytes(bytes) => {
+            check_images(&s.cfg, &[], max_pixels)?;
+            let limit = s.cfg.max_total_image_bytes.min(s.cfg.media.max_bytes);
+            if bytes.len() > limit {
+                return Err(ApiError::bad_request(format!(
+                    "the image is {} bytes, above this server's limit of {limit} bytes \
+                     (--max-total-image-bytes, --max-body-bytes): send a smaller (JPEG) image",
+                    bytes.len()
+                )));
+            }
+            let admission = s.engine.admit()?;
+            (admission, Instant::now() + s.cfg.request_timeout, bytes)
+        }
+    };
+    let opts = GroundOptions {
+        max_pixels,
+        max_new_tokens,
+        cache_domain,
+        ..Default::default()
+    };
+    let rx = s.engine.ground(
+        admission,
+        GroundJob {
+            image,
+            instructions,
+            opts,
+        },
+    )?;
+    // At the deadline the receiver is dropped, which stops the job at its next layer or token.
+    let out = tokio::time::timeout_at(deadline, rx)
+        .await
+        .map_err(|_| timed_out(&s.cfg))?
+        .map_err(|_| ApiError::from(EngineError::Unavailable))?;
+    let (sizes, results) = out.map_err(ApiError::from)?;
+    let items = results
+        .iter()
+        .map(|r| openai::GroundItem {
+            instruction: r.instruction.clone(),
+            x: r.point.map(|p| p.native.x),
+            y: r.point.map(|p| p.native.y),
+            point_resized: r.point.map(|p| openai::WirePoint {
+                x: p.resized.x,
+                y: p.resized.y,
+            }),
+            parsed: r.parsed.map(|p| openai::WirePoint { x: p.x, y: p.y }),
+            raw: r.raw.clone(),
+            confidence: r.confidence,
+            error: r
+                .point
+                .is_none()
+                .then(|| "the answer contains no point".to_string()),
+            timings_ms: serde_json::to_value(r.timings).unwrap_or_default(),
+        })
+        .collect();
+    let mut sum = crate::pipeline::Timings {
+        queue: sizes.queue_ms,
+        ..Default::default()
+    };
+    for r in &results {
+        let t = &r.timings;
+        sum.preprocess += t.preprocess;
+        sum.vision += t.vision;
+        sum.prefill += t.prefill;
+        sum.decode += t.decode;
+        sum.cache.images_cached += t.cache.images_cached;
+        sum.cache.images_encoded += t.cache.images_encoded;
+        sum.cache.prefix_tokens += t.cache.prefix_tokens;
+    }
+    Ok(GroundAnswer {
+        body: openai::GroundResponse {
+            profile: s.engine.profile_name.to_string(),
+            resized: sizes.resized.into(),
+            original: sizes.original.into(),
+            results: items,
+        },
+        key: sizes.key,
+        timings: sum,
+    })
 }
 
 async fn models(State(s): State<AppState>) -> Json<serde_json::Value> {

@@ -95,6 +95,60 @@ pub struct GroundRequest {
     pub cache_salt: Option<String>,
 }
 
+/// `/v1/ground`'s answer, also the MCP `ground` tool's structured content (its JSON Schema is that tool's
+/// output schema, so both always say the same).
+#[derive(Debug, Clone, serde::Serialize, schemars::JsonSchema)]
+pub struct GroundResponse {
+    /// The profile that read the answers (prompt, parser, coordinate space).
+    pub profile: String,
+    /// The size the model saw (a multiple of 28 on each side).
+    pub resized: WireSize,
+    /// The screenshot's own size: `x` and `y` are in these pixels.
+    pub original: WireSize,
+    /// One per instruction, in order.
+    pub results: Vec<GroundItem>,
+}
+
+#[derive(Debug, Clone, Copy, serde::Serialize, schemars::JsonSchema)]
+pub struct WireSize {
+    pub width: usize,
+    pub height: usize,
+}
+
+#[derive(Debug, Clone, Copy, serde::Serialize, schemars::JsonSchema)]
+pub struct WirePoint {
+    pub x: f64,
+    pub y: f64,
+}
+
+#[derive(Debug, Clone, serde::Serialize, schemars::JsonSchema)]
+pub struct GroundItem {
+    pub instruction: String,
+    /// The point in the screenshot's own pixels (null when the answer has none).
+    pub x: Option<f64>,
+    pub y: Option<f64>,
+    /// The point in the resized image the model saw.
+    pub point_resized: Option<WirePoint>,
+    /// The point as the model wrote it, before mapping and clamping.
+    pub parsed: Option<WirePoint>,
+    /// The model's answer text.
+    pub raw: String,
+    /// The probability of the tokens that spell the point: near 1 for a sure click.
+    pub confidence: Option<f64>,
+    pub error: Option<String>,
+    /// Milliseconds per stage and the cache use (`preprocess`, `vision`, `prefill`, `decode`, `total`, `cache`).
+    pub timings_ms: Value,
+}
+
+impl From<crate::preprocess::Size> for WireSize {
+    fn from(s: crate::preprocess::Size) -> Self {
+        WireSize {
+            width: s.width,
+            height: s.height,
+        }
+    }
+}
+
 /// Converts wire messages into prompt messages, collecting image references in order.
 pub fn to_messages(wire: &[WireMessage]) -> Result<(Vec<Message>, Vec<String>), ApiError> {
     if wire.is_empty() {
