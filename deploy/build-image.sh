@@ -81,13 +81,22 @@ make a stand-in from: install Rust (rustup), or make the image reachable"
   version="$(rustc --version)"
   say "no registry answered for rust:1-bookworm: making a stand-in from Debian bookworm ($mirror) and this \
 machine's toolchain ($version)"
+  # This machine's own certificate authorities (a TLS-inspecting proxy's, say) go into the builder too, so
+  # that pip and curl inside the build trust what they trust here.
+  local trust='true'
+  if compgen -G "/usr/local/share/ca-certificates/*.crt" >/dev/null; then
+    trust='cp /usr/local/share/ca-certificates/*.crt "$1/usr/local/share/ca-certificates/" && chroot "$1" update-ca-certificates >/dev/null'
+    say "adding this machine's certificate authorities (/usr/local/share/ca-certificates) to the stand-in"
+  fi
   mmdebstrap --quiet --variant=minbase "${slim[@]}" \
     --include=ca-certificates,curl,git,gcc,g++,libc6-dev,make,pkg-config,python3,python3-venv \
     --customize-hook="mkdir -p \"\$1/usr/local/rust\" && cp -a '$sysroot/bin' '$sysroot/lib' \"\$1/usr/local/rust/\"" \
+    --customize-hook="$trust" \
     bookworm "$work/root.tar" "$mirror"
   podman import \
         --change 'ENV PATH=/usr/local/cargo/bin:/usr/local/rust/bin:/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin' \
         --change 'ENV CARGO_HOME=/usr/local/cargo' \
+        --change 'ENV PIP_CERT=/etc/ssl/certs/ca-certificates.crt' \
         --change "LABEL gta1.stand-in=\"$version\"" \
         --change 'CMD ["bash"]' "$work/root.tar" docker.io/library/rust:1-bookworm >/dev/null
   rm -f "$work/root.tar"

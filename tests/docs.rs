@@ -8,7 +8,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const COMMANDS: [&str; 4] = ["ground", "serve", "bench", "models"];
+const COMMANDS: [&str; 5] = ["ground", "serve", "bench", "models", "mcp"];
 
 fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -168,7 +168,7 @@ fn help() -> BTreeMap<&'static str, (BTreeSet<String>, BTreeSet<String>)> {
 /// `--flags` named after `gta1 <command>` on a line (continued by a trailing `\`), up to a comment or the end
 /// of a code span.
 fn command_lines(text: &str) -> Vec<(usize, &'static str, String)> {
-    let cmd = regex::Regex::new(r"\bgta1 (ground|serve|bench|models)\b").unwrap();
+    let cmd = regex::Regex::new(r"\bgta1 (ground|serve|bench|models|mcp)\b").unwrap();
     let lines: Vec<&str> = text.lines().collect();
     let mut out = Vec::new();
     for (i, line) in lines.iter().enumerate() {
@@ -213,7 +213,17 @@ fn flags_in_the_docs_exist_and_every_flag_is_documented() {
 
     // A flag named on its own in a code span (`--drain-delay`) is one of gta1's, or one of the few other
     // tools' flags the pages name.
-    let other_tools = ["--help", "--version", "--features", "--mmproj", "--policy"];
+    // deploy/build-image.sh's --cuda, podman's --read-only, the MCP Inspector's --cli.
+    let other_tools = [
+        "--help",
+        "--version",
+        "--features",
+        "--mmproj",
+        "--policy",
+        "--cuda",
+        "--read-only",
+        "--cli",
+    ];
     let span = regex::Regex::new(r"`(--[a-z][a-z0-9-]*)").unwrap();
     let every: BTreeSet<&String> = help.values().flat_map(|(f, _)| f).collect();
     for page in pages() {
@@ -255,7 +265,7 @@ fn flags_in_the_docs_exist_and_every_flag_is_documented() {
     let others: BTreeSet<String> = ["--features"].iter().map(|s| s.to_string()).collect();
     let compute_flags = flags_in(&compute);
     for f in &compute_flags {
-        for c in ["ground", "serve", "bench"] {
+        for c in ["ground", "serve", "bench", "mcp"] {
             if !help[c].0.contains(f) && !others.contains(f) {
                 wrong.push(format!("docs/cli.md, Compute flags: `gta1 {c}` has no {f}"));
             }
@@ -347,7 +357,7 @@ fn every_flag_has_help_text() {
 /// with only the model (the tiny scripted checkpoint for `HelloKKMe/GTA1-7B`), the ports, the dataset and the
 /// screenshot (a 300×170 picture) changed, or is listed in [`CANNOT_RUN`] with the reason. A block that
 /// fails, or a new block in neither list, fails the test.
-const CANNOT_RUN: [(&str, &str, &str); 6] = [
+const CANNOT_RUN: [(&str, &str, &str); 7] = [
     (
         "README.md",
         "kubectl create secret",
@@ -369,9 +379,14 @@ const CANNOT_RUN: [(&str, &str, &str); 6] = [
         "a synopsis with placeholders",
     ),
     (
+        "docs/cli.md",
+        "gta1 mcp --model <dir|hub-id>",
+        "a synopsis with placeholders (tests/mcp.rs runs gta1 mcp with MCP clients)",
+    ),
+    (
         "docs/deploy.md",
-        "docker build -t gta1:0.1.0",
-        "needs Docker, a cluster and a registry",
+        "deploy/build-image.sh -t registry.example.com",
+        "needs a registry and a cluster",
     ),
     (
         "docs/deploy.md",

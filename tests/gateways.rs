@@ -622,6 +622,16 @@ fn shipped(kind: Kind) {
     );
     assert_eq!(get("/health").0, 404, "{kind:?}");
     assert_eq!(get("/").0, 404, "{kind:?}");
+    // MCP's endpoint is API: routed, behind the key.
+    let tools = ureq::post(&format!("{}/mcp", gw.base))
+        .set("content-type", "application/json")
+        .set("accept", "application/json, text/event-stream")
+        .set("authorization", "Bearer attacker")
+        .send_string(r#"{"jsonrpc":"2.0","id":1,"method":"tools/list"}"#)
+        .unwrap_or_else(|e| panic!("{kind:?}: /mcp through the gateway: {e}"))
+        .into_string()
+        .unwrap();
+    assert!(tools.contains("ground_annotated"), "{kind:?}: {tools}");
 
     // The cross-tenant extraction through the gateway: a victim grounds an instruction holding a secret
     // digit; an attacker with another key sends the same screenshot with each guess under the victim's own

@@ -5,7 +5,7 @@
 # is bounded by load: a replica with more than twice the average requests in flight passes new ones to the
 # next replica of the table, so one busy session cannot fill its replica while the others sit idle (at the
 # agents' usual load, a request or two in flight per replica, nothing moves), and a 429 is retried on
-# another replica. Only the API is routed (/v1/*, /call_llm); /metrics, /health and
+# another replica. Only the API is routed (/v1/*, /call_llm, /mcp); /metrics, /health and
 # the playground are the pods' own, for the scraper, the probes and the endpoint picker.
 #
 #   envoy -c deploy/envoy/envoy.yaml          # listens on 127.0.0.1:8080, admin on 127.0.0.1:9901
@@ -36,8 +36,9 @@ static_resources:
             - name: gta1
               domains: ["*"]
               routes:
-              # The API only: /v1/* and GTA1's /call_llm (the whole path, without its query, must match).
-              - match: { safe_regex: { regex: "/v1/.*|/call_llm" } }
+              # The API only: /v1/*, GTA1's /call_llm and MCP's /mcp (the whole path, without its query, must
+              # match).
+              - match: { safe_regex: { regex: "/v1/.*|/call_llm|/mcp" } }
                 route:
                   cluster: gta1
                   timeout: 600s

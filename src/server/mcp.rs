@@ -43,7 +43,12 @@ pub struct GroundArgs {
     pub instructions: Option<Vec<String>>,
     /// Pixel budget of the resized screenshot the model sees (default: the model profile's).
     #[serde(default)]
+    #[schemars(schema_with = "optional_pixels_schema")]
     pub max_pixels: Option<usize>,
+}
+
+fn optional_pixels_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+    schemars::json_schema!({"type": ["integer", "null"], "minimum": 784})
 }
 
 /// Which transport a tool call came over: what it may read.
@@ -229,6 +234,18 @@ impl GroundTools {
             }
             (Some(image), false) => {
                 let reference = self.reference(&image)?;
+                // On stdio the host owns the machine: say plainly that a file is missing.
+                if self.transport == Transport::Stdio && reference.starts_with('/') {
+                    if let Err(e) = std::fs::metadata(&reference) {
+                        return Err(format!(
+                            "cannot read {reference}: {e} (a relative path is resolved from gta1's working \
+                             directory, {}); give the screenshot's absolute path",
+                            std::env::current_dir()
+                                .map(|d| d.display().to_string())
+                                .unwrap_or_default()
+                        ));
+                    }
+                }
                 let s = state.clone();
                 let deadline = std::time::Instant::now() + s.cfg.request_timeout;
                 let policy = self.media_policy(state);

@@ -199,9 +199,11 @@ pub fn router(state: AppState) -> Router {
         .route_layer(middleware::from_fn_with_state(state.clone(), read_body))
         .route_layer(middleware::from_fn_with_state(state.clone(), json_only))
         .route_layer(middleware::from_fn_with_state(state.clone(), auth));
-    // MCP over streamable HTTP: behind the key like the API; rmcp reads and bounds the body itself.
+    // MCP over streamable HTTP, behind the same key, content-type check and body limits as the API.
     let mcp = Router::new()
         .route_service("/mcp", mcp::http_service(state.clone()))
+        .route_layer(middleware::from_fn_with_state(state.clone(), read_body))
+        .route_layer(middleware::from_fn_with_state(state.clone(), json_only))
         .route_layer(middleware::from_fn_with_state(state.clone(), auth));
     let mut metrics_route = Router::new().route("/metrics", get(metrics));
     if !state.cfg.public_metrics {

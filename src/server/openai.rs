@@ -111,8 +111,16 @@ pub struct GroundResponse {
 
 #[derive(Debug, Clone, Copy, serde::Serialize, schemars::JsonSchema)]
 pub struct WireSize {
+    #[schemars(schema_with = "pixels_schema")]
     pub width: usize,
+    #[schemars(schema_with = "pixels_schema")]
     pub height: usize,
+}
+
+/// A count of pixels in a JSON Schema: a plain non-negative integer (schemars' own `"format": "uint"` is no
+/// format JSON Schema validators know, and they warn about it).
+pub fn pixels_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+    schemars::json_schema!({"type": "integer", "minimum": 0})
 }
 
 #[derive(Debug, Clone, Copy, serde::Serialize, schemars::JsonSchema)]
