@@ -301,6 +301,13 @@ struct GroundArgs {
     /// Most tokens the model may write per answer; default: the profile's.
     #[arg(long, value_parser = within::<1, { 1 << 24 }>)]
     max_new_tokens: Option<usize>,
+    /// Zoom-in refinement: after the whole screenshot, ground again on D successively smaller crops around
+    /// the point (ZoomClick's windows: half the view, at least 768 px; docs/zoom.md).
+    #[arg(long, value_name = "D", value_parser = within::<0, 8>)]
+    zoom: Option<usize>,
+    /// With --zoom: stop as soon as a step's confidence reaches this (0 to 1).
+    #[arg(long, value_name = "C", requires = "zoom", value_parser = unit_interval)]
+    zoom_below_confidence: Option<f64>,
     #[command(flatten)]
     compute: ComputeArgs,
     /// Write the screenshot with the point marked.
@@ -840,6 +847,18 @@ fn within_u64<const LO: u64, const HI: u64>(s: &str) -> Result<u64, String> {
     Ok(v)
 }
 
+/// A number from 0 to 1 (`--zoom-below-confidence`).
+fn unit_interval(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?} is not a number (expected 0 to 1)"))?;
+    if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+        return Err(format!("{v} is out of range: expected 0 to 1"));
+    }
+    Ok(v)
+}
+
 /// A pixel count (`--max-pixels`, `--min-pixels`, `--max-pixels-limit`).
 fn pixels(s: &str) -> Result<usize, String> {
     within::<1, { gta1::model::config::bounds::PIXELS as u64 }>(s)
@@ -902,6 +921,11 @@ fn ground(args: GroundArgs) -> CliResult<u8> {
         min_pixels: args.min_pixels,
         max_pixels: args.max_pixels,
         max_new_tokens: args.max_new_tokens,
+        zoom: args.zoom.map(|depth| gta1::grounding::zoom::ZoomOptions {
+            depth,
+            below_confidence: args.zoom_below_confidence,
+            ..Default::default()
+        }),
         ..Default::default()
     };
     let (image, results) = grounder
@@ -940,13 +964,17 @@ fn ground(args: GroundArgs) -> CliResult<u8> {
             let (w, h) = (image.resized.width, image.resized.height);
             match r.point {
                 Some(p) => println!(
-                    "({:.0}, {:.0})  {}  [resized {w}x{h}: ({:.0}, {:.0}); {:.0} ms]",
+                    "({:.0}, {:.0})  {}  [resized {w}x{h}: ({:.0}, {:.0}); {:.0} ms{}]",
                     p.native.x,
                     p.native.y,
                     r.instruction,
                     p.resized.x,
                     p.resized.y,
-                    r.timings.total
+                    r.timings.total,
+                    r.zoom
+                        .as_ref()
+                        .map(|z| format!("; zoom: {} calls, {}", z.steps.len(), z.stopped))
+                        .unwrap_or_default()
                 ),
                 None => println!("no point  {}  [answer: {:?}]", r.instruction, r.raw),
             }
@@ -975,5 +1003,6 @@ fn result_json(r: &GroundResult, g: &Grounder) -> serde_json::Value {
         "confidence": r.confidence,
         "timings_ms": r.timings,
         "error": if r.point.is_none() { Some("the answer contains no point") } else { None },
+        "zoom": r.zoom,
     })
 }

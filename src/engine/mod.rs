@@ -502,7 +502,7 @@ fn run_ground(
         if cancelled() {
             return Err(Error::Cancelled.into());
         }
-        let mut r = g.ground_one(&image, &j.image, i, &j.opts, cancelled)?;
+        let mut r = g.ground_instruction(&image, &j.image, i, &j.opts, cancelled)?;
         r.timings.queue = queue_ms;
         observe(metrics, &r.timings);
         metrics.prompt_tokens.observe(r.input_ids.len() as f64);

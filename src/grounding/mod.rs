@@ -6,6 +6,7 @@ pub mod draw;
 pub mod hub;
 pub mod parse;
 pub mod profile;
+pub mod zoom;
 
 use crate::error::{Error, Result};
 use crate::generate::SamplingParams;
@@ -40,6 +41,16 @@ pub struct GroundResult {
     pub resized: Size,
     pub original: Size,
     pub timings: Timings,
+    /// The zoom-in steps when the call asked for them ([`zoom`]): `point` and `confidence` are then the last
+    /// good step's, `raw` and `parsed` the first call's, `timings` the sum of all steps.
+    pub zoom: Option<ZoomTrace>,
+}
+
+/// The steps of a zoom-in walk and why it ended.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ZoomTrace {
+    pub steps: Vec<zoom::ZoomStep>,
+    pub stopped: String,
 }
 
 /// An answer read the one way every path reads it (CLI, server, local and remote benchmark runs): the first
@@ -72,6 +83,8 @@ pub struct GroundOptions {
     pub max_new_tokens: Option<usize>,
     /// Whose cache entries the call may reuse (the server's tenant, salt and session; shared elsewhere).
     pub cache_domain: CacheDomain,
+    /// Zoom-in refinement after the call on the whole screenshot ([`zoom`]).
+    pub zoom: Option<zoom::ZoomOptions>,
 }
 
 /// A loaded model with its profile: the prompts a grounding model was trained on, and how to read its answers.
@@ -258,7 +271,99 @@ impl Grounder {
             resized: image.resized,
             original: image.original,
             timings: t,
+            zoom: None,
         })
+    }
+
+    /// Grounds one instruction as the options ask: one call ([`Self::ground_one`]), then the zoom-in steps
+    /// when `opts.zoom` is set, each on a crop of the decoded screenshot around the last point.
+    pub fn ground_instruction(
+        &self,
+        image: &ImageRef,
+        bytes: &[u8],
+        instruction: &str,
+        opts: &GroundOptions,
+        cancelled: &dyn Fn() -> bool,
+    ) -> Result<GroundResult> {
+        let mut first = self.ground_one(image, bytes, instruction, opts, cancelled)?;
+        let Some(options) = opts.zoom else {
+            return Ok(first);
+        };
+        let space = self.profile.coordinates;
+        // The point in the view's own pixels, unclamped: an answer outside the crop ends the walk.
+        let unclamped = |raw: &str, resized: Size, view: Size| {
+            read_answer(raw, space, resized, view, false)
+                .1
+                .map(|p| (p.native.x, p.native.y))
+        };
+        let mut walk = zoom::Walk::new(image.original, options);
+        let mut next = walk.advance(zoom::StepAnswer {
+            point: unclamped(&first.raw, image.resized, image.original),
+            resized: image.resized,
+            confidence: first.confidence,
+            raw: first.raw.clone(),
+            time_ms: first.timings.total,
+        });
+        let mut rgb = None;
+        let mut sum = first.timings;
+        while let Some(view) = next {
+            if cancelled() {
+                return Err(Error::Cancelled);
+            }
+            let start = Instant::now();
+            let rgb = match &rgb {
+                Some(r) => r,
+                None => rgb.insert(crate::preprocess::decode_rgb(
+                    bytes,
+                    self.pipeline.processor.max_decoded_pixels,
+                )?),
+            };
+            let crop = zoom::crop_png(rgb, view)?;
+            let crop_image = self.pipeline.inspect(&crop, self.budget(opts))?;
+            let r = self.ground_one(&crop_image, &crop, instruction, opts, cancelled)?;
+            let t = &r.timings;
+            sum.preprocess += t.preprocess;
+            sum.vision += t.vision;
+            sum.prefill += t.prefill;
+            sum.decode += t.decode;
+            sum.cache.images_cached += t.cache.images_cached;
+            sum.cache.images_encoded += t.cache.images_encoded;
+            sum.cache.prefix_tokens += t.cache.prefix_tokens;
+            next = walk.advance(zoom::StepAnswer {
+                point: unclamped(&r.raw, crop_image.resized, crop_image.original),
+                resized: crop_image.resized,
+                confidence: r.confidence,
+                raw: r.raw,
+                time_ms: pipeline_ms(start),
+            });
+        }
+        sum.total = walk
+            .steps
+            .iter()
+            .map(|s| s.time_ms)
+            .sum::<f64>()
+            .max(first.timings.total);
+        if walk.steps.len() > 1 {
+            let last = walk.last().expect("more than one step");
+            let (w, h) = (image.original.width as f64, image.original.height as f64);
+            first.point = Some(MappedPoint {
+                native: coords::Point {
+                    x: last.x,
+                    y: last.y,
+                },
+                resized: coords::Point {
+                    x: last.x * image.resized.width as f64 / w,
+                    y: last.y * image.resized.height as f64 / h,
+                },
+            });
+            first.confidence = last.confidence;
+        }
+        first.timings = sum;
+        first.zoom = Some(ZoomTrace {
+            steps: walk.steps,
+            stopped: walk.stopped.unwrap_or_default(),
+        });
+        Ok(first)
     }
 
     /// exp(Σ log p) over the generated tokens whose text overlaps `span` (bytes of the decoded answer).
@@ -289,7 +394,7 @@ impl Grounder {
         let image = self.pipeline.inspect(bytes, self.budget(opts))?;
         let results = instructions
             .iter()
-            .map(|i| self.ground_one(&image, bytes, i, opts, &|| false))
+            .map(|i| self.ground_instruction(&image, bytes, i, opts, &|| false))
             .collect::<Result<Vec<_>>>()?;
         Ok((image, results))
     }

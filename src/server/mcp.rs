@@ -45,6 +45,10 @@ pub struct GroundArgs {
     #[serde(default)]
     #[schemars(schema_with = "optional_pixels_schema")]
     pub max_pixels: Option<usize>,
+    /// Zoom-in refinement for small targets on large screens: `{"depth": 2}` grounds again on two
+    /// successively smaller crops around the point; `below_confidence` stops once a step is that sure.
+    #[serde(default)]
+    pub zoom: Option<super::openai::WireZoom>,
 }
 
 fn optional_pixels_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
@@ -167,12 +171,20 @@ impl GroundTools {
         let bytes = self.screenshot(&state, args.image, args.screen).await?;
         let kept = annotate.then(|| bytes.clone());
         let domain = self.cache_domain(&state, ctx)?;
+        let zoom = args
+            .zoom
+            .map(|z| z.options())
+            .transpose()
+            .map_err(|e| e.message)?;
         let answer = ground_answer(
             &state,
             Screenshot::Bytes(bytes),
             instructions,
-            args.max_pixels,
-            None,
+            super::GroundParams {
+                max_pixels: args.max_pixels,
+                max_new_tokens: None,
+                zoom,
+            },
             domain,
         )
         .await

@@ -1073,12 +1073,16 @@ async fn ground(
         if let Some(i) = req.instruction {
             instructions.insert(0, i);
         }
+        let zoom = req.zoom.map(|z| z.options()).transpose()?;
         let answer = ground_answer(
             &s,
             Screenshot::Ref(req.image),
             instructions,
-            req.max_pixels,
-            req.max_new_tokens,
+            GroundParams {
+                max_pixels: req.max_pixels,
+                max_new_tokens: req.max_new_tokens,
+                zoom,
+            },
             cache_domain,
         )
         .await?;
@@ -1099,6 +1103,14 @@ pub enum Screenshot {
     Bytes(Vec<u8>),
 }
 
+/// What a grounding request may set beside its screenshot and instructions.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct GroundParams {
+    pub max_pixels: Option<usize>,
+    pub max_new_tokens: Option<usize>,
+    pub zoom: Option<crate::grounding::zoom::ZoomOptions>,
+}
+
 /// Instructions in one grounding request (400 beyond).
 pub const MAX_INSTRUCTIONS: usize = 64;
 
@@ -1117,10 +1129,14 @@ pub async fn ground_answer(
     s: &AppState,
     image: Screenshot,
     instructions: Vec<String>,
-    max_pixels: Option<usize>,
-    max_new_tokens: Option<usize>,
+    params: GroundParams,
     cache_domain: crate::pipeline::CacheDomain,
 ) -> Result<GroundAnswer, ApiError> {
+    let GroundParams {
+        max_pixels,
+        max_new_tokens,
+        zoom,
+    } = params;
     if instructions.is_empty() || instructions.iter().any(|i| i.trim().is_empty()) {
         return Err(
             ApiError::bad_request("give a non-empty `instruction` (or `instructions`)")
@@ -1160,6 +1176,7 @@ pub async fn ground_answer(
         max_pixels,
         max_new_tokens,
         cache_domain,
+        zoom,
         ..Default::default()
     };
     let rx = s.engine.ground(
@@ -1194,6 +1211,7 @@ pub async fn ground_answer(
                 .is_none()
                 .then(|| "the answer contains no point".to_string()),
             timings_ms: serde_json::to_value(r.timings).unwrap_or_default(),
+            zoom: r.zoom.as_ref().map(Into::into),
         })
         .collect();
     let mut sum = crate::pipeline::Timings {

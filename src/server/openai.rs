@@ -93,6 +93,51 @@ pub struct GroundRequest {
     pub max_new_tokens: Option<usize>,
     /// As on chat completions: the cache domain's salt.
     pub cache_salt: Option<String>,
+    /// Zoom-in refinement (docs/zoom.md).
+    pub zoom: Option<WireZoom>,
+}
+
+/// `zoom` of `/v1/ground` and of the MCP tools: ZoomClick's parameters by default.
+#[derive(Debug, Clone, Copy, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct WireZoom {
+    /// Zoom steps after the call on the whole screenshot, each grounding the instruction again on a crop
+    /// around the last point (0 to 8).
+    pub depth: usize,
+    /// Stop as soon as a step's confidence reaches this (0 to 1): easy targets cost one call.
+    #[serde(default)]
+    pub below_confidence: Option<f64>,
+    /// The window's side as a fraction of the view's (default 0.5).
+    #[serde(default)]
+    pub shrink: Option<f64>,
+    /// The smallest window side in pixels (default 768).
+    #[serde(default)]
+    #[schemars(schema_with = "optional_pixels_count")]
+    pub min_crop: Option<usize>,
+    /// `clip` (default: centred, cut at the edges) or `shift` (full size, slid inside).
+    #[serde(default)]
+    pub center: Option<crate::grounding::zoom::CenterMode>,
+}
+
+fn optional_pixels_count(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+    schemars::json_schema!({"type": ["integer", "null"], "minimum": 0})
+}
+
+impl WireZoom {
+    /// The options, checked (a 400 naming `zoom` otherwise).
+    pub fn options(&self) -> Result<crate::grounding::zoom::ZoomOptions, ApiError> {
+        let d = crate::grounding::zoom::ZoomOptions::default();
+        let o = crate::grounding::zoom::ZoomOptions {
+            depth: self.depth,
+            below_confidence: self.below_confidence,
+            shrink: self.shrink.unwrap_or(d.shrink),
+            min_crop: self.min_crop.unwrap_or(d.min_crop),
+            center: self.center.unwrap_or(d.center),
+        };
+        o.validate()
+            .map_err(|e| ApiError::bad_request(e).param("zoom"))?;
+        Ok(o)
+    }
 }
 
 /// `/v1/ground`'s answer, also the MCP `ground` tool's structured content (its JSON Schema is that tool's
@@ -146,6 +191,68 @@ pub struct GroundItem {
     pub error: Option<String>,
     /// Milliseconds per stage and the cache use (`preprocess`, `vision`, `prefill`, `decode`, `total`, `cache`).
     pub timings_ms: Value,
+    /// With `zoom`: each step's crop and point in the screenshot's pixels, and why the walk ended. `x`, `y`
+    /// and `confidence` are then the last good step's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub zoom: Option<WireZoomTrace>,
+}
+
+#[derive(Debug, Clone, serde::Serialize, schemars::JsonSchema)]
+pub struct WireZoomTrace {
+    pub steps: Vec<WireZoomStep>,
+    pub stopped: String,
+}
+
+#[derive(Debug, Clone, serde::Serialize, schemars::JsonSchema)]
+pub struct WireZoomStep {
+    /// The crop the model saw, in the screenshot's pixels (`x2`, `y2` exclusive).
+    #[serde(rename = "box")]
+    pub crop: WireBox,
+    /// The size the crop was resized to.
+    pub resized: WireSize,
+    pub x: f64,
+    pub y: f64,
+    pub confidence: Option<f64>,
+    pub raw: String,
+    pub time_ms: f64,
+}
+
+#[derive(Debug, Clone, Copy, serde::Serialize, schemars::JsonSchema)]
+pub struct WireBox {
+    #[schemars(schema_with = "pixels_schema")]
+    pub x1: usize,
+    #[schemars(schema_with = "pixels_schema")]
+    pub y1: usize,
+    #[schemars(schema_with = "pixels_schema")]
+    pub x2: usize,
+    #[schemars(schema_with = "pixels_schema")]
+    pub y2: usize,
+}
+
+impl From<&crate::grounding::ZoomTrace> for WireZoomTrace {
+    fn from(t: &crate::grounding::ZoomTrace) -> Self {
+        WireZoomTrace {
+            steps: t
+                .steps
+                .iter()
+                .map(|s| WireZoomStep {
+                    crop: WireBox {
+                        x1: s.crop.x1,
+                        y1: s.crop.y1,
+                        x2: s.crop.x2,
+                        y2: s.crop.y2,
+                    },
+                    resized: s.resized.into(),
+                    x: s.x,
+                    y: s.y,
+                    confidence: s.confidence,
+                    raw: s.raw.clone(),
+                    time_ms: s.time_ms,
+                })
+                .collect(),
+            stopped: t.stopped.clone(),
+        }
+    }
 }
 
 impl From<crate::preprocess::Size> for WireSize {
