@@ -143,6 +143,13 @@ struct BenchArgs {
     /// Draw every sample into OUT/gallery, and show them all in report.html.
     #[arg(long)]
     gallery_all: bool,
+    /// Zoom-in refinement with D steps (with --model): the report gives every depth from 0 to D beside each
+    /// other, accuracy and mean time per sample, from the one run (docs/zoom.md).
+    #[arg(long, value_name = "D", value_parser = within::<0, 8>, requires = "model")]
+    zoom: Option<usize>,
+    /// With --zoom: stop a sample's walk as soon as a step's confidence reaches this (0 to 1).
+    #[arg(long, value_name = "C", requires = "zoom", value_parser = unit_interval)]
+    zoom_below_confidence: Option<f64>,
 }
 
 /// `--cache-scope` of `gta1 serve`.
@@ -521,6 +528,11 @@ fn bench(a: BenchArgs) -> CliResult<()> {
                 .ok_or_else(|| usage(format!("--filter {f}: use KEY=VALUE, e.g. split=web")))
         })
         .collect::<CliResult<Vec<_>>>()?;
+    if a.zoom.is_some() && a.model.is_none() {
+        return Err(usage(
+            "--zoom runs in process: give --model (an endpoint's /v1/ground takes `zoom` in each request)",
+        ));
+    }
     let ds = dataset::load(&a.dataset, format, a.images.as_deref()).map_err(classify)?;
     let opts = BenchOptions {
         limit: a.limit,
@@ -531,6 +543,11 @@ fn bench(a: BenchArgs) -> CliResult<()> {
         gallery_all: a.gallery_all,
         out: a.out.clone(),
         progress_every: std::time::Duration::from_secs(10),
+        zoom: a.zoom.map(|depth| gta1::grounding::zoom::ZoomOptions {
+            depth,
+            below_confidence: a.zoom_below_confidence,
+            ..Default::default()
+        }),
     };
     let started = std::time::Instant::now();
     let report = if let Some(model) = &a.model {

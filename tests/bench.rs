@@ -716,3 +716,88 @@ fn hostile_endpoints_cost_bounded_time_and_leave_a_report_without_secrets() {
         let _ = std::fs::remove_dir_all(&out);
     }
 }
+
+/// `--zoom 2`: every depth from 0 to 2 judged from the one walk per sample, each depth's verdict equal to
+/// judging that depth's point against the box by hand, the report's depth table the mean of those, and the
+/// run's own verdict the last depth's.
+#[test]
+fn zoom_scores_every_depth_from_one_run() {
+    let data = many_images(4);
+    let file = data.join("screenspot_web_v2.json");
+    let out = out_dir("zoom");
+    let o = bench_command(&file, &data.join("img"), &out)
+        .arg("--model")
+        .arg(fixtures().join("tiny-scripted"))
+        .args(["--zoom", "2"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report = read_json(&out.join("report.json"));
+    let depths = report["zoom"].as_array().expect("a zoom table");
+    assert_eq!(depths.len(), 3);
+    let results = gta1::bench::read_results(&out.join("results.jsonl"));
+    assert_eq!(results.len(), 4);
+    let boxes: Vec<Value> = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    for (k, d) in depths.iter().enumerate() {
+        let mut correct = 0;
+        for r in &results {
+            let z = r.zoom.as_ref().expect("each sample has its walk");
+            assert_eq!(z.depths.len(), 3);
+            assert_eq!(z.steps[0].crop, [0, 0, 2560, 1440]);
+            let step = &z.steps[k.min(z.steps.len() - 1)];
+            let rec = boxes
+                .iter()
+                .find(|b| {
+                    b["img_filename"].as_str().unwrap()
+                        == Path::new(&r.image).file_name().unwrap().to_str().unwrap()
+                })
+                .unwrap();
+            let bb: Vec<f64> = rec["bbox"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect();
+            let [x, y] = step.point;
+            let hit = x >= bb[0] && x <= bb[0] + bb[2] && y >= bb[1] && y <= bb[1] + bb[3];
+            assert_eq!(
+                z.depths[k].correct, hit,
+                "{} depth {k}: ({x}, {y}) in {bb:?}",
+                r.id
+            );
+            correct += hit as usize;
+            if k == 2 {
+                assert_eq!(r.correct, hit, "the run's verdict is the last depth's");
+                assert_eq!(r.prediction, Some(step.point));
+            }
+        }
+        assert_eq!(d["depth"], k);
+        assert_eq!(d["correct"], correct, "{d}");
+        assert!(d["mean_time_ms"].as_f64().unwrap() > 0.0);
+    }
+    // Depth 0 is the run without zoom.
+    let plain_out = out_dir("zoom-plain");
+    let o = bench_command(&file, &data.join("img"), &plain_out)
+        .arg("--model")
+        .arg(fixtures().join("tiny-scripted"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let plain = read_json(&plain_out.join("report.json"));
+    assert_eq!(depths[0]["correct"], plain["overall"]["correct"]);
+    assert!(plain.get("zoom").is_none());
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("## Zoom-in") && md.contains("| 2 |"), "{md}");
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(
+        html.contains("Zoom-in") && html.contains("step 1: box"),
+        "report.html shows the steps"
+    );
+    // In process only: against an endpoint the flag is refused by name.
+    let o = bench_command(&file, &data.join("img"), &out_dir("zoom-remote"))
+        .args(["--endpoint", "http://127.0.0.1:9", "--zoom", "1"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--model"));
+}

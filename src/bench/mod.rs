@@ -104,6 +104,9 @@ struct Predicted {
     parsed: ParsedPoint,
     point: MappedPoint,
     original: Size,
+    /// The point is a zoom walk's, already in native pixels: the answer-format rules (OSWorld-G's relative
+    /// coordinates) do not apply to it.
+    zoomed: bool,
 }
 
 type Prediction = Option<Predicted>;
@@ -128,6 +131,8 @@ pub struct BenchOptions {
     pub out: PathBuf,
     /// Print progress lines (when stderr is not a terminal) at most this often.
     pub progress_every: Duration,
+    /// Zoom-in refinement (in process only): every depth up to D is scored from the one walk.
+    pub zoom: Option<crate::grounding::zoom::ZoomOptions>,
 }
 
 /// Selects the samples to run: filters (`key=value` on labels or `category`), then `limit`.
@@ -196,6 +201,55 @@ fn capped(raw: String) -> String {
     format!("{}… [{} more bytes cut]", &raw[..end], raw.len() - end)
 }
 
+/// Whether a point in native pixels of a screenshot of `original` size hits the sample's target, as the
+/// dataset's official script judges it.
+fn hits(sample: &Sample, native: (f64, f64), original: crate::preprocess::Size) -> bool {
+    let judged = match sample.rules.box_frame {
+        Some((fw, fh)) => (
+            native.0 / original.width as f64 * fw,
+            native.1 / original.height as f64 * fh,
+        ),
+        None => native,
+    };
+    judge(Some(judged), &sample.target) == Verdict::Correct
+}
+
+/// A zoom walk as the results keep it, each depth 0..=`depth` judged.
+fn zoom_record(
+    sample: &Sample,
+    z: &crate::grounding::ZoomTrace,
+    depth: usize,
+    original: crate::preprocess::Size,
+) -> report::ZoomRecord {
+    let steps: Vec<report::ZoomStepRecord> = z
+        .steps
+        .iter()
+        .map(|s| report::ZoomStepRecord {
+            crop: [s.crop.x1, s.crop.y1, s.crop.x2, s.crop.y2],
+            point: [s.x, s.y],
+            confidence: s.confidence,
+            time_ms: s.time_ms,
+        })
+        .collect();
+    let depths = (0..=depth)
+        .map(|k| {
+            let upto = &steps[..steps.len().min(k + 1)];
+            report::DepthRecord {
+                correct: upto
+                    .last()
+                    .is_some_and(|s| hits(sample, (s.point[0], s.point[1]), original)),
+                time_ms: upto.iter().map(|s| s.time_ms).sum(),
+                calls: upto.len().max(1),
+            }
+        })
+        .collect();
+    report::ZoomRecord {
+        steps,
+        stopped: z.stopped.clone(),
+        depths,
+    }
+}
+
 fn record(
     sample: &Sample,
     raw: String,
@@ -222,7 +276,11 @@ fn record(
     });
     let native = point.map(|p| {
         let (px, py) = (p.parsed.x, p.parsed.y);
-        if rules.relative_if_unit && (0.0..=1.0).contains(&px) && (0.0..=1.0).contains(&py) {
+        if rules.relative_if_unit
+            && !p.zoomed
+            && (0.0..=1.0).contains(&px)
+            && (0.0..=1.0).contains(&py)
+        {
             // OSWorld-G's parser: coordinates all within [0, 1] are relative to the image.
             (px * p.original.width as f64, py * p.original.height as f64)
         } else {
@@ -263,6 +321,7 @@ fn record(
         categories: sample.categories.clone(),
         error,
         refusal_item: sample.target == Target::Refusal,
+        zoom: None,
     }
 }
 
@@ -352,6 +411,11 @@ pub struct RunManifest {
     pub max_pixels: Option<usize>,
     /// `chat` or `ground` for remote runs.
     pub remote_api: Option<String>,
+    /// `--zoom` D and `--zoom-below-confidence`.
+    #[serde(default)]
+    pub zoom_depth: Option<usize>,
+    #[serde(default)]
+    pub zoom_below_confidence: Option<f64>,
 }
 
 impl RunManifest {
@@ -385,6 +449,8 @@ impl RunManifest {
             profile,
             max_pixels: opts.max_pixels,
             remote_api,
+            zoom_depth: opts.zoom.map(|z| z.depth),
+            zoom_below_confidence: opts.zoom.and_then(|z| z.below_confidence),
         }
     }
 
@@ -538,6 +604,7 @@ fn run_local(
     }
     let gopts = GroundOptions {
         max_pixels: opts.max_pixels,
+        zoom: opts.zoom,
         ..Default::default()
     };
     for (path, samples) in groups {
@@ -575,12 +642,28 @@ fn run_local(
                         sizes.original,
                         false,
                     );
-                    let pred = parsed.zip(point).map(|(parsed, point)| Predicted {
+                    let mut pred = parsed.zip(point).map(|(parsed, point)| Predicted {
                         parsed,
                         point,
                         original: sizes.original,
+                        zoomed: false,
                     });
-                    record(s, r.raw, pred, r.timings.total, None)
+                    // With zoom the prediction is the walk's last good point (in native pixels).
+                    if let (Some(p), Some(z)) = (pred.as_mut(), r.zoom.as_ref()) {
+                        if let (true, Some(last)) = (z.steps.len() > 1, z.steps.last()) {
+                            p.point = r.point.unwrap_or(p.point);
+                            p.point.native.x = last.x;
+                            p.point.native.y = last.y;
+                            p.parsed.x = last.x;
+                            p.parsed.y = last.y;
+                            p.zoomed = true;
+                        }
+                    }
+                    let mut rec = record(s, r.raw, pred, r.timings.total, None);
+                    if let (Some(z), Some(o)) = (&r.zoom, &opts.zoom) {
+                        rec.zoom = Some(zoom_record(s, z, o.depth, sizes.original));
+                    }
+                    rec
                 }
                 Err(e) => record(
                     s,
@@ -771,6 +854,7 @@ fn remote_sample(
         parsed,
         point,
         original,
+        zoomed: false,
     });
     Ok((raw, pred))
 }
@@ -1078,6 +1162,7 @@ mod tests {
                 width: 1000,
                 height: 500,
             },
+            zoomed: false,
         })
     }
 

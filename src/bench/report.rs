@@ -28,6 +28,49 @@ pub struct SampleResult {
     pub error: Option<String>,
     #[serde(default)]
     pub refusal_item: bool,
+    /// With `--zoom`: the steps and each depth's verdict.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zoom: Option<ZoomRecord>,
+}
+
+/// A sample's zoom-in walk: its steps, why it ended, and each depth 0..=D judged (depth k is the walk cut
+/// after its k-th zoom step; a walk that ended early keeps its last point for the deeper depths).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ZoomRecord {
+    pub steps: Vec<ZoomStepRecord>,
+    pub stopped: String,
+    pub depths: Vec<DepthRecord>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ZoomStepRecord {
+    /// The crop in the screenshot's pixels: x1, y1, x2, y2.
+    #[serde(rename = "box")]
+    pub crop: [usize; 4],
+    pub point: [f64; 2],
+    pub confidence: Option<f64>,
+    pub time_ms: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DepthRecord {
+    pub correct: bool,
+    /// The time of the walk up to this depth.
+    pub time_ms: f64,
+    /// Model calls up to this depth.
+    pub calls: usize,
+}
+
+/// One depth's accuracy and cost over the samples that ran with `--zoom`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DepthStats {
+    pub depth: usize,
+    pub total: usize,
+    pub correct: usize,
+    /// Percent.
+    pub accuracy: f64,
+    pub mean_time_ms: f64,
+    pub mean_calls: f64,
 }
 
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
@@ -61,6 +104,9 @@ pub struct Report {
     /// The profile's published figure for this benchmark, next to the measured overall.
     #[serde(default)]
     pub paper: Option<PaperComparison>,
+    /// With `--zoom`: every depth from 0 to D, beside each other.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zoom: Option<Vec<DepthStats>>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -131,7 +177,32 @@ pub fn build(format: Format, results: &[SampleResult]) -> Report {
         slices,
         overall_without_refusal: (format == Format::OsworldG).then_some(without_refusal),
         paper: None,
+        zoom: zoom_stats(results),
     }
+}
+
+/// Each depth's accuracy and mean cost over the samples with a zoom record.
+fn zoom_stats(results: &[SampleResult]) -> Option<Vec<DepthStats>> {
+    let zoomed: Vec<&ZoomRecord> = results.iter().filter_map(|r| r.zoom.as_ref()).collect();
+    let depths = zoomed.iter().map(|z| z.depths.len()).max()?;
+    let n = zoomed.len();
+    Some(
+        (0..depths)
+            .map(|k| {
+                let at = |z: &ZoomRecord| z.depths.get(k).or(z.depths.last()).copied();
+                let picked: Vec<DepthRecord> = zoomed.iter().filter_map(|z| at(z)).collect();
+                let correct = picked.iter().filter(|d| d.correct).count();
+                DepthStats {
+                    depth: k,
+                    total: n,
+                    correct,
+                    accuracy: 100.0 * correct as f64 / n as f64,
+                    mean_time_ms: picked.iter().map(|d| d.time_ms).sum::<f64>() / n as f64,
+                    mean_calls: picked.iter().map(|d| d.calls as f64).sum::<f64>() / n as f64,
+                }
+            })
+            .collect(),
+    )
 }
 
 fn pct(s: Option<&Stats>) -> String {
@@ -193,8 +264,39 @@ fn row(cells: Vec<String>) -> Row {
     }
 }
 
-/// The paper's table for the dataset's family.
+/// The paper's table for the dataset's family, then (with `--zoom`) each depth beside depth 0.
 pub fn tables(r: &Report) -> Vec<Table> {
+    let mut t = format_tables(r);
+    if let Some(z) = &r.zoom {
+        t.push(Table {
+            title: "Zoom-in".into(),
+            header: [
+                "Depth",
+                "Correct",
+                "Accuracy",
+                "Mean time per sample",
+                "Model calls per sample",
+            ]
+            .map(String::from)
+            .to_vec(),
+            rows: z
+                .iter()
+                .map(|d| {
+                    row(vec![
+                        d.depth.to_string(),
+                        format!("{}/{}", d.correct, d.total),
+                        format!("{:.1}", d.accuracy),
+                        format!("{:.0} ms", d.mean_time_ms),
+                        format!("{:.2}", d.mean_calls),
+                    ])
+                })
+                .collect(),
+        });
+    }
+    t
+}
+
+fn format_tables(r: &Report) -> Vec<Table> {
     let o = &r.overall;
     let get = |dim: &str, key: &str| r.slices.get(dim).and_then(|m| m.get(key));
     let present = |dim: &str| -> Vec<String> {
@@ -512,11 +614,27 @@ pub fn html(
                 id = esc(&s.id)
             );
         }
-        let what = match (&s.error, s.prediction) {
+        let mut what = match (&s.error, s.prediction) {
             (Some(e), _) => format!("error: {e}"),
             (None, Some([x, y])) => format!("predicted ({x:.1}, {y:.1})"),
             (None, None) => format!("no point: {}", s.raw),
         };
+        if let Some(z) = &s.zoom {
+            for (k, st) in z.steps.iter().enumerate() {
+                let [x1, y1, x2, y2] = st.crop;
+                what += &format!(
+                    "; step {k}: box ({x1}, {y1})–({x2}, {y2}) → ({:.1}, {:.1}){}",
+                    st.point[0],
+                    st.point[1],
+                    if z.depths.get(k).is_some_and(|d| d.correct) {
+                        " hit"
+                    } else {
+                        ""
+                    }
+                );
+            }
+            what += &format!("; {}", z.stopped);
+        }
         h += &format!(
             "<figcaption><b class=\"{cls}\">{verdict}</b> {id}<br>{inst}<br><span class=\"muted\">{what}</span>\
              </figcaption></figure>\n",
@@ -617,6 +735,7 @@ mod tests {
             categories: vec![],
             error: None,
             refusal_item: false,
+            zoom: None,
         }
     }
 
