@@ -28,7 +28,7 @@ from selenium.common.exceptions import NoAlertPresentException
 from selenium.webdriver.chrome.service import Service
 from selenium.webdriver.common.by import By
 from selenium.webdriver.common.keys import Keys
-from selenium.webdriver.support.ui import WebDriverWait
+from selenium.webdriver.support.ui import Select, WebDriverWait
 
 XSS = "<img src=x onerror=alert(1)>"
 
@@ -39,9 +39,11 @@ def check(cond, what):
     print("ok:", what)
 
 
-def api_ground(base, image_bytes, instruction, key=None):
-    body = json.dumps({"image": "data:image/png;base64," + base64.b64encode(image_bytes).decode(),
-                       "instruction": instruction}).encode()
+def api_ground(base, image_bytes, instruction, key=None, zoom=None):
+    body = {"image": "data:image/png;base64," + base64.b64encode(image_bytes).decode(), "instruction": instruction}
+    if zoom:
+        body["zoom"] = zoom
+    body = json.dumps(body).encode()
     req = urllib.request.Request(base + "/v1/ground", data=body, headers={"Content-Type": "application/json"})
     if key:
         req.add_header("Authorization", "Bearer " + key)
@@ -200,6 +202,32 @@ def playground(args, d):
     d.find_elements(By.CSS_SELECTOR, "#answers li")[1].click()
     d.save_screenshot(args.screenshot)
     print("ok: screenshot", args.screenshot)
+
+    # Zoom-in refinement: the page sends zoom and draws each step's crop where the API puts it.
+    Select(d.find_element(By.ID, "refine")).select_by_value("2")
+    ground_in_page(d, first, 4)
+    status, r = api_ground(args.base, image, first, zoom={"depth": 2})
+    check(status == 200, "/v1/ground answers with zoom")
+    steps = r["results"][0]["zoom"]["steps"]
+    check(len(steps) >= 2, f"the walk zoomed in ({r['results'][0]['zoom']['stopped']})")
+    boxes = d.find_elements(By.CSS_SELECTOR, '.zoombox[data-index="4"]')
+    check(len(boxes) == len(steps) - 1, f"one box per zoom step ({len(boxes)} for {len(steps)} steps)")
+    canvas = d.find_element(By.ID, "canvas").rect
+    w, h = r["original"]["width"], r["original"]["height"]
+    for b, st in zip(boxes, steps[1:]):
+        got = b.rect
+        want_x = canvas["x"] + canvas["width"] * st["box"]["x1"] / w
+        want_w = canvas["width"] * (st["box"]["x2"] - st["box"]["x1"]) / w
+        check(abs(got["x"] - want_x) < 2 and abs(got["width"] - want_w) < 2,
+              f"step {b.get_attribute('data-step')}'s box is where the API puts it")
+    marker = d.find_element(By.CSS_SELECTOR, '.marker[data-index="4"]')
+    check(float(marker.get_attribute("data-x")) == r["results"][0]["x"], "the marker is the last step's point")
+    li4 = d.find_elements(By.CSS_SELECTOR, "#answers li")[3].text
+    check("step 1: box" in li4, "the steps are listed")
+    d.find_element(By.ID, "copy-curl").click()
+    text = wait(d, lambda: d.find_element(By.ID, "snippet").get_attribute("textContent"), "the snippet")
+    check('"zoom": {"depth": 2}' in text, "copy as curl carries zoom")
+    Select(d.find_element(By.ID, "refine")).select_by_value("0")
 
     # Screen capture: headless Chromium has no screen or picker, so the browser's answer is stood in for:
     # a refusal must be said plainly, and a granted stream's frame becomes the screenshot.

@@ -254,6 +254,7 @@ function select(answer) {
   for (const a of state.answers) {
     a.li.classList.toggle("active", a === answer);
     if (a.marker) a.marker.classList.toggle("active", a === answer);
+    for (const b of a.boxes || []) b.classList.toggle("active", a === answer);
   }
   state.active = answer;
 }
@@ -271,6 +272,27 @@ function addMarker(answer) {
   m.addEventListener("click", () => select(answer));
   $("markers").appendChild(m);
   answer.marker = m;
+}
+
+// Zoom-in refinement: each step's crop as a box on the screenshot (step 0 is the whole screenshot).
+function addZoomBoxes(answer) {
+  const z = answer.result.zoom;
+  if (!z || !state.image) return;
+  const W = state.image.width, H = state.image.height;
+  answer.boxes = [];
+  z.steps.forEach((st, k) => {
+    if (k === 0) return;
+    const b = st.box;
+    const d = el("div", "zoombox", String(k));
+    d.dataset.index = String(answer.n);
+    d.dataset.step = String(k);
+    d.style.left = (100 * b.x1 / W) + "%";
+    d.style.top = (100 * b.y1 / H) + "%";
+    d.style.width = (100 * (b.x2 - b.x1) / W) + "%";
+    d.style.height = (100 * (b.y2 - b.y1) / H) + "%";
+    $("markers").appendChild(d);
+    answer.boxes.push(d);
+  });
 }
 
 function renderAnswer(answer) {
@@ -295,6 +317,19 @@ function renderAnswer(answer) {
     li.appendChild(el("div", "meta", "confidence " + (100 * r.confidence).toFixed(1) + "%"));
   }
   li.appendChild(el("div", "raw", r.raw));
+  if (r.zoom) {
+    // Divs, not list items: the answers list's own items are one per instruction.
+    const steps = el("div", "zoomsteps");
+    r.zoom.steps.forEach((st, k) => {
+      const b = st.box;
+      steps.appendChild(el("div", "meta step", "step " + k + ": box (" + b.x1 + ", " + b.y1 + ")–(" + b.x2 + ", " + b.y2 + ") → (" +
+        round2(st.x) + ", " + round2(st.y) + ")" +
+        (st.confidence !== null && st.confidence !== undefined ? " · " + (100 * st.confidence).toFixed(1) + "%" : "") +
+        " · " + fmt(st.time_ms)));
+    });
+    li.appendChild(steps);
+    li.appendChild(el("div", "meta stopped", r.zoom.stopped));
+  }
   const t = r.timings_ms || {};
   li.appendChild(el("div", "meta", "vision " + fmt(t.vision) + " · prefill " + fmt(t.prefill) + " · decode " +
                                    fmt(t.decode) + " · total " + fmt(t.total)));
@@ -319,7 +354,9 @@ async function ground(instruction) {
   $("answers").appendChild(answer.li);
   const image = state.image;
   const body = {image: image.dataUrl, instruction};
-  state.last = {instruction, name: image.name};
+  const depth = Number($("refine").value);
+  if (depth > 0) body.zoom = {depth};
+  state.last = {instruction, name: image.name, depth};
   $("copy").hidden = false;
   try {
     const resp = await api("/v1/ground", body);
@@ -329,6 +366,7 @@ async function ground(instruction) {
     answer.result = resp.results[0];
     $("sizes").textContent = "native " + resp.original.width + "×" + resp.original.height + " · resized " +
                              resp.resized.width + "×" + resp.resized.height;
+    addZoomBoxes(answer);
     addMarker(answer);
     renderAnswer(answer);
     select(answer);
@@ -370,10 +408,11 @@ function snippet(kind) {
   if (kind === "curl") {
     // An unquoted here-document: $(base64 ...) runs, and the instruction's \, $ and ` are escaped for it.
     const json = JSON.stringify(l.instruction).replace(/[\\$`]/g, (c) => "\\" + c);
+    const zoom = l.depth > 0 ? ", \"zoom\": {\"depth\": " + l.depth + "}" : "";
     return "# " + file + ": the screenshot, saved where you run this\n" +
       "curl -s " + location.origin + "/v1/ground -H 'Content-Type: application/json'" +
       (auth ? " -H \"Authorization: Bearer $GTA1_API_KEY\"" : "") + " -d @- <<EOF\n" +
-      "{\"image\": \"data:image/png;base64,$(base64 -w0 " + file + ")\", \"instruction\": " + json + "}\nEOF\n";
+      "{\"image\": \"data:image/png;base64,$(base64 -w0 " + file + ")\", \"instruction\": " + json + zoom + "}\nEOF\n";
   }
   return "import base64, os\nfrom openai import OpenAI\n\n" +
     "client = OpenAI(base_url=" + pyString(location.origin + "/v1") + ", api_key=" +
@@ -381,7 +420,8 @@ function snippet(kind) {
     "image = base64.b64encode(open(" + pyString(file) + ", \"rb\").read()).decode()\n" +
     "# gta1's /v1/ground: the point in the screenshot's own pixels\n" +
     "r = client.post(\"/ground\", cast_to=dict,\n" +
-    "                body={\"image\": \"data:image/png;base64,\" + image, \"instruction\": " + pyString(l.instruction) + "})\n" +
+    "                body={\"image\": \"data:image/png;base64,\" + image, \"instruction\": " + pyString(l.instruction) +
+    (l.depth > 0 ? ", \"zoom\": {\"depth\": " + l.depth + "}" : "") + "})\n" +
     "print(r[\"results\"][0])\n";
 }
 
