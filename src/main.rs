@@ -143,9 +143,10 @@ struct BenchArgs {
     /// Draw every sample into OUT/gallery, and show them all in report.html.
     #[arg(long)]
     gallery_all: bool,
-    /// Zoom-in refinement with D steps (with --model): the report gives every depth from 0 to D beside each
-    /// other, accuracy and mean time per sample, from the one run (docs/zoom.md).
-    #[arg(long, value_name = "D", value_parser = within::<0, 8>, requires = "model")]
+    /// Zoom-in refinement with D steps (with --model, or gta1 endpoints and --remote-api ground): the report
+    /// gives every depth from 0 to D beside each other, accuracy and mean time per sample, from the one run
+    /// (docs/zoom.md).
+    #[arg(long, value_name = "D", value_parser = within::<0, 8>)]
     zoom: Option<usize>,
     /// With --zoom: stop a sample's walk as soon as a step's confidence reaches this (0 to 1).
     #[arg(long, value_name = "C", requires = "zoom", value_parser = unit_interval)]
@@ -528,9 +529,10 @@ fn bench(a: BenchArgs) -> CliResult<()> {
                 .ok_or_else(|| usage(format!("--filter {f}: use KEY=VALUE, e.g. split=web")))
         })
         .collect::<CliResult<Vec<_>>>()?;
-    if a.zoom.is_some() && a.model.is_none() {
+    if a.zoom.is_some() && a.model.is_none() && !matches!(a.remote_api, RemoteApiChoice::Ground) {
         return Err(usage(
-            "--zoom runs in process: give --model (an endpoint's /v1/ground takes `zoom` in each request)",
+            "--zoom runs in process (--model) or against gta1 endpoints with --remote-api ground (chat \
+             completions have no zoom)",
         ));
     }
     let ds = dataset::load(&a.dataset, format, a.images.as_deref()).map_err(classify)?;

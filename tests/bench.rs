@@ -793,11 +793,56 @@ fn zoom_scores_every_depth_from_one_run() {
         html.contains("Zoom-in") && html.contains("step 1: box"),
         "report.html shows the steps"
     );
-    // In process only: against an endpoint the flag is refused by name.
+    // Against a gta1 endpoint (--remote-api ground) the same walks and the same table.
+    let server = common::server::Server::start(&[]);
+    let remote_out = out_dir("zoom-remote-ground");
+    let o = bench_command(&file, &data.join("img"), &remote_out)
+        .args([
+            "--endpoint",
+            &server.base,
+            "--remote-api",
+            "ground",
+            "--zoom",
+            "2",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let remote = read_json(&remote_out.join("report.json"));
+    for k in 0..3 {
+        assert_eq!(
+            remote["zoom"][k]["correct"], depths[k]["correct"],
+            "depth {k}"
+        );
+        assert_eq!(
+            remote["zoom"][k]["mean_calls"], depths[k]["mean_calls"],
+            "depth {k}"
+        );
+    }
+    let remote_results = gta1::bench::read_results(&remote_out.join("results.jsonl"));
+    for r in &remote_results {
+        let here = results.iter().find(|l| l.id == r.id).unwrap();
+        let boxes = |x: &gta1::bench::report::SampleResult| -> Vec<[usize; 4]> {
+            x.zoom
+                .as_ref()
+                .unwrap()
+                .steps
+                .iter()
+                .map(|s| s.crop)
+                .collect()
+        };
+        assert_eq!(boxes(r), boxes(here), "{}", r.id);
+        assert_eq!(r.prediction, here.prediction, "{}", r.id);
+    }
+    // Chat completions have no zoom: refused by name.
     let o = bench_command(&file, &data.join("img"), &out_dir("zoom-remote"))
         .args(["--endpoint", "http://127.0.0.1:9", "--zoom", "1"])
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--model"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--model") && err.contains("--remote-api ground"),
+        "{err}"
+    );
 }

@@ -12,6 +12,7 @@ use crate::error::{Error, Result};
 use crate::grounding::coords::{MappedPoint, Size};
 use crate::grounding::parse::ParsedPoint;
 use crate::grounding::profile::{ContentOrder, Profile};
+use crate::grounding::ZoomTrace;
 use crate::grounding::{read_answer, GroundOptions};
 use crate::preprocess::smart_resize;
 use base64::Engine as _;
@@ -131,7 +132,8 @@ pub struct BenchOptions {
     pub out: PathBuf,
     /// Print progress lines (when stderr is not a terminal) at most this often.
     pub progress_every: Duration,
-    /// Zoom-in refinement (in process only): every depth up to D is scored from the one walk.
+    /// Zoom-in refinement (in process, or a gta1 endpoint's `/v1/ground`): every depth up to D is scored
+    /// from the one walk.
     pub zoom: Option<crate::grounding::zoom::ZoomOptions>,
 }
 
@@ -217,7 +219,7 @@ fn hits(sample: &Sample, native: (f64, f64), original: crate::preprocess::Size) 
 /// A zoom walk as the results keep it, each depth 0..=`depth` judged.
 fn zoom_record(
     sample: &Sample,
-    z: &crate::grounding::ZoomTrace,
+    z: &ZoomTrace,
     depth: usize,
     original: crate::preprocess::Size,
 ) -> report::ZoomRecord {
@@ -693,6 +695,9 @@ fn mime_of(path: &Path) -> &'static str {
     }
 }
 
+/// A remote answer: the raw text, the point, and with `--zoom` the walk and the screenshot's size.
+type RemoteAnswer = (String, Prediction, Option<(ZoomTrace, Size)>);
+
 /// One sample against one endpoint, sent with its screenshot's session id: returns (raw answer,
 /// native+resized point).
 fn remote_sample(
@@ -702,7 +707,8 @@ fn remote_sample(
     session: &str,
     s: &Sample,
     max_pixels: Option<usize>,
-) -> std::result::Result<(String, Prediction), String> {
+    zoom: Option<crate::grounding::zoom::ZoomOptions>,
+) -> std::result::Result<RemoteAnswer, String> {
     let (profile, api) = (&remote.profile, remote.api);
     let bytes = std::fs::read(&s.image)
         .map_err(|e| format!("cannot read image {}: {e}", s.image.display()))?;
@@ -721,10 +727,15 @@ fn remote_sample(
     );
     let base = server_root(endpoint);
     let (path, body) = match api {
-        RemoteApi::Ground => (
-            "/v1/ground",
-            serde_json::json!({"image": url, "instruction": s.instruction, "max_pixels": max}),
-        ),
+        RemoteApi::Ground => {
+            let mut body =
+                serde_json::json!({"image": url, "instruction": s.instruction, "max_pixels": max});
+            if let Some(z) = zoom {
+                body["zoom"] = serde_json::json!({"depth": z.depth, "below_confidence": z.below_confidence,
+                    "shrink": z.shrink, "min_crop": z.min_crop, "center": z.center});
+            }
+            ("/v1/ground", body)
+        }
         RemoteApi::Chat => {
             let image = serde_json::json!({"type": "image_url", "image_url": {"url": url}});
             let text =
@@ -850,13 +861,35 @@ fn remote_sample(
         original,
         false,
     );
-    let pred = parsed.zip(point).map(|(parsed, point)| Predicted {
+    let mut pred = parsed.zip(point).map(|(parsed, point)| Predicted {
         parsed,
         point,
         original,
         zoomed: false,
     });
-    Ok((raw, pred))
+    let trace = match zoom {
+        None => None,
+        Some(_) => {
+            let t: ZoomTrace = serde_json::from_value(v["results"][0]["zoom"].clone()).map_err(|e| {
+                format!(
+                    "{endpoint} answered without readable zoom steps ({e}): --zoom needs a gta1 endpoint \
+                     (--remote-api ground)"
+                )
+            })?;
+            if let (Some(p), true, Some(last)) = (pred.as_mut(), t.steps.len() > 1, t.steps.last())
+            {
+                p.point.native = crate::grounding::coords::Point {
+                    x: last.x,
+                    y: last.y,
+                };
+                p.parsed.x = last.x;
+                p.parsed.y = last.y;
+                p.zoomed = true;
+            }
+            Some((t, original))
+        }
+    };
+    Ok((raw, pred, trace))
 }
 
 /// A screenshot's session id (`run-<this run's random tag>-shot-` and 16 hex digits of the SHA-256 of its
@@ -962,7 +995,15 @@ fn run_remote(
                 // A panic in one sample (a library's, on an answer nobody foresaw) fails that sample only:
                 // the run goes on and its report is written.
                 let answer = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    remote_sample(agent, remote, endpoint, session, s, opts.max_pixels)
+                    remote_sample(
+                        agent,
+                        remote,
+                        endpoint,
+                        session,
+                        s,
+                        opts.max_pixels,
+                        opts.zoom,
+                    )
                 }))
                 .unwrap_or_else(|_| {
                     Err(format!(
@@ -972,8 +1013,12 @@ fn run_remote(
                 })
                 .map_err(|e| scrub(&e, endpoint));
                 let r = match answer {
-                    Ok((raw, point)) => {
-                        record(s, raw, point, t.elapsed().as_secs_f64() * 1e3, None)
+                    Ok((raw, point, trace)) => {
+                        let mut rec = record(s, raw, point, t.elapsed().as_secs_f64() * 1e3, None);
+                        if let (Some((z, size)), Some(o)) = (&trace, &opts.zoom) {
+                            rec.zoom = Some(zoom_record(s, z, o.depth, *size));
+                        }
+                        rec
                     }
                     Err(e) => record(
                         s,

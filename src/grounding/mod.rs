@@ -47,7 +47,7 @@ pub struct GroundResult {
 }
 
 /// The steps of a zoom-in walk and why it ended.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct ZoomTrace {
     pub steps: Vec<zoom::ZoomStep>,
     pub stopped: String,

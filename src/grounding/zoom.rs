@@ -101,7 +101,7 @@ impl ZoomOptions {
 }
 
 /// A rectangle of the screenshot in its own pixels: `x1..x2` × `y1..y2` (ends exclusive).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct CropBox {
     pub x1: usize,
     pub y1: usize,
@@ -208,8 +208,8 @@ pub struct Walk {
     pub stopped: Option<String>,
 }
 
-/// One model call of the walk.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+/// One model call of the walk (also read back from a gta1 endpoint's `/v1/ground` answer).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ZoomStep {
     /// The part of the screenshot the model saw, in the screenshot's pixels.
     #[serde(rename = "box")]
