@@ -151,6 +151,9 @@ struct BenchArgs {
     /// With --zoom: stop a sample's walk as soon as a step's confidence reaches this (0 to 1).
     #[arg(long, value_name = "C", requires = "zoom", value_parser = unit_interval)]
     zoom_below_confidence: Option<f64>,
+    /// With --zoom: ZoomClick's pre-zoom, four more calls at step 0 on the screenshot's quarters.
+    #[arg(long, requires = "zoom")]
+    zoom_prezoom: bool,
 }
 
 /// `--cache-scope` of `gta1 serve`.
@@ -316,6 +319,9 @@ struct GroundArgs {
     /// With --zoom: stop as soon as a step's confidence reaches this (0 to 1).
     #[arg(long, value_name = "C", requires = "zoom", value_parser = unit_interval)]
     zoom_below_confidence: Option<f64>,
+    /// With --zoom: ZoomClick's pre-zoom, four more calls at step 0 on the screenshot's quarters.
+    #[arg(long, requires = "zoom")]
+    zoom_prezoom: bool,
     #[command(flatten)]
     compute: ComputeArgs,
     /// Write the screenshot with the point marked.
@@ -548,6 +554,7 @@ fn bench(a: BenchArgs) -> CliResult<()> {
         zoom: a.zoom.map(|depth| gta1::grounding::zoom::ZoomOptions {
             depth,
             below_confidence: a.zoom_below_confidence,
+            prezoom: a.zoom_prezoom,
             ..Default::default()
         }),
     };
@@ -943,6 +950,7 @@ fn ground(args: GroundArgs) -> CliResult<u8> {
         zoom: args.zoom.map(|depth| gta1::grounding::zoom::ZoomOptions {
             depth,
             below_confidence: args.zoom_below_confidence,
+            prezoom: args.zoom_prezoom,
             ..Default::default()
         }),
         ..Default::default()

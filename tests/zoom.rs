@@ -6,7 +6,7 @@ mod common;
 
 use common::server::{data_url, noise_png, Server};
 use common::{fixtures, read_json};
-use gta1::grounding::zoom::{CenterMode, StepAnswer, Walk, ZoomOptions};
+use gta1::grounding::zoom::{self, CenterMode, StepAnswer, Walk, ZoomOptions};
 use gta1::preprocess::Size;
 use serde_json::{json, Value};
 
@@ -87,6 +87,129 @@ fn walks_match_zoomclicks_code() {
             );
         }
         // Their click: the last point rounded (Python's round, half to even).
+        let last = walk.last().unwrap();
+        assert_eq!(
+            json!([
+                last.x.round_ties_even() as i64,
+                last.y.round_ties_even() as i64
+            ]),
+            c["click"],
+            "{case}"
+        );
+    }
+}
+
+fn answer(point: Option<(f64, f64)>, view: Size) -> StepAnswer {
+    StepAnswer {
+        point,
+        resized: view,
+        confidence: None,
+        raw: String::new(),
+        time_ms: 0.0,
+    }
+}
+
+fn pair(v: &Value) -> Option<(f64, f64)> {
+    v.as_array()
+        .map(|a| (a[0].as_f64().unwrap(), a[1].as_f64().unwrap()))
+}
+
+/// The pre-zoom (their published threshold, 50 px): the same quarter boxes, the same choice and point, and the
+/// walk that follows from it the same.
+#[test]
+fn prezoom_matches_zoomclicks_code() {
+    let f = read_json(&fixtures().join("zoom/zoomclick_walks.json"));
+    let walks = f["prezoom_walks"].as_array().unwrap();
+    assert!(walks.len() >= 6);
+    for c in walks {
+        let (w, h) = (
+            c["width"].as_u64().unwrap() as usize,
+            c["height"].as_u64().unwrap() as usize,
+        );
+        let original = Size {
+            width: w,
+            height: h,
+        };
+        let case = format!("{w}x{h} {} prezoom", c["center"]);
+        for k in 0..4 {
+            let b = zoom::patch_box(original, k).size();
+            assert_eq!(
+                json!([b.width, b.height]),
+                c["patch_sizes"][k],
+                "{case}: quarter {k}"
+            );
+        }
+        let direct = pair(&c["answers"]).map(|(x, y)| (x * w as f64, y * h as f64));
+        let patches: Vec<Option<(f64, f64)>> = (0..4)
+            .map(|k| {
+                let b = zoom::patch_box(original, k).size();
+                pair(&c["patches"][k]).map(|(x, y)| (x * b.width as f64, y * b.height as f64))
+            })
+            .collect();
+        let choice = zoom::prezoom(original, direct, &patches);
+        let theirs = &c["prezoom"];
+        assert_eq!(
+            choice.chosen,
+            theirs["point_type"].as_str().unwrap(),
+            "{case}"
+        );
+        let (tx, ty) = pair(&theirs["point"]).unwrap();
+        assert!(
+            (choice.x - tx * w as f64).abs() < 1e-6,
+            "{case}: {} vs {}",
+            choice.x,
+            tx * w as f64
+        );
+        assert!((choice.y - ty * h as f64).abs() < 1e-6, "{case}");
+        match theirs["min_distance"].as_f64() {
+            Some(d) => assert!((choice.min_distance.unwrap() - d).abs() < 1e-6, "{case}"),
+            None => assert!(choice.min_distance.is_none(), "{case}"),
+        }
+        let options = ZoomOptions {
+            depth: c["depth"].as_u64().unwrap() as usize,
+            center: if c["center"] == "shift" {
+                CenterMode::Shift
+            } else {
+                CenterMode::Clip
+            },
+            prezoom: true,
+            ..Default::default()
+        };
+        let mut walk = Walk::new(original, options);
+        let mut next = walk.advance(answer(Some((choice.x, choice.y)), original));
+        for a in c["later"].as_array().unwrap() {
+            if next.is_none() {
+                break;
+            }
+            let v = walk.view.size();
+            let (ax, ay) = pair(a).unwrap();
+            next = walk.advance(answer(Some((ax * v.width as f64, ay * v.height as f64)), v));
+        }
+        assert_eq!(
+            walk.steps.len() as u64,
+            c["model_calls"].as_u64().unwrap(),
+            "{case}"
+        );
+        for (k, s) in walk.steps.iter().enumerate() {
+            let p = &c["points"][k];
+            assert!(
+                (s.x - p[0].as_f64().unwrap()).abs() < 1e-6,
+                "{case}: step {k}"
+            );
+            assert!(
+                (s.y - p[1].as_f64().unwrap()).abs() < 1e-6,
+                "{case}: step {k}"
+            );
+            let view = &c["views"][k];
+            assert!(
+                (s.crop.x1 as f64 - view[0].as_f64().unwrap()).abs() < 1e-6,
+                "{case}: step {k}"
+            );
+            assert!(
+                (s.crop.y2 as f64 - view[3].as_f64().unwrap()).abs() < 1e-6,
+                "{case}: step {k}"
+            );
+        }
         let last = walk.last().unwrap();
         assert_eq!(
             json!([
@@ -191,6 +314,19 @@ fn every_depth_maps_back_through_its_crop_boxes() {
         .as_str()
         .unwrap()
         .contains("depth 1"));
+
+    // Pre-zoom: four more calls at step 0 on the quarters (their points recorded), then the walk.
+    let pz = ground(&s, &image, json!({"depth": 1, "prezoom": true}));
+    let p = &pz["results"][0]["zoom"]["prezoom"];
+    assert_eq!(p["patches"].as_array().unwrap().len(), 4, "{pz}");
+    // tiny-scripted answers (12,34) in each quarter too: quarter 1's point is (12·1200/rw, 34·800/rh).
+    assert!(
+        p["chosen"].as_str().unwrap().starts_with("patch_") || p["chosen"] == "direct",
+        "{p}"
+    );
+    let chosen = &pz["results"][0]["zoom"]["steps"][0];
+    assert_eq!(chosen["x"], p["x"]);
+    assert!(pz["results"][0]["timings_ms"]["total"].as_f64().unwrap() > 0.0);
 
     // Depth 0: one call, the same point as without zoom.
     let plain = ground(&s, &image, Value::Null);

@@ -652,7 +652,9 @@ fn run_local(
                     });
                     // With zoom the prediction is the walk's last good point (in native pixels).
                     if let (Some(p), Some(z)) = (pred.as_mut(), r.zoom.as_ref()) {
-                        if let (true, Some(last)) = (z.steps.len() > 1, z.steps.last()) {
+                        if let (true, Some(last)) =
+                            (z.steps.len() > 1 || z.prezoom.is_some(), z.steps.last())
+                        {
                             p.point = r.point.unwrap_or(p.point);
                             p.point.native.x = last.x;
                             p.point.native.y = last.y;
@@ -732,7 +734,7 @@ fn remote_sample(
                 serde_json::json!({"image": url, "instruction": s.instruction, "max_pixels": max});
             if let Some(z) = zoom {
                 body["zoom"] = serde_json::json!({"depth": z.depth, "below_confidence": z.below_confidence,
-                    "shrink": z.shrink, "min_crop": z.min_crop, "center": z.center});
+                    "shrink": z.shrink, "min_crop": z.min_crop, "center": z.center, "prezoom": z.prezoom});
             }
             ("/v1/ground", body)
         }
@@ -876,8 +878,11 @@ fn remote_sample(
                      (--remote-api ground)"
                 )
             })?;
-            if let (Some(p), true, Some(last)) = (pred.as_mut(), t.steps.len() > 1, t.steps.last())
-            {
+            if let (Some(p), true, Some(last)) = (
+                pred.as_mut(),
+                t.steps.len() > 1 || t.prezoom.is_some(),
+                t.steps.last(),
+            ) {
                 p.point.native = crate::grounding::coords::Point {
                     x: last.x,
                     y: last.y,

@@ -51,6 +51,9 @@ pub struct GroundResult {
 pub struct ZoomTrace {
     pub steps: Vec<zoom::ZoomStep>,
     pub stopped: String,
+    /// With `prezoom`: what step 0's pre-zoom saw and chose.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prezoom: Option<zoom::Prezoom>,
 }
 
 /// An answer read the one way every path reads it (CLI, server, local and remote benchmark runs): the first
@@ -297,15 +300,62 @@ impl Grounder {
                 .map(|p| (p.native.x, p.native.y))
         };
         let mut walk = zoom::Walk::new(image.original, options);
-        let mut next = walk.advance(zoom::StepAnswer {
+        let mut rgb = None;
+        let mut sum = first.timings;
+        let add = |sum: &mut Timings, t: &Timings| {
+            sum.preprocess += t.preprocess;
+            sum.vision += t.vision;
+            sum.prefill += t.prefill;
+            sum.decode += t.decode;
+            sum.cache.images_cached += t.cache.images_cached;
+            sum.cache.images_encoded += t.cache.images_encoded;
+            sum.cache.prefix_tokens += t.cache.prefix_tokens;
+        };
+        let mut step0 = zoom::StepAnswer {
             point: unclamped(&first.raw, image.resized, image.original),
             resized: image.resized,
             confidence: first.confidence,
             raw: first.raw.clone(),
             time_ms: first.timings.total,
-        });
-        let mut rgb = None;
-        let mut sum = first.timings;
+        };
+        // ZoomClick's pre-zoom, unless the gate already holds the direct answer as sure enough.
+        let sure = matches!((first.confidence, options.below_confidence), (Some(c), Some(min)) if c >= min);
+        let mut prezoom = None;
+        if options.prezoom && options.depth > 0 && !sure {
+            let start = Instant::now();
+            let rgb = match &rgb {
+                Some(r) => r,
+                None => rgb.insert(crate::preprocess::decode_rgb(
+                    bytes,
+                    self.pipeline.processor.max_decoded_pixels,
+                )?),
+            };
+            let mut points = Vec::new();
+            let mut confidences = Vec::new();
+            for k in 0..zoom::PATCHES.len() {
+                if cancelled() {
+                    return Err(Error::Cancelled);
+                }
+                let crop = zoom::crop_png(rgb, zoom::patch_box(image.original, k))?;
+                let patch = self.pipeline.inspect(&crop, self.budget(opts))?;
+                let r = self.ground_one(&patch, &crop, instruction, opts, cancelled)?;
+                add(&mut sum, &r.timings);
+                points.push(unclamped(&r.raw, patch.resized, patch.original));
+                confidences.push(r.confidence);
+            }
+            let choice = zoom::prezoom(image.original, step0.point, &points);
+            if let Some(k) = choice
+                .chosen
+                .strip_prefix("patch_")
+                .and_then(|k| k.parse::<usize>().ok())
+            {
+                step0.confidence = confidences[k - 1];
+            }
+            step0.point = Some((choice.x, choice.y));
+            step0.time_ms += pipeline_ms(start);
+            prezoom = Some(choice);
+        }
+        let mut next = walk.advance(step0);
         while let Some(view) = next {
             if cancelled() {
                 return Err(Error::Cancelled);
@@ -321,14 +371,7 @@ impl Grounder {
             let crop = zoom::crop_png(rgb, view)?;
             let crop_image = self.pipeline.inspect(&crop, self.budget(opts))?;
             let r = self.ground_one(&crop_image, &crop, instruction, opts, cancelled)?;
-            let t = &r.timings;
-            sum.preprocess += t.preprocess;
-            sum.vision += t.vision;
-            sum.prefill += t.prefill;
-            sum.decode += t.decode;
-            sum.cache.images_cached += t.cache.images_cached;
-            sum.cache.images_encoded += t.cache.images_encoded;
-            sum.cache.prefix_tokens += t.cache.prefix_tokens;
+            add(&mut sum, &r.timings);
             next = walk.advance(zoom::StepAnswer {
                 point: unclamped(&r.raw, crop_image.resized, crop_image.original),
                 resized: crop_image.resized,
@@ -343,8 +386,8 @@ impl Grounder {
             .map(|s| s.time_ms)
             .sum::<f64>()
             .max(first.timings.total);
-        if walk.steps.len() > 1 {
-            let last = walk.last().expect("more than one step");
+        let moved = walk.steps.len() > 1 || prezoom.is_some();
+        if let (true, Some(last)) = (moved, walk.last()) {
             let (w, h) = (image.original.width as f64, image.original.height as f64);
             first.point = Some(MappedPoint {
                 native: coords::Point {
@@ -362,6 +405,7 @@ impl Grounder {
         first.zoom = Some(ZoomTrace {
             steps: walk.steps,
             stopped: walk.stopped.unwrap_or_default(),
+            prezoom,
         });
         Ok(first)
     }

@@ -51,6 +51,104 @@ pub struct ZoomOptions {
     /// The smallest window side in pixels (a view smaller than this is not cut further).
     pub min_crop: usize,
     pub center: CenterMode,
+    /// ZoomClick's pre-zoom at step 0: also ground on the four quarters of the screenshot and keep a
+    /// quarter's point when it lies within [`PREZOOM_PX`] pixels of the direct one (five calls at step 0).
+    pub prezoom: bool,
+}
+
+/// ZoomClick's `prezoom_px_thresh` (their published runs: 50).
+pub const PREZOOM_PX: f64 = 50.0;
+
+/// ZoomClick's 2×2 patches (`generate_patches(2)`), normalised to the screenshot.
+pub const PATCHES: [(f64, f64, f64, f64); 4] = [
+    (0.0, 0.0, 0.5, 0.5),
+    (0.5, 0.0, 1.0, 0.5),
+    (0.0, 0.5, 0.5, 1.0),
+    (0.5, 0.5, 1.0, 1.0),
+];
+
+/// A patch's crop in the screenshot's pixels, as their `image.crop((int(x1 * W), …))` cuts it.
+pub fn patch_box(original: Size, k: usize) -> CropBox {
+    let (x1, y1, x2, y2) = PATCHES[k];
+    let (w, h) = (original.width as f64, original.height as f64);
+    CropBox {
+        x1: (x1 * w) as usize,
+        y1: (y1 * h) as usize,
+        x2: (x2 * w) as usize,
+        y2: (y2 * h) as usize,
+    }
+}
+
+/// What the pre-zoom chose.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct Prezoom {
+    /// `direct`, `patch_1` … `patch_4` (a quarter within the threshold), or `fallback_center`.
+    pub chosen: String,
+    /// The point in the screenshot's pixels.
+    pub x: f64,
+    pub y: f64,
+    /// Each quarter's point in the screenshot's pixels (its centre when it answered none).
+    pub patches: Vec<[f64; 2]>,
+    /// The nearest quarter's distance from the direct point, in pixels.
+    pub min_distance: Option<f64>,
+}
+
+/// ZoomClick's `prezoom_first_iteration_distance`: `direct` is the whole-screenshot point and `patches` each
+/// quarter's point, both in their own view's pixels (None: no point); the choice in the screenshot's pixels.
+pub fn prezoom(
+    original: Size,
+    direct: Option<(f64, f64)>,
+    patches: &[Option<(f64, f64)>],
+) -> Prezoom {
+    let (w, h) = (original.width as f64, original.height as f64);
+    let norm: Vec<(f64, f64)> = patches
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let (x1, y1, x2, y2) = PATCHES[k];
+            let b = patch_box(original, k).size();
+            match p {
+                // Their backends answer normalised to the image they are shown: the patch crop.
+                Some((px, py)) => (
+                    x1 + px / b.width as f64 * (x2 - x1),
+                    y1 + py / b.height as f64 * (y2 - y1),
+                ),
+                None => ((x1 + x2) / 2.0, (y1 + y2) / 2.0),
+            }
+        })
+        .collect();
+    let points: Vec<[f64; 2]> = norm.iter().map(|(x, y)| [x * w, y * h]).collect();
+    let (chosen, point, min_distance) = match direct {
+        Some((dx, dy)) => {
+            let d = (dx / w, dy / h);
+            let best = norm
+                .iter()
+                .enumerate()
+                .map(|(k, p)| {
+                    (
+                        k,
+                        (((p.0 - d.0) * w).powi(2) + ((p.1 - d.1) * h).powi(2)).sqrt(),
+                    )
+                })
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            match best {
+                Some((k, dist)) if dist < PREZOOM_PX => {
+                    (format!("patch_{}", k + 1), norm[k], Some(dist))
+                }
+                Some((_, dist)) => ("direct".to_string(), d, Some(dist)),
+                None => ("direct".to_string(), d, None),
+            }
+        }
+        None if !norm.is_empty() => ("patch_1".to_string(), norm[0], None),
+        None => ("fallback_center".to_string(), (0.5, 0.5), None),
+    };
+    Prezoom {
+        chosen,
+        x: point.0 * w,
+        y: point.1 * h,
+        patches: points,
+        min_distance,
+    }
 }
 
 /// Most zoom steps one request may ask for (each is a model call).
@@ -64,6 +162,7 @@ impl Default for ZoomOptions {
             shrink: 0.5,
             min_crop: 768,
             center: CenterMode::Clip,
+            prezoom: false,
         }
     }
 }

@@ -117,6 +117,10 @@ pub struct WireZoom {
     /// `clip` (default: centred, cut at the edges) or `shift` (full size, slid inside).
     #[serde(default)]
     pub center: Option<crate::grounding::zoom::CenterMode>,
+    /// ZoomClick's pre-zoom at step 0: also ground on the four quarters and keep a quarter's point within
+    /// 50 px of the direct one (five calls at step 0; default false).
+    #[serde(default)]
+    pub prezoom: Option<bool>,
 }
 
 fn optional_pixels_count(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
@@ -133,6 +137,7 @@ impl WireZoom {
             shrink: self.shrink.unwrap_or(d.shrink),
             min_crop: self.min_crop.unwrap_or(d.min_crop),
             center: self.center.unwrap_or(d.center),
+            prezoom: self.prezoom.unwrap_or(d.prezoom),
         };
         o.validate()
             .map_err(|e| ApiError::bad_request(e).param("zoom"))?;
@@ -201,6 +206,9 @@ pub struct GroundItem {
 pub struct WireZoomTrace {
     pub steps: Vec<WireZoomStep>,
     pub stopped: String,
+    /// With `prezoom`: the four quarters' points and which point step 0 kept.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub prezoom: Option<crate::grounding::zoom::Prezoom>,
 }
 
 #[derive(Debug, Clone, serde::Serialize, schemars::JsonSchema)]
@@ -251,6 +259,7 @@ impl From<&crate::grounding::ZoomTrace> for WireZoomTrace {
                 })
                 .collect(),
             stopped: t.stopped.clone(),
+            prezoom: t.prezoom.clone(),
         }
     }
 }
