@@ -616,7 +616,6 @@ fn bench(a: BenchArgs) -> CliResult<()> {
 }
 
 fn serve(args: ServeArgs) -> CliResult<()> {
-    use gta1::engine::Engine;
     use gta1::server::listen::{ConnectionLimits, Drain, Listening, ServeError};
     use gta1::server::{media::MediaPolicy, ServerConfig};
     let compute = args.compute.resolve()?;
@@ -638,10 +637,9 @@ fn serve(args: ServeArgs) -> CliResult<()> {
         image_entries: args.image_cache_size,
         prefix_bytes: args.prefix_cache_mb.saturating_mul(1 << 20),
     };
-    // Qwen2.5-VL's own default budget (16,384 visual tokens), so clients written for it are not refused.
     let max_pixels_limit = args
         .max_pixels_limit
-        .unwrap_or(profile.max_pixels.max(12_845_056));
+        .unwrap_or_else(|| default_max_pixels_limit(&profile));
     let request_timeout = seconds("--request-timeout", args.request_timeout)?;
     let drain_delay = std::time::Duration::try_from_secs_f64(args.drain_delay)
         .ok()
@@ -721,12 +719,20 @@ fn serve(args: ServeArgs) -> CliResult<()> {
         }
     });
     // Downloading and loading run while the listener answers `/live` (and 503 elsewhere).
-    let load = || -> CliResult<Engine> {
-        let dir = resolve_model(&args.model, args.revision.as_deref()).map_err(classify)?;
-        tracing::info!(model = %dir.display(), profile = %profile.name, "loading");
-        let mut grounder = Grounder::load(&dir, profile, &compute, caches).map_err(classify)?;
-        grounder.pipeline.processor.max_decoded_pixels = args.max_image_pixels;
-        Ok(Engine::start(grounder, args.max_concurrent_requests, &name))
+    let load = || {
+        let limits = EngineLimits {
+            caches,
+            max_image_pixels: args.max_image_pixels,
+            max_concurrent: args.max_concurrent_requests,
+        };
+        load_engine(
+            &args.model,
+            args.revision.as_deref(),
+            profile,
+            &compute,
+            limits,
+            &name,
+        )
     };
     listening
         .serve(std::sync::Arc::new(cfg), limits, drain, load)
@@ -742,7 +748,6 @@ fn serve(args: ServeArgs) -> CliResult<()> {
 /// handshake is answered at once and the model loads beside it (a host gives a server seconds to start);
 /// tool calls wait for the load, or answer why it failed.
 fn mcp(args: McpArgs) -> CliResult<()> {
-    use gta1::engine::Engine;
     use gta1::server::mcp::{GroundTools, Transport};
     use gta1::server::{media::MediaPolicy, AppState, CacheScope, Lifecycle, ServerConfig};
     use rmcp::ServiceExt;
@@ -750,7 +755,7 @@ fn mcp(args: McpArgs) -> CliResult<()> {
     let profile = pick_profile(args.profile.as_deref(), &args.model)?;
     let max_pixels_limit = args
         .max_pixels_limit
-        .unwrap_or(profile.max_pixels.max(12_845_056));
+        .unwrap_or_else(|| default_max_pixels_limit(&profile));
     let cfg = ServerConfig {
         api_keys: vec![],
         cache_scope: CacheScope::Shared,
@@ -796,27 +801,30 @@ fn mcp(args: McpArgs) -> CliResult<()> {
     });
     // Loaded on this thread, which lives as long as the process: the prompt sandbox's child process follows
     // the thread that forked it.
-    let load = || -> CliResult<Engine> {
-        let dir = resolve_model(&args.model, args.revision.as_deref()).map_err(classify)?;
-        tracing::info!(model = %dir.display(), profile = %profile.name, "loading");
-        let mut grounder = Grounder::load(&dir, profile, &compute, caches).map_err(classify)?;
-        grounder.pipeline.processor.max_decoded_pixels = args.max_image_pixels;
-        Ok(Engine::start(
-            grounder,
-            args.max_concurrent_requests,
-            &args.model,
-        ))
+    let limits = EngineLimits {
+        caches,
+        max_image_pixels: args.max_image_pixels,
+        max_concurrent: args.max_concurrent_requests,
     };
-    let state = load()
-        .map(|engine| AppState {
-            engine,
-            cfg: std::sync::Arc::new(cfg),
-            life: std::sync::Arc::new(Lifecycle::default()),
-        })
-        .map_err(|(_, msg)| {
-            tracing::error!("the model did not load: {msg}");
-            format!("the model did not load: {msg}; fix the gta1 mcp command in the host's configuration")
-        });
+    let state = load_engine(
+        &args.model,
+        args.revision.as_deref(),
+        profile,
+        &compute,
+        limits,
+        &args.model,
+    )
+    .map(|engine| AppState {
+        engine,
+        cfg: std::sync::Arc::new(cfg),
+        life: std::sync::Arc::new(Lifecycle::default()),
+    })
+    .map_err(|(_, msg)| {
+        tracing::error!("the model did not load: {msg}");
+        format!(
+            "the model did not load: {msg}; fix the gta1 mcp command in the host's configuration"
+        )
+    });
     if state.is_ok() {
         tracing::info!("model loaded; tools ready");
     }
@@ -826,6 +834,39 @@ fn mcp(args: McpArgs) -> CliResult<()> {
         .map_err(|e| (EXIT_FAILURE, format!("MCP server failed: {e}")))??;
     runtime.shutdown_timeout(std::time::Duration::from_secs(5));
     Ok(())
+}
+
+/// `--max-pixels-limit`'s default: the larger of the profile's budget and Qwen2.5-VL's own default (16,384
+/// visual tokens), so clients written for it are not refused.
+fn default_max_pixels_limit(profile: &Profile) -> usize {
+    profile.max_pixels.max(12_845_056)
+}
+
+/// What `serve` and `mcp` give the engine beside the model.
+struct EngineLimits {
+    caches: CacheConfig,
+    max_image_pixels: u64,
+    max_concurrent: usize,
+}
+
+/// Downloads (when a hub id) and loads the model, then starts the engine that `serve` and `mcp` answer with.
+fn load_engine(
+    model: &str,
+    revision: Option<&str>,
+    profile: Profile,
+    compute: &Compute,
+    limits: EngineLimits,
+    name: &str,
+) -> CliResult<gta1::engine::Engine> {
+    let dir = resolve_model(model, revision).map_err(classify)?;
+    tracing::info!(model = %dir.display(), profile = %profile.name, "loading");
+    let mut grounder = Grounder::load(&dir, profile, compute, limits.caches).map_err(classify)?;
+    grounder.pipeline.processor.max_decoded_pixels = limits.max_image_pixels;
+    Ok(gta1::engine::Engine::start(
+        grounder,
+        limits.max_concurrent,
+        name,
+    ))
 }
 
 /// `GTA1_UI`: on unless 0/false/off/no.

@@ -20,13 +20,7 @@ fn required() -> bool {
 
 /// A python with the `mcp` package, or None (skipped).
 fn python() -> Option<String> {
-    let found = std::env::var("GTA1_PYTHON").ok().filter(|p| {
-        Command::new(p)
-            .args(["-c", "import mcp"])
-            .stderr(Stdio::null())
-            .status()
-            .is_ok_and(|s| s.success())
-    });
+    let found = common::python_with("mcp");
     if found.is_none() {
         assert!(
             !required(),

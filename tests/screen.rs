@@ -193,12 +193,7 @@ fn the_screen_is_captured_in_its_own_pixels() {
     );
 
     // The MCP tool's `screen: true` over stdio (tests/mcp_client.py's sixth call).
-    let Some(py) = std::env::var("GTA1_PYTHON").ok().filter(|p| {
-        Command::new(p)
-            .args(["-c", "import mcp"])
-            .status()
-            .is_ok_and(|s| s.success())
-    }) else {
+    let Some(py) = common::python_with("mcp") else {
         assert!(
             std::env::var("GTA1_REQUIRE_MCP").as_deref() != Ok("1"),
             "GTA1_REQUIRE_MCP=1 but GTA1_PYTHON has no `mcp` package"

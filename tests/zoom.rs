@@ -17,36 +17,13 @@ fn walks_match_zoomclicks_code() {
     let walks = f["walks"].as_array().unwrap();
     assert!(walks.len() >= 10);
     for c in walks {
-        let (w, h) = (
-            c["width"].as_u64().unwrap() as usize,
-            c["height"].as_u64().unwrap() as usize,
-        );
-        let options = ZoomOptions {
-            depth: c["depth"].as_u64().unwrap() as usize,
-            center: match c["center"].as_str().unwrap() {
-                "clip" => CenterMode::Clip,
-                "shift" => CenterMode::Shift,
-                other => panic!("{other}"),
-            },
-            ..Default::default()
-        };
-        let mut walk = Walk::new(
-            Size {
-                width: w,
-                height: h,
-            },
-            options,
-        );
+        let (original, options) = case_of(c, false);
+        let (w, h) = (original.width, original.height);
+        let mut walk = Walk::new(original, options);
         for a in c["answers"].as_array().unwrap() {
             let v = walk.view.size();
-            let (ax, ay) = (a[0].as_f64().unwrap(), a[1].as_f64().unwrap());
-            let next = walk.advance(StepAnswer {
-                point: Some((ax * v.width as f64, ay * v.height as f64)),
-                resized: v,
-                confidence: None,
-                raw: String::new(),
-                time_ms: 0.0,
-            });
+            let (ax, ay) = pair(a).unwrap();
+            let next = walk.advance(answer(Some((ax * v.width as f64, ay * v.height as f64)), v));
             if next.is_none() {
                 break;
             }
@@ -99,6 +76,25 @@ fn walks_match_zoomclicks_code() {
     }
 }
 
+/// A fixture walk's screenshot size and the options it ran with.
+fn case_of(c: &Value, prezoom: bool) -> (Size, ZoomOptions) {
+    let size = Size {
+        width: c["width"].as_u64().unwrap() as usize,
+        height: c["height"].as_u64().unwrap() as usize,
+    };
+    let options = ZoomOptions {
+        depth: c["depth"].as_u64().unwrap() as usize,
+        center: match c["center"].as_str().unwrap() {
+            "clip" => CenterMode::Clip,
+            "shift" => CenterMode::Shift,
+            other => panic!("{other}"),
+        },
+        prezoom,
+        ..Default::default()
+    };
+    (size, options)
+}
+
 fn answer(point: Option<(f64, f64)>, view: Size) -> StepAnswer {
     StepAnswer {
         point,
@@ -122,14 +118,8 @@ fn prezoom_matches_zoomclicks_code() {
     let walks = f["prezoom_walks"].as_array().unwrap();
     assert!(walks.len() >= 6);
     for c in walks {
-        let (w, h) = (
-            c["width"].as_u64().unwrap() as usize,
-            c["height"].as_u64().unwrap() as usize,
-        );
-        let original = Size {
-            width: w,
-            height: h,
-        };
+        let (original, options) = case_of(c, true);
+        let (w, h) = (original.width, original.height);
         let case = format!("{w}x{h} {} prezoom", c["center"]);
         for k in 0..4 {
             let b = zoom::patch_box(original, k).size();
@@ -165,16 +155,6 @@ fn prezoom_matches_zoomclicks_code() {
             Some(d) => assert!((choice.min_distance.unwrap() - d).abs() < 1e-6, "{case}"),
             None => assert!(choice.min_distance.is_none(), "{case}"),
         }
-        let options = ZoomOptions {
-            depth: c["depth"].as_u64().unwrap() as usize,
-            center: if c["center"] == "shift" {
-                CenterMode::Shift
-            } else {
-                CenterMode::Clip
-            },
-            prezoom: true,
-            ..Default::default()
-        };
         let mut walk = Walk::new(original, options);
         let mut next = walk.advance(answer(Some((choice.x, choice.y)), original));
         for a in c["later"].as_array().unwrap() {

@@ -203,17 +203,36 @@ fn capped(raw: String) -> String {
     format!("{}… [{} more bytes cut]", &raw[..end], raw.len() - end)
 }
 
-/// Whether a point in native pixels of a screenshot of `original` size hits the sample's target, as the
-/// dataset's official script judges it.
-fn hits(sample: &Sample, native: (f64, f64), original: crate::preprocess::Size) -> bool {
-    let judged = match sample.rules.box_frame {
+/// A point in native pixels of a screenshot of `original` size in the frame the dataset's box is in:
+/// ScreenSpot-Pro normalises the box by the record's img_size and the point by the image read.
+fn in_box_frame(
+    sample: &Sample,
+    (x, y): (f64, f64),
+    original: crate::preprocess::Size,
+) -> (f64, f64) {
+    match sample.rules.box_frame {
         Some((fw, fh)) => (
-            native.0 / original.width as f64 * fw,
-            native.1 / original.height as f64 * fh,
+            x / original.width as f64 * fw,
+            y / original.height as f64 * fh,
         ),
-        None => native,
-    };
-    judge(Some(judged), &sample.target) == Verdict::Correct
+        None => (x, y),
+    }
+}
+
+/// Whether a point in native pixels hits the sample's target, as the dataset's official script judges it.
+fn hits(sample: &Sample, native: (f64, f64), original: crate::preprocess::Size) -> bool {
+    judge(Some(in_box_frame(sample, native, original)), &sample.target) == Verdict::Correct
+}
+
+/// With zoom the prediction is the walk's last good point (in native pixels, and in the first call's
+/// resized image), when the walk moved it.
+fn follow_walk(pred: &mut Prediction, z: &ZoomTrace, resized: Size) {
+    if let (Some(p), Some(last)) = (pred.as_mut(), z.refined()) {
+        p.point = last.mapped(p.original, resized);
+        p.parsed.x = last.x;
+        p.parsed.y = last.y;
+        p.zoomed = true;
+    }
 }
 
 /// A zoom walk as the results keep it, each depth 0..=`depth` judged.
@@ -296,15 +315,9 @@ fn record(
         let hit = judge(Some((0.0, 0.0)), &sample.target) == Verdict::Correct;
         (Verdict::WrongFormat, hit)
     } else {
-        // ScreenSpot-Pro normalises the box by the record's img_size and the point by the image read.
-        let judged = match (rules.box_frame, point) {
-            (Some((fw, fh)), Some(p)) => native.map(|(x, y)| {
-                (
-                    x / p.original.width as f64 * fw,
-                    y / p.original.height as f64 * fh,
-                )
-            }),
-            _ => native,
+        let judged = match point {
+            Some(p) => native.map(|n| in_box_frame(sample, n, p.original)),
+            None => native,
         };
         let v = judge(judged, &sample.target);
         (v, v == Verdict::Correct)
@@ -650,18 +663,8 @@ fn run_local(
                         original: sizes.original,
                         zoomed: false,
                     });
-                    // With zoom the prediction is the walk's last good point (in native pixels).
-                    if let (Some(p), Some(z)) = (pred.as_mut(), r.zoom.as_ref()) {
-                        if let (true, Some(last)) =
-                            (z.steps.len() > 1 || z.prezoom.is_some(), z.steps.last())
-                        {
-                            p.point = r.point.unwrap_or(p.point);
-                            p.point.native.x = last.x;
-                            p.point.native.y = last.y;
-                            p.parsed.x = last.x;
-                            p.parsed.y = last.y;
-                            p.zoomed = true;
-                        }
+                    if let Some(z) = &r.zoom {
+                        follow_walk(&mut pred, z, sizes.resized);
                     }
                     let mut rec = record(s, r.raw, pred, r.timings.total, None);
                     if let (Some(z), Some(o)) = (&r.zoom, &opts.zoom) {
@@ -878,19 +881,14 @@ fn remote_sample(
                      (--remote-api ground)"
                 )
             })?;
-            if let (Some(p), true, Some(last)) = (
-                pred.as_mut(),
-                t.steps.len() > 1 || t.prezoom.is_some(),
-                t.steps.last(),
-            ) {
-                p.point.native = crate::grounding::coords::Point {
-                    x: last.x,
-                    y: last.y,
-                };
-                p.parsed.x = last.x;
-                p.parsed.y = last.y;
-                p.zoomed = true;
-            }
+            follow_walk(
+                &mut pred,
+                &t,
+                Size {
+                    width: rw,
+                    height: rh,
+                },
+            );
             Some((t, original))
         }
     };

@@ -56,6 +56,16 @@ pub struct ZoomTrace {
     pub prezoom: Option<zoom::Prezoom>,
 }
 
+impl ZoomTrace {
+    /// The step whose point replaces the first call's: the last good one, when the walk moved the point
+    /// (a zoom step, or the pre-zoom's choice); None when the first call's point stands.
+    pub fn refined(&self) -> Option<&zoom::ZoomStep> {
+        (self.steps.len() > 1 || self.prezoom.is_some())
+            .then(|| self.steps.last())
+            .flatten()
+    }
+}
+
 /// An answer read the one way every path reads it (CLI, server, local and remote benchmark runs): the first
 /// point of the text as a client sees it (special tokens removed), mapped from the profile's coordinate space.
 /// `clamp` keeps the point inside the images (what a click needs); benchmarks judge refusals on the
@@ -302,15 +312,6 @@ impl Grounder {
         let mut walk = zoom::Walk::new(image.original, options);
         let mut rgb = None;
         let mut sum = first.timings;
-        let add = |sum: &mut Timings, t: &Timings| {
-            sum.preprocess += t.preprocess;
-            sum.vision += t.vision;
-            sum.prefill += t.prefill;
-            sum.decode += t.decode;
-            sum.cache.images_cached += t.cache.images_cached;
-            sum.cache.images_encoded += t.cache.images_encoded;
-            sum.cache.prefix_tokens += t.cache.prefix_tokens;
-        };
         let mut step0 = zoom::StepAnswer {
             point: unclamped(&first.raw, image.resized, image.original),
             resized: image.resized,
@@ -323,33 +324,27 @@ impl Grounder {
         let mut prezoom = None;
         if options.prezoom && options.depth > 0 && !sure {
             let start = Instant::now();
-            let rgb = match &rgb {
-                Some(r) => r,
-                None => rgb.insert(crate::preprocess::decode_rgb(
-                    bytes,
-                    self.pipeline.processor.max_decoded_pixels,
-                )?),
-            };
+            let rgb = self.decoded(&mut rgb, bytes)?;
             let mut points = Vec::new();
             let mut confidences = Vec::new();
             for k in 0..zoom::PATCHES.len() {
                 if cancelled() {
                     return Err(Error::Cancelled);
                 }
-                let crop = zoom::crop_png(rgb, zoom::patch_box(image.original, k))?;
-                let patch = self.pipeline.inspect(&crop, self.budget(opts))?;
-                let r = self.ground_one(&patch, &crop, instruction, opts, cancelled)?;
-                add(&mut sum, &r.timings);
+                let (patch, r) = self.ground_crop(
+                    rgb,
+                    zoom::patch_box(image.original, k),
+                    instruction,
+                    opts,
+                    cancelled,
+                )?;
+                sum.add_stages(&r.timings);
                 points.push(unclamped(&r.raw, patch.resized, patch.original));
                 confidences.push(r.confidence);
             }
             let choice = zoom::prezoom(image.original, step0.point, &points);
-            if let Some(k) = choice
-                .chosen
-                .strip_prefix("patch_")
-                .and_then(|k| k.parse::<usize>().ok())
-            {
-                step0.confidence = confidences[k - 1];
+            if let Some(k) = choice.patch {
+                step0.confidence = confidences[k];
             }
             step0.point = Some((choice.x, choice.y));
             step0.time_ms += pipeline_ms(start);
@@ -361,17 +356,9 @@ impl Grounder {
                 return Err(Error::Cancelled);
             }
             let start = Instant::now();
-            let rgb = match &rgb {
-                Some(r) => r,
-                None => rgb.insert(crate::preprocess::decode_rgb(
-                    bytes,
-                    self.pipeline.processor.max_decoded_pixels,
-                )?),
-            };
-            let crop = zoom::crop_png(rgb, view)?;
-            let crop_image = self.pipeline.inspect(&crop, self.budget(opts))?;
-            let r = self.ground_one(&crop_image, &crop, instruction, opts, cancelled)?;
-            add(&mut sum, &r.timings);
+            let rgb = self.decoded(&mut rgb, bytes)?;
+            let (crop_image, r) = self.ground_crop(rgb, view, instruction, opts, cancelled)?;
+            sum.add_stages(&r.timings);
             next = walk.advance(zoom::StepAnswer {
                 point: unclamped(&r.raw, crop_image.resized, crop_image.original),
                 resized: crop_image.resized,
@@ -386,28 +373,49 @@ impl Grounder {
             .map(|s| s.time_ms)
             .sum::<f64>()
             .max(first.timings.total);
-        let moved = walk.steps.len() > 1 || prezoom.is_some();
-        if let (true, Some(last)) = (moved, walk.last()) {
-            let (w, h) = (image.original.width as f64, image.original.height as f64);
-            first.point = Some(MappedPoint {
-                native: coords::Point {
-                    x: last.x,
-                    y: last.y,
-                },
-                resized: coords::Point {
-                    x: last.x * image.resized.width as f64 / w,
-                    y: last.y * image.resized.height as f64 / h,
-                },
-            });
-            first.confidence = last.confidence;
-        }
-        first.timings = sum;
-        first.zoom = Some(ZoomTrace {
+        let trace = ZoomTrace {
             steps: walk.steps,
             stopped: walk.stopped.unwrap_or_default(),
             prezoom,
-        });
+        };
+        if let Some(last) = trace.refined() {
+            first.point = Some(last.mapped(image.original, image.resized));
+            first.confidence = last.confidence;
+        }
+        first.timings = sum;
+        first.zoom = Some(trace);
         Ok(first)
+    }
+
+    /// The screenshot decoded once for a zoom walk's crops (upright, as the model saw it).
+    fn decoded<'a>(
+        &self,
+        slot: &'a mut Option<crate::preprocess::RgbImage>,
+        bytes: &[u8],
+    ) -> Result<&'a crate::preprocess::RgbImage> {
+        if slot.is_none() {
+            *slot = Some(crate::preprocess::decode_rgb(
+                bytes,
+                self.pipeline.processor.max_decoded_pixels,
+            )?);
+        }
+        Ok(slot.as_ref().expect("just decoded"))
+    }
+
+    /// Grounds one instruction on the part `b` of a decoded screenshot: the crop as the model sees it, and
+    /// the answer.
+    fn ground_crop(
+        &self,
+        rgb: &crate::preprocess::RgbImage,
+        b: zoom::CropBox,
+        instruction: &str,
+        opts: &GroundOptions,
+        cancelled: &dyn Fn() -> bool,
+    ) -> Result<(ImageRef, GroundResult)> {
+        let crop = zoom::crop_png(rgb, b)?;
+        let image = self.pipeline.inspect(&crop, self.budget(opts))?;
+        let r = self.ground_one(&image, &crop, instruction, opts, cancelled)?;
+        Ok((image, r))
     }
 
     /// exp(Σ log p) over the generated tokens whose text overlaps `span` (bytes of the decoded answer).

@@ -15,6 +15,7 @@
 //! Gating (UI-Zoomer's idea, with gta1's own confidence): with `below_confidence`, a step whose confidence
 //! reaches it ends the walk, so an easy target costs one call.
 
+use super::coords::MappedPoint;
 use crate::preprocess::Size;
 
 /// How the window is kept inside the screenshot.
@@ -84,6 +85,9 @@ pub fn patch_box(original: Size, k: usize) -> CropBox {
 pub struct Prezoom {
     /// `direct`, `patch_1` … `patch_4` (a quarter within the threshold), or `fallback_center`.
     pub chosen: String,
+    /// The quarter chosen (0-based), when one was.
+    #[serde(skip)]
+    pub patch: Option<usize>,
     /// The point in the screenshot's pixels.
     pub x: f64,
     pub y: f64,
@@ -118,7 +122,8 @@ pub fn prezoom(
         })
         .collect();
     let points: Vec<[f64; 2]> = norm.iter().map(|(x, y)| [x * w, y * h]).collect();
-    let (chosen, point, min_distance) = match direct {
+    // The quarter chosen, the point (normalised) and the nearest quarter's distance.
+    let (patch, point, min_distance) = match direct {
         Some((dx, dy)) => {
             let d = (dx / w, dy / h);
             let best = norm
@@ -132,18 +137,22 @@ pub fn prezoom(
                 })
                 .min_by(|a, b| a.1.total_cmp(&b.1));
             match best {
-                Some((k, dist)) if dist < PREZOOM_PX => {
-                    (format!("patch_{}", k + 1), norm[k], Some(dist))
-                }
-                Some((_, dist)) => ("direct".to_string(), d, Some(dist)),
-                None => ("direct".to_string(), d, None),
+                Some((k, dist)) if dist < PREZOOM_PX => (Some(k), norm[k], Some(dist)),
+                Some((_, dist)) => (None, d, Some(dist)),
+                None => (None, d, None),
             }
         }
-        None if !norm.is_empty() => ("patch_1".to_string(), norm[0], None),
-        None => ("fallback_center".to_string(), (0.5, 0.5), None),
+        None if !norm.is_empty() => (Some(0), norm[0], None),
+        None => (None, (0.5, 0.5), None),
+    };
+    let chosen = match (patch, direct) {
+        (Some(k), _) => format!("patch_{}", k + 1),
+        (None, Some(_)) => "direct".to_string(),
+        (None, None) => "fallback_center".to_string(),
     };
     Prezoom {
         chosen,
+        patch,
         x: point.0 * w,
         y: point.1 * h,
         patches: points,
@@ -322,6 +331,23 @@ pub struct ZoomStep {
     /// The model's answer at this step.
     pub raw: String,
     pub time_ms: f64,
+}
+
+impl ZoomStep {
+    /// The step's point in the screenshot's pixels and in the resized image of the first call.
+    pub fn mapped(&self, original: Size, resized: Size) -> super::coords::MappedPoint {
+        use super::coords::Point;
+        MappedPoint {
+            native: Point {
+                x: self.x,
+                y: self.y,
+            },
+            resized: Point {
+                x: self.x * resized.width as f64 / original.width as f64,
+                y: self.y * resized.height as f64 / original.height as f64,
+            },
+        }
+    }
 }
 
 /// What a step's model call gave: the point in the view's own pixels, unclamped (None: no point).

@@ -119,6 +119,20 @@ pub struct Timings {
     pub cache: CacheUse,
 }
 
+impl Timings {
+    /// Adds another call's stage times and cache use (not its queue wait or total): the sum over a
+    /// request's instructions, or over a zoom walk's steps.
+    pub fn add_stages(&mut self, t: &Timings) {
+        self.preprocess += t.preprocess;
+        self.vision += t.vision;
+        self.prefill += t.prefill;
+        self.decode += t.decode;
+        self.cache.images_cached += t.cache.images_cached;
+        self.cache.images_encoded += t.cache.images_encoded;
+        self.cache.prefix_tokens += t.cache.prefix_tokens;
+    }
+}
+
 /// What a request got from the caches.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
 pub struct CacheUse {

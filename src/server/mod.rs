@@ -1219,14 +1219,7 @@ pub async fn ground_answer(
         ..Default::default()
     };
     for r in &results {
-        let t = &r.timings;
-        sum.preprocess += t.preprocess;
-        sum.vision += t.vision;
-        sum.prefill += t.prefill;
-        sum.decode += t.decode;
-        sum.cache.images_cached += t.cache.images_cached;
-        sum.cache.images_encoded += t.cache.images_encoded;
-        sum.cache.prefix_tokens += t.cache.prefix_tokens;
+        sum.add_stages(&r.timings);
     }
     Ok(GroundAnswer {
         body: openai::GroundResponse {

@@ -43,6 +43,17 @@ pub fn find_tool(env: &str, name: &str) -> Option<PathBuf> {
     dirs.into_iter().map(|d| d.join(name)).find(|p| p.is_file())
 }
 
+/// `GTA1_PYTHON` when it can import `module` (the MCP tests' `mcp`), else None.
+pub fn python_with(module: &str) -> Option<String> {
+    std::env::var("GTA1_PYTHON").ok().filter(|p| {
+        std::process::Command::new(p)
+            .args(["-c", &format!("import {module}")])
+            .stderr(std::process::Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success())
+    })
+}
+
 pub fn fixtures() -> PathBuf {
     repo().join("tests/fixtures")
 }
